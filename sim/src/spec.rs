@@ -1,0 +1,148 @@
+//! Validated-at-construction input types for the engine. The pipeline builds these from a
+//! manifest; the engine never reads files. All quantities are SI.
+
+/// Bulk elastic material of a sphere (mobile or glued).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Young's modulus E, Pa.
+    pub youngs_pa: f64,
+    /// Poisson's ratio ν, dimensionless, in (−1, 0.5).
+    pub poisson: f64,
+    /// Density ρ, kg/m³.
+    pub density_kg_m3: f64,
+}
+
+/// How the Tsuji damping coefficient α is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Dissipation {
+    /// α itself (the paper: α = 0.9).
+    Alpha(f64),
+    /// A target coefficient of restitution e in (0, 1]; α is solved for (floor-dependent).
+    Restitution(f64),
+}
+
+/// What happens to a normal force that turns attractive as a contact opens.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalFloor {
+    /// F_n as the paper writes it; may be slightly negative while the contact opens.
+    Unclamped,
+    /// F_n = max(0, …).
+    ClampedAtZero,
+}
+
+/// Everything the contact law needs, shared by mobile–mobile and mobile–wall contacts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSpec {
+    /// Material of every sphere (mobile and glued).
+    pub material: Material,
+    /// Tsuji damping, as α or as e.
+    pub dissipation: Dissipation,
+    /// Normal-force floor switch.
+    pub normal_floor: NormalFloor,
+    /// Inter-particle (and particle–wall-sphere) friction coefficient μ_p ≥ 0.
+    pub mu_p: f64,
+}
+
+/// Uniform distribution of diameters in [d_min_m, d_max_m].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SizeDistribution {
+    /// Smallest diameter, m.
+    pub d_min_m: f64,
+    /// Largest diameter, m.
+    pub d_max_m: f64,
+}
+
+/// The periodic shear cell's footprint and population.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellSpec {
+    /// Periodic length in x (shear direction), m.
+    pub lx_m: f64,
+    /// Periodic length in y (vorticity direction), m.
+    pub ly_m: f64,
+    /// Number of mobile spheres.
+    pub n_mobile: usize,
+}
+
+/// Time stepping, neighbour search and parallelism.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Numerics {
+    /// Time step as a fraction of the Rayleigh time of the smallest sphere,
+    /// t_R = π (d_min/2) √(ρ/G) / (0.1631 ν + 0.8766).
+    pub dt_fraction: f64,
+    /// Verlet skin, m.
+    pub skin_m: f64,
+    /// Worker threads (results never depend on it).
+    pub threads: usize,
+    /// Guard: stop when any overlap exceeds this fraction of the smaller diameter.
+    pub max_overlap_fraction: f64,
+}
+
+/// Top-wall pressure control: M_w z̈ = F_z − σ_n L_x L_y − c_w ż.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallControl {
+    /// Wall mass as a multiple of the mass of one mean mobile sphere times the number of
+    /// glued spheres in the wall (1.0: the wall weighs what its spheres weigh).
+    pub mass_factor: f64,
+    /// Wall damping as a fraction of critical damping of the wall against the packing's
+    /// effective stiffness (0 = undamped).
+    pub damping_ratio: f64,
+}
+
+/// The pack stage: insertion and compression at σ_n. Independent of μ_p by design, so that a
+/// μ_p sweep shares one packing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackSpec {
+    /// Contact law used while compressing (the pack stage uses μ_p from here).
+    pub contact: ContactSpec,
+    /// Diameters of mobile and glued spheres.
+    pub sizes: SizeDistribution,
+    /// Box and population.
+    pub cell: CellSpec,
+    /// Confining normal stress σ_n, Pa.
+    pub sigma_n_pa: f64,
+    /// Case seed of the ChaCha stream used for the walls and the insertion.
+    pub seed: u64,
+    /// Numerics.
+    pub numerics: Numerics,
+    /// Top-wall control.
+    pub wall: WallControl,
+    /// Compression ends when the mobile kinetic energy per sphere falls below this fraction
+    /// of σ_n d̄³ (dimensionless).
+    pub ke_per_sphere_tolerance: f64,
+    /// Hard limit on compression steps (a typed error when reached).
+    pub max_steps: u64,
+}
+
+/// What the run loop records; nothing else is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct RecordRequest {
+    /// Steps between scalar samples (0: none).
+    pub sample_every_steps: u64,
+    /// Evaluate the bulk Love–Weber stress tensor at every sample.
+    pub bulk_stress: bool,
+    /// Steps between full snapshots (0: none).
+    pub snapshot_every_steps: u64,
+    /// Snapshots carry particle states.
+    pub snapshot_particles: bool,
+    /// Snapshots carry contact lists.
+    pub snapshot_contacts: bool,
+}
+
+/// The shear stage, from a packing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShearSpec {
+    /// Contact law (with this case's μ_p).
+    pub contact: ContactSpec,
+    /// Confining normal stress σ_n, Pa.
+    pub sigma_n_pa: f64,
+    /// Relative wall speed U_w, m/s (bottom at −U_w/2, top at +U_w/2).
+    pub wall_speed_m_s: f64,
+    /// Numerics.
+    pub numerics: Numerics,
+    /// Top-wall control.
+    pub wall: WallControl,
+    /// Total strain to run, U_w t / H₀.
+    pub strain_total: f64,
+    /// What to record.
+    pub record: RecordRequest,
+}
