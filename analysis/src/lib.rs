@@ -1,1 +1,5 @@
-//! placeholder
+//! granrheo-analysis: pure functions over simulation records — steady-state detection, block
+//! averages, observables, histograms, nonlinear fitting (faer) and the paper's model equations.
+#![warn(missing_docs)]
+
+pub mod case;

@@ -1,0 +1,78 @@
+//! The per-case steady-state row: what the observe stage produces and the fit stage reads.
+
+/// A steady-state mean with its uncertainty.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Estimate {
+    /// Mean over the steady state.
+    pub mean: f64,
+    /// Standard error of the mean (block averaging).
+    pub se: f64,
+    /// Effective number of independent samples.
+    pub n_eff: f64,
+}
+
+/// The DeGiuli et al. (2016) flow regime of a case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum FlowRegime {
+    /// Frictionless-like (μ_p small enough that sliding dissipation is irrelevant).
+    Frictionless,
+    /// Frictional, dissipation dominated by sliding.
+    FrictionalSliding,
+    /// Frictional, dissipation dominated by rolling (low I, high μ_p).
+    Rolling,
+}
+
+/// One case's steady-state observables (one row of the observe stage's Parquet).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct ObservedCase {
+    /// Case identifier (stable, from the manifest).
+    pub case_id: String,
+    /// Inter-particle friction μ_p.
+    pub mu_p: f64,
+    /// Imposed normal stress σ_n, Pa.
+    pub sigma_n_target_pa: f64,
+    /// Wall speed U_w, m/s.
+    pub wall_speed_m_s: f64,
+    /// Mean mobile diameter d̄, m.
+    pub mean_diameter_m: f64,
+    /// Strain at which the steady state starts.
+    pub onset_strain: f64,
+    /// False when block means still drift beyond their error (too short to trust).
+    pub trusted: bool,
+    /// Measured normal stress on the walls (mean of top and bottom), Pa.
+    pub sigma_n_pa: Estimate,
+    /// Shear stress on the walls (mean of top and bottom), Pa.
+    pub tau_pa: Estimate,
+    /// μ_eff = τ/σ_n.
+    pub mu_eff: Estimate,
+    /// Nominal shear rate U_w/H, 1/s.
+    pub shear_rate_per_s: Estimate,
+    /// Inertial number from the nominal shear rate.
+    pub inertial_number: Estimate,
+    /// Inertial number from the bulk velocity-profile slope (NaN when no snapshots).
+    pub inertial_number_bulk: Estimate,
+    /// Solid fraction in the bulk slab.
+    pub phi_s: Estimate,
+    /// Whole-gap solid fraction.
+    pub phi_gap: Estimate,
+    /// Effective viscosity τ/γ̇, Pa·s.
+    pub eta_eff_pa_s: Estimate,
+    /// Granular temperature T_g, m²/s².
+    pub granular_temperature_m2_s2: Estimate,
+    /// Θ = ρ T_g / σ_n.
+    pub theta: Estimate,
+    /// Coordination number Z_c in the bulk slab.
+    pub z_c: Estimate,
+    /// Solid fraction of non-rattlers (≥ 3 contacts).
+    pub phi_nr: Estimate,
+    /// Fraction of rattlers (< 3 contacts) among bulk spheres.
+    pub rattler_fraction: Estimate,
+    /// Bulk Love–Weber shear stress σ_xz, Pa (cross-check of `tau_pa`).
+    pub bulk_tau_pa: Estimate,
+    /// Bulk Love–Weber normal stress σ_zz, Pa (cross-check of `sigma_n_pa`).
+    pub bulk_sigma_n_pa: Estimate,
+    /// Exponential tail rate of P(f/⟨f⟩) (|f| contact force).
+    pub force_tail_rate: f64,
+    /// Flow regime.
+    pub regime: Option<FlowRegime>,
+}
