@@ -1,0 +1,1 @@
+//! parquet_io (being written).

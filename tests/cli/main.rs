@@ -1,0 +1,1 @@
+//! cli integration tests (one binary; modules added per concern).

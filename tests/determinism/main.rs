@@ -1,0 +1,1 @@
+//! determinism integration tests (one binary; modules added per concern).

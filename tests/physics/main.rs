@@ -1,0 +1,1 @@
+//! physics integration tests (one binary; modules added per concern).

@@ -1,0 +1,1 @@
+//! pipeline integration tests (one binary; modules added per concern).
