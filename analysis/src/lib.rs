@@ -3,4 +3,6 @@
 #![warn(missing_docs)]
 
 pub mod case;
+pub mod fit;
 pub mod fits;
+pub mod models;

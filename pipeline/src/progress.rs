@@ -1,1 +1,163 @@
-//! progress (being written).
+//! Progress display (indicatif): a campaign bar (nodes done of those that run, with ETA) and
+//! one bar per running shear case (strain reached). Bars draw on stderr only when it is a
+//! terminal and `--quiet` is off; a one-line summary per finished node is printed on stderr
+//! either way unless `--quiet` (through `suspend`, so lines and bars never interleave).
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::cache::Entry;
+use crate::dag::{ExecObserver, NodeOutcome, Stage};
+use crate::error::short_key;
+
+/// Resolution of per-case bars (positions per unit fraction).
+const CASE_BAR_STEPS: u64 = 1000;
+
+/// The progress display of one `run`.
+pub struct Progress {
+    multi: MultiProgress,
+    campaign: ProgressBar,
+    cases: Mutex<BTreeMap<usize, ProgressBar>>,
+    quiet: bool,
+    bars: bool,
+    case_style: ProgressStyle,
+}
+
+impl Progress {
+    /// A display for `to_run` nodes (the rest are cached). Bars only on a terminal.
+    pub fn new(to_run: usize, quiet: bool) -> Self {
+        let bars = !quiet && std::io::stderr().is_terminal() && std::env::var_os("CI").is_none();
+        let target = if bars {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        };
+        let multi = MultiProgress::with_draw_target(target);
+        let campaign = multi.add(ProgressBar::new(to_run as u64));
+        campaign.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>8} [{bar:30}] {pos}/{len} nodes  {msg}  ETA {eta}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        campaign.set_prefix("campaign");
+        if bars {
+            campaign.enable_steady_tick(Duration::from_millis(200));
+        }
+        let case_style =
+            ProgressStyle::with_template("{prefix:>8} [{bar:30}] {percent:>3}% of strain  {msg}")
+                .expect("valid template")
+                .progress_chars("=> ");
+        Self {
+            multi,
+            campaign,
+            cases: Mutex::new(BTreeMap::new()),
+            quiet,
+            bars,
+            case_style,
+        }
+    }
+
+    /// Prints one line on stderr without tearing the bars (nothing with `--quiet`).
+    pub fn line(&self, text: &str) {
+        if self.quiet {
+            return;
+        }
+        if self.bars {
+            self.multi.suspend(|| eprintln!("{text}"));
+        } else {
+            eprintln!("{text}");
+        }
+    }
+
+    /// Removes the bars.
+    pub fn finish(&self) {
+        self.campaign.finish_and_clear();
+        for (_, bar) in std::mem::take(&mut *self.cases.lock().expect("progress lock")) {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// One-line description of a finished node's summary (`name = value` pairs of `meta.toml`).
+fn summary_text(entry: Option<&Entry>) -> String {
+    let Some(entry) = entry else {
+        return String::new();
+    };
+    let parts: Vec<String> = entry
+        .meta
+        .summary
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("  [{}]", parts.join(", "))
+    }
+}
+
+impl ExecObserver for Progress {
+    fn started(&self, index: usize, stage: Stage, label: &str) {
+        self.campaign.set_message(format!("{stage} {label}"));
+        if stage == Stage::Shear && self.bars {
+            let bar = self.multi.add(ProgressBar::new(CASE_BAR_STEPS));
+            bar.set_style(self.case_style.clone());
+            bar.set_prefix("shear");
+            bar.set_message(label.to_string());
+            self.cases.lock().expect("progress lock").insert(index, bar);
+        }
+    }
+
+    fn progress(&self, index: usize, fraction: f64) {
+        if let Some(bar) = self.cases.lock().expect("progress lock").get(&index) {
+            bar.set_position((fraction.clamp(0.0, 1.0) * CASE_BAR_STEPS as f64) as u64);
+        }
+    }
+
+    fn finished(
+        &self,
+        index: usize,
+        stage: Stage,
+        label: &str,
+        key: &str,
+        outcome: &NodeOutcome,
+        entry: Option<&Entry>,
+    ) {
+        if let Some(bar) = self.cases.lock().expect("progress lock").remove(&index) {
+            bar.finish_and_clear();
+            self.multi.remove(&bar);
+        }
+        let key = short_key(key);
+        let text = match outcome {
+            NodeOutcome::Cached => return,
+            NodeOutcome::Computed { wall_s } => {
+                self.campaign.inc(1);
+                format!(
+                    "{stage:>7} {label}: computed in {wall_s:.2} s (key {key}){}",
+                    summary_text(entry)
+                )
+            }
+            NodeOutcome::CachedByOther => {
+                self.campaign.inc(1);
+                format!("{stage:>7} {label}: computed by another process (key {key})")
+            }
+            NodeOutcome::Failed(e) => {
+                self.campaign.inc(1);
+                format!("{stage:>7} {label}: FAILED: {e}")
+            }
+            NodeOutcome::Skipped { .. } => {
+                self.campaign.inc(1);
+                format!("{stage:>7} {label}: skipped (an upstream node failed)")
+            }
+        };
+        self.line(&text);
+    }
+
+    fn busy_elsewhere(&self, _index: usize, _pid: u32) {}
+}

@@ -1,1 +1,157 @@
-//! dag (being written).
+//! The campaign DAG: pack → shear → observe → fit → report, one node per stage key.
+//!
+//! A [`Dag`] is a list of [`Node`]s in a topological order (every dependency has a smaller
+//! index), built from a campaign by the stages module. Nodes with the same stage and key (one
+//! packing shared by a μ_p sweep) are merged. [`plan`] says for each node whether it is cached
+//! or why it would run ([`DirtyReason`]); [`exec`] runs the missing nodes, independent ones in
+//! parallel, under per-key locks.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+pub mod exec;
+pub mod plan;
+
+pub use exec::{execute, ExecObserver, ExecReport, NodeOutcome, NodeRunner, RunContext};
+pub use plan::{plan, DirtyReason, Force, NodeState};
+
+/// The pipeline's stages, in data-flow order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// Insertion and compression of a packing.
+    Pack,
+    /// The sheared run of one case.
+    Shear,
+    /// Steady-state observables of one case.
+    Observe,
+    /// Every equation of the paper, over all cases of a campaign.
+    Fit,
+    /// Figures and the report of a campaign.
+    Report,
+}
+
+impl Stage {
+    /// Every stage in data-flow order.
+    pub const ALL: [Stage; 5] = [
+        Stage::Pack,
+        Stage::Shear,
+        Stage::Observe,
+        Stage::Fit,
+        Stage::Report,
+    ];
+
+    /// The stage's name (cache directory, key domain, command line).
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Pack => "pack",
+            Stage::Shear => "shear",
+            Stage::Observe => "observe",
+            Stage::Fit => "fit",
+            Stage::Report => "report",
+        }
+    }
+
+    /// Parses a stage name.
+    pub fn parse(name: &str) -> Option<Stage> {
+        Stage::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// True for the stages that run once per case (progress counts cases by them).
+    pub fn is_per_case(self) -> bool {
+        matches!(self, Stage::Pack | Stage::Shear | Stage::Observe)
+    }
+}
+
+impl fmt::Display for Stage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One node: a stage applied to exactly the inputs its key covers.
+#[derive(Clone, Debug)]
+pub struct Node<J> {
+    /// Stage.
+    pub stage: Stage,
+    /// Stable label: the case id for per-case stages, the campaign name for aggregates, a
+    /// packing label for shared packings.
+    pub label: String,
+    /// The stage key, hex.
+    pub key: String,
+    /// The stage's physics revision (in the key; recorded to explain reruns).
+    pub revision: u32,
+    /// The canonical inputs the key covers, flattened to `name → value` (for "why").
+    pub inputs: BTreeMap<String, String>,
+    /// Indices of upstream nodes (all smaller than this node's index), in reading order.
+    pub deps: Vec<usize>,
+    /// What the runner needs to compute the node.
+    pub job: J,
+}
+
+/// A campaign's DAG in topological order.
+#[derive(Clone, Debug)]
+pub struct Dag<J> {
+    /// Campaign name (node records are kept per campaign).
+    pub campaign: String,
+    /// Nodes; `deps` of node `i` are all `< i`.
+    pub nodes: Vec<Node<J>>,
+}
+
+impl<J> Dag<J> {
+    /// An empty DAG for a campaign.
+    pub fn new(campaign: &str) -> Self {
+        Self {
+            campaign: campaign.to_string(),
+            nodes: Vec::new(),
+        }
+    }
+
+    /// Adds a node and returns its index; a node with the same stage and key as an existing
+    /// one is merged into it (the existing index is returned).
+    pub fn add(&mut self, node: Node<J>) -> usize {
+        if let Some(i) = self
+            .nodes
+            .iter()
+            .position(|n| n.stage == node.stage && n.key == node.key)
+        {
+            return i;
+        }
+        assert!(
+            node.deps.iter().all(|&d| d < self.nodes.len()),
+            "dependencies must be added first"
+        );
+        self.nodes.push(node);
+        self.nodes.len() - 1
+    }
+
+    /// Indices of the nodes that (transitively) depend on node `i`, `i` excluded.
+    pub fn dependents(&self, i: usize) -> Vec<usize> {
+        let mut hit = vec![false; self.nodes.len()];
+        hit[i] = true;
+        let mut out = Vec::new();
+        for j in i + 1..self.nodes.len() {
+            if self.nodes[j].deps.iter().any(|&d| hit[d]) {
+                hit[j] = true;
+                out.push(j);
+            }
+        }
+        out
+    }
+}
+
+/// Flattens canonical text (`path=tag:value` lines, see `canon`) into `path → value`.
+pub fn flatten_canonical(text: &str) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    for line in text.lines() {
+        if let Some((path, tagged)) = line.split_once('=') {
+            let value = match tagged.split_once(':') {
+                // Strings are length-prefixed (`s:5:hello`): drop the length.
+                Some(("s", rest)) => rest.split_once(':').map_or(rest, |(_, s)| s),
+                Some((_, v)) => v,
+                None => tagged,
+            };
+            out.insert(path.to_string(), value.to_string());
+        }
+    }
+    out
+}

@@ -1,0 +1,107 @@
+//! Per-node "why" records (cargo's fingerprint sidecar): for every node of every campaign that
+//! has run, the key it last had, its physics revision, its upstream keys and a flat list of
+//! its canonical inputs. `plan` compares a node's current inputs with this record to say *why*
+//! it would run ("input `mu_p` changed 0.1 → 0.2", "physics revision 3 → 4"), and `gc` keeps
+//! the entries these records point at.
+//!
+//! Path: `<cache>/nodes/<campaign>/<stage>/<label>.toml` (label sanitised for file names).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::meta::InputKey;
+use super::store::{sorted_dir_names, write_atomic, CacheStore, NODES_DIR};
+use crate::error::{Error, Result};
+
+/// The last recorded state of one node.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeRecord {
+    /// Stage name.
+    pub stage: String,
+    /// Node label (case id or campaign name).
+    pub label: String,
+    /// Key the node had when it last completed, hex.
+    pub key: String,
+    /// Physics revision it had.
+    pub physics_revision: u32,
+    /// Upstream keys it had.
+    pub upstream: Vec<InputKey>,
+    /// Its canonical inputs, flattened to `name = value` text.
+    pub inputs: BTreeMap<String, String>,
+}
+
+fn file_label(label: &str) -> String {
+    let safe: String = label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.=".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let short: String = safe.chars().take(80).collect();
+    let h = blake3::hash(label.as_bytes()).to_hex();
+    format!("{short}-{}", &h[..8])
+}
+
+impl CacheStore {
+    fn node_path(&self, campaign: &str, stage: &str, label: &str) -> PathBuf {
+        self.root()
+            .join(NODES_DIR)
+            .join(file_label(campaign))
+            .join(stage)
+            .join(format!("{}.toml", file_label(label)))
+    }
+
+    /// The record of a node, if it ever completed (an unreadable record counts as none).
+    pub fn node_record(&self, campaign: &str, stage: &str, label: &str) -> Option<NodeRecord> {
+        let text = std::fs::read_to_string(self.node_path(campaign, stage, label)).ok()?;
+        toml::from_str(&text).ok()
+    }
+
+    /// Writes (atomically) the record of a node that just completed or was found cached.
+    pub fn write_node_record(&self, campaign: &str, record: &NodeRecord) -> Result<()> {
+        let path = self.node_path(campaign, &record.stage, &record.label);
+        if self
+            .node_record(campaign, &record.stage, &record.label)
+            .as_ref()
+            == Some(record)
+        {
+            return Ok(());
+        }
+        let parent = path.parent().expect("node path has a parent");
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, "create directory", e))?;
+        let text = toml::to_string(record).expect("NodeRecord serialises");
+        write_atomic(&path, text.as_bytes())
+    }
+
+    /// Every node record in the cache (all campaigns), in path order.
+    pub fn all_node_records(&self) -> Result<Vec<(PathBuf, NodeRecord)>> {
+        let mut out = Vec::new();
+        let base = self.root().join(NODES_DIR);
+        for campaign in sorted_dir_names(&base)? {
+            for stage in sorted_dir_names(&base.join(&campaign))? {
+                let dir = base.join(&campaign).join(&stage);
+                for name in sorted_dir_names(&dir)? {
+                    let path = dir.join(&name);
+                    if !name.ends_with(".toml") {
+                        continue;
+                    }
+                    if let Some(r) = read_record(&path) {
+                        out.push((path, r));
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+fn read_record(path: &Path) -> Option<NodeRecord> {
+    toml::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}

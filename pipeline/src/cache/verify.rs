@@ -1,0 +1,141 @@
+//! Whole-cache operations: `verify` (re-hash every artifact) and `gc` (remove leftovers of
+//! killed runs, stale locks, unknown layout versions and entries no node refers to).
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+
+use super::lock::is_stale;
+use super::meta::META_FILE;
+use super::store::{sorted_dir_names, verify_entry, CacheStore, CACHE_DIR, LOCK_DIR, TMP_DIR};
+use crate::error::{Error, Result};
+
+/// What `verify` found.
+#[derive(Debug, Default)]
+pub struct VerifyReport {
+    /// Entries checked.
+    pub entries: usize,
+    /// Artifact files re-hashed.
+    pub files: usize,
+    /// Bytes re-hashed.
+    pub bytes: u64,
+    /// One line per problem, naming the file.
+    pub problems: Vec<String>,
+}
+
+impl VerifyReport {
+    /// True when nothing is wrong.
+    pub fn is_sound(&self) -> bool {
+        self.problems.is_empty()
+    }
+
+    /// `Ok` when sound, else [`Error::VerifyFailed`].
+    pub fn into_result(self) -> Result<VerifyReport> {
+        if self.is_sound() {
+            Ok(self)
+        } else {
+            Err(Error::VerifyFailed {
+                problems: self.problems,
+            })
+        }
+    }
+}
+
+/// Re-hashes every artifact of every entry against its `meta.toml`.
+pub fn verify_all(store: &CacheStore) -> Result<VerifyReport> {
+    let mut report = VerifyReport::default();
+    for (stage, key) in store.entries()? {
+        let dir = store.entry_dir(&stage, &key);
+        report.entries += 1;
+        match verify_entry(&dir, Some((&stage, &key))) {
+            Ok(meta) => {
+                report.files += meta.files.len();
+                report.bytes += meta.files.values().map(|d| d.bytes).sum::<u64>();
+            }
+            Err(e) => report.problems.push(e.to_string()),
+        }
+    }
+    Ok(report)
+}
+
+/// What `gc` removed (or would remove with `dry_run`).
+#[derive(Debug, Default)]
+pub struct GcReport {
+    /// Paths removed.
+    pub removed: Vec<PathBuf>,
+    /// Entries kept.
+    pub kept_entries: usize,
+}
+
+fn pid_of_tmp(name: &str) -> Option<u32> {
+    name.split('-').next()?.parse().ok()
+}
+
+fn remove(path: &PathBuf, dry_run: bool, report: &mut GcReport) -> Result<()> {
+    if !dry_run {
+        let r = if path.is_dir() {
+            std::fs::remove_dir_all(path)
+        } else {
+            std::fs::remove_file(path)
+        };
+        match r {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Error::io(path, "remove", e)),
+        }
+    }
+    report.removed.push(path.clone());
+    Ok(())
+}
+
+/// Removes: temporary directories of processes that are gone, stale locks, cache roots of
+/// unknown layout versions (`cache-v*` other than the current one), and entries that no node
+/// record refers to, directly or as an upstream input of a referenced entry.
+pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
+    let mut report = GcReport::default();
+    let root = store.root().to_path_buf();
+    for name in sorted_dir_names(&root.join(TMP_DIR))? {
+        let alive = pid_of_tmp(&name).is_some_and(|pid| {
+            pid == std::process::id() || std::path::Path::new(&format!("/proc/{pid}")).exists()
+        });
+        if !alive {
+            remove(&root.join(TMP_DIR).join(name), dry_run, &mut report)?;
+        }
+    }
+    for name in sorted_dir_names(&root.join(LOCK_DIR))? {
+        let path = root.join(LOCK_DIR).join(&name);
+        if is_stale(&path) {
+            remove(&path, dry_run, &mut report)?;
+        }
+    }
+    for name in sorted_dir_names(store.results_dir())? {
+        if name.starts_with("cache-v") && name != CACHE_DIR {
+            remove(&store.results_dir().join(name), dry_run, &mut report)?;
+        }
+    }
+    // Referenced set: keys of node records, closed over meta inputs.
+    let mut referenced: BTreeSet<(String, String)> = BTreeSet::new();
+    let mut stack: Vec<(String, String)> = store
+        .all_node_records()?
+        .into_iter()
+        .map(|(_, r)| (r.stage, r.key))
+        .collect();
+    while let Some(item) = stack.pop() {
+        if !referenced.insert(item.clone()) {
+            continue;
+        }
+        let meta_path = store.entry_dir(&item.0, &item.1).join(META_FILE);
+        if let Ok(meta) = super::meta::EntryMeta::read(&meta_path) {
+            for input in meta.inputs {
+                stack.push((input.stage, input.key));
+            }
+        }
+    }
+    for (stage, key) in store.entries()? {
+        if referenced.contains(&(stage.clone(), key.clone())) {
+            report.kept_entries += 1;
+        } else {
+            remove(&store.entry_dir(&stage, &key), dry_run, &mut report)?;
+        }
+    }
+    Ok(report)
+}
