@@ -1,0 +1,141 @@
+//! The sweep of a validated manifest turned into fully resolved cases.
+//!
+//! Order: μ_p outer, state point (target I at σ_n, or an explicit (σ_n, U_w) pair) next,
+//! replica innermost. Every (σ_n, replica) shares one packing across the whole μ_p and I
+//! sweep: the pack spec depends on neither.
+
+use std::path::Path;
+
+use granrheo_sim::spec::{
+    CellSpec, ContactSpec, Material, Numerics, PackSpec, SizeDistribution, WallControl,
+};
+
+use super::validate::{fmt_num, kappa_from_youngs, youngs_from_kappa, Checked, Stiffness};
+use super::{
+    AnalysisSettings, Campaign, Case, FitSettings, OutputSettings, ShearProtocol, ShearTarget,
+};
+
+/// The stable id of a case: `mu<μ_p>_I<I>_r<replica>` or `mu<μ_p>_s<σ_n>_U<U_w>_r<replica>`,
+/// numbers in shortest round-trip form (so distinct values give distinct ids).
+pub fn case_id(mu_p: f64, sigma_n_pa: f64, target: &ShearTarget, replica: u32) -> String {
+    match target {
+        ShearTarget::InertialNumber(i) => {
+            format!("mu{}_I{}_r{replica}", fmt_num(mu_p), fmt_num(*i))
+        }
+        ShearTarget::WallSpeed { wall_speed_m_s } => format!(
+            "mu{}_s{}_U{}_r{replica}",
+            fmt_num(mu_p),
+            fmt_num(sigma_n_pa),
+            fmt_num(*wall_speed_m_s)
+        ),
+    }
+}
+
+/// Builds the campaign from a manifest that passed validation.
+pub fn expand(checked: Checked, source: &Path) -> Campaign {
+    let raw = &checked.raw;
+    let m = &raw.material;
+    let numerics = Numerics {
+        dt_fraction: raw.numerics.dt_fraction,
+        skin_m: raw.numerics.skin_m,
+        threads: usize::try_from(raw.numerics.threads).unwrap_or(1),
+        max_overlap_fraction: raw.numerics.max_overlap_fraction,
+    };
+    let sizes = SizeDistribution {
+        d_min_m: raw.sizes.d_min_m,
+        d_max_m: raw.sizes.d_max_m,
+    };
+    let cell = CellSpec {
+        lx_m: raw.geometry.lx_m,
+        ly_m: raw.geometry.ly_m,
+        n_mobile: usize::try_from(raw.geometry.n_mobile).unwrap_or(usize::MAX),
+    };
+    let wall = WallControl {
+        mass_factor: raw.geometry.wall_mass_factor,
+        damping_ratio: raw.geometry.wall_damping_ratio,
+    };
+    let protocol = ShearProtocol {
+        strain_discard: raw.protocol.strain_discard,
+        strain_sample: raw.protocol.strain_sample,
+        sample_every: checked.sample_every,
+        snapshots: raw.protocol.snapshots,
+        record_contacts: raw.protocol.record_contacts,
+        bulk_stress: raw.protocol.bulk_stress,
+    };
+
+    let mut cases = Vec::new();
+    for &mu_p in &raw.sweep.mu_p {
+        for &(sigma_n_pa, target) in &checked.targets {
+            let (youngs_pa, kappa) = match checked.stiffness {
+                Stiffness::Youngs(e) => (e, kappa_from_youngs(e, m.poisson, sigma_n_pa)),
+                Stiffness::Kappa(k) => (youngs_from_kappa(k, m.poisson, sigma_n_pa), k),
+            };
+            let contact = ContactSpec {
+                material: Material {
+                    youngs_pa,
+                    poisson: m.poisson,
+                    density_kg_m3: m.density_kg_m3,
+                },
+                dissipation: checked.dissipation,
+                normal_floor: checked.normal_floor,
+                mu_p: raw.protocol.pack_mu_p,
+            };
+            for (replica, &seed) in checked.seeds.iter().enumerate() {
+                // Validation caps replicas at 10 000.
+                let replica = u32::try_from(replica).unwrap_or(u32::MAX);
+                cases.push(Case {
+                    id: case_id(mu_p, sigma_n_pa, &target, replica),
+                    mu_p,
+                    target,
+                    replica,
+                    kappa,
+                    pack: PackSpec {
+                        contact,
+                        sizes,
+                        cell,
+                        sigma_n_pa,
+                        seed,
+                        numerics,
+                        wall,
+                        ke_per_sphere_tolerance: raw.protocol.pack_ke_tolerance,
+                        max_steps: raw.protocol.pack_max_steps,
+                    },
+                    protocol,
+                });
+            }
+        }
+    }
+
+    let a = &raw.analysis;
+    let f = &raw.fit;
+    Campaign {
+        name: raw.campaign.name.clone(),
+        description: raw.campaign.description.clone(),
+        source: source.to_path_buf(),
+        cases,
+        analysis: AnalysisSettings {
+            steady_onset_strain: a.steady_onset_strain,
+            wall_band_d: a.wall_band_d,
+            profile_bin_d: a.profile_bin_d,
+            min_blocks: a.min_blocks,
+            histogram_bins_linear: a.histogram_bins_linear,
+            histogram_bins_log: a.histogram_bins_log,
+            force_histograms: a.force_histograms,
+            temperature: a.temperature,
+            coordination: a.coordination,
+            bulk_stress: a.bulk_stress,
+            mu_fl: a.mu_fl,
+            beta: a.beta,
+        },
+        fit: FitSettings {
+            verdict_tolerance_sigma: f.verdict_tolerance_sigma,
+            max_iterations: f.max_iterations,
+            relative_tolerance: f.relative_tolerance,
+        },
+        outputs: OutputSettings {
+            keep_snapshots: raw.outputs.keep_snapshots,
+            keep_contacts: raw.outputs.keep_contacts,
+        },
+        threads: numerics.threads,
+    }
+}

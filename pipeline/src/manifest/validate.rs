@@ -1,0 +1,820 @@
+//! Every constraint a manifest must meet, checked before any work starts.
+//!
+//! Each check names the key, the offending value and the allowed range. Non-finite floats
+//! (TOML allows `nan` and `inf`) fail every range check. The first failing check is reported,
+//! in the order of the manifest's sections.
+//!
+//! Bounds owned here (the engine exposes no validator of its own yet, so the pipeline states
+//! its bounds and the engine rejects again at construction time):
+//! - [`MAX_DT_FRACTION`]: dt ≤ 0.35 t_R (the Rayleigh time of the smallest sphere). With the
+//!   paper's k_t the tangential mode limits dt; 0.35 t_R is the conventional upper limit for
+//!   Hertz–Mindlin with Rayleigh-time stepping.
+//! - [`KAPPA_RIGID`] and [`KAPPA_FLOOR`]: κ ≥ 1e4 (rigid limit) unless `numerics.allow_soft`,
+//!   and never below 1e2 (overlaps of several per cent of d, beyond the contact law's range).
+
+use super::raw::{RawManifest, RawNormalFloor};
+use super::{SampleInterval, ShearTarget};
+
+/// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time).
+pub const MAX_DT_FRACTION: f64 = 0.35;
+/// κ at and above which a run counts as being in the rigid limit.
+pub const KAPPA_RIGID: f64 = 1e4;
+/// κ below which no run is allowed, even with `numerics.allow_soft`.
+pub const KAPPA_FLOOR: f64 = 1e2;
+/// Random close packing fraction, used to bound the cell's height from below.
+pub const PHI_RCP: f64 = 0.64;
+/// Thinnest mobile layer (in d̄) that counts as a shear cell.
+pub const MIN_LAYER_D: f64 = 2.0;
+
+/// A failed check, before it is located in the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidationError {
+    /// Dotted key path.
+    pub key: String,
+    /// What is wrong, naming the value.
+    pub message: String,
+    /// Allowed range or set.
+    pub allowed: Option<String>,
+}
+
+type Check<T = ()> = Result<T, ValidationError>;
+
+fn fail<T>(
+    key: impl Into<String>,
+    message: impl Into<String>,
+    allowed: impl Into<Option<String>>,
+) -> Check<T> {
+    Err(ValidationError {
+        key: key.into(),
+        message: message.into(),
+        allowed: allowed.into(),
+    })
+}
+
+/// A number as shown in messages: plain for 1e-3 ≤ |v| < 1e5, else scientific; shortest
+/// round-trip digits either way.
+pub fn fmt_num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e5).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// An interval of allowed values with open or closed ends (infinite ends are open).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    lo: f64,
+    lo_open: bool,
+    hi: f64,
+    hi_open: bool,
+}
+
+impl Interval {
+    /// (lo, hi]
+    pub fn open_closed(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: true,
+            hi,
+            hi_open: false,
+        }
+    }
+    /// [lo, hi]
+    pub fn closed(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: false,
+        }
+    }
+    /// (lo, hi)
+    pub fn open(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: true,
+            hi,
+            hi_open: true,
+        }
+    }
+    /// [lo, hi)
+    pub fn closed_open(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: true,
+        }
+    }
+    /// (0, ∞)
+    pub fn positive() -> Self {
+        Self::open(0.0, f64::INFINITY)
+    }
+    /// [0, ∞)
+    pub fn non_negative() -> Self {
+        Self::closed_open(0.0, f64::INFINITY)
+    }
+
+    /// Whether `v` lies inside (NaN never does).
+    pub fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let below = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
+        above && below && v.is_finite()
+    }
+}
+
+impl std::fmt::Display for Interval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let lo = if self.lo == f64::NEG_INFINITY {
+            "−∞".to_owned()
+        } else {
+            fmt_num(self.lo)
+        };
+        let hi = if self.hi == f64::INFINITY {
+            "∞".to_owned()
+        } else {
+            fmt_num(self.hi)
+        };
+        let open = if self.lo_open { '(' } else { '[' };
+        let close = if self.hi_open { ')' } else { ']' };
+        write!(f, "{open}{lo}, {hi}{close}")
+    }
+}
+
+fn check_range(key: &str, value: f64, allowed: Interval) -> Check {
+    if allowed.contains(value) {
+        return Ok(());
+    }
+    let what = if value.is_finite() {
+        format!("value {} is out of range", fmt_num(value))
+    } else {
+        format!("value {value} is not a finite number")
+    };
+    fail(key, what, Some(allowed.to_string()))
+}
+
+fn check_int(key: &str, value: u64, lo: u64, hi: u64) -> Check {
+    if (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        fail(
+            key,
+            format!("value {value} is out of range"),
+            Some(format!("[{lo}, {hi}]")),
+        )
+    }
+}
+
+fn check_list(key: &str, values: &[f64], allowed: Interval) -> Check {
+    if values.is_empty() {
+        return fail(
+            key,
+            "the list is empty",
+            Some(format!("one or more values in {allowed}")),
+        );
+    }
+    for (i, &v) in values.iter().enumerate() {
+        check_range(&format!("{key}[{i}]"), v, allowed)?;
+        if let Some(j) = values[..i].iter().position(|&u| u == v) {
+            return fail(
+                format!("{key}[{i}]"),
+                format!("value {} repeats {key}[{j}]", fmt_num(v)),
+                Some("distinct values".to_owned()),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// How the stiffness is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stiffness {
+    /// `material.youngs_modulus_pa`.
+    Youngs(f64),
+    /// `numerics.kappa` (E then follows per σ_n).
+    Kappa(f64),
+}
+
+/// A manifest that passed every check, with its alternatives resolved.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    /// The manifest as written.
+    pub raw: RawManifest,
+    /// E or κ.
+    pub stiffness: Stiffness,
+    /// Tsuji α or restitution e.
+    pub dissipation: granrheo_sim::spec::Dissipation,
+    /// Normal-force floor.
+    pub normal_floor: granrheo_sim::spec::NormalFloor,
+    /// State points: (σ_n in Pa, target), in manifest order.
+    pub targets: Vec<(f64, ShearTarget)>,
+    /// One seed per replica.
+    pub seeds: Vec<u64>,
+    /// Scalar sample interval.
+    pub sample_every: SampleInterval,
+}
+
+/// κ = (E/((1−ν²)σ_n))^(2/3).
+pub fn kappa_from_youngs(youngs_pa: f64, poisson: f64, sigma_n_pa: f64) -> f64 {
+    (youngs_pa / ((1.0 - poisson * poisson) * sigma_n_pa))
+        .cbrt()
+        .powi(2)
+}
+
+/// E = (1−ν²) σ_n κ^(3/2).
+pub fn youngs_from_kappa(kappa: f64, poisson: f64, sigma_n_pa: f64) -> f64 {
+    (1.0 - poisson * poisson) * sigma_n_pa * kappa * kappa.sqrt()
+}
+
+/// Mean sphere volume of diameters uniform in [d_min, d_max], m³ (π/6 ⟨d³⟩).
+pub fn mean_sphere_volume_m3(d_min: f64, d_max: f64) -> f64 {
+    let mean_d3 = if d_max > d_min {
+        (d_max.powi(4) - d_min.powi(4)) / (4.0 * (d_max - d_min))
+    } else {
+        d_min.powi(3)
+    };
+    std::f64::consts::PI / 6.0 * mean_d3
+}
+
+/// Checks everything; returns the resolved manifest or the first failure.
+pub fn validate(raw: &RawManifest) -> Check<Checked> {
+    // [campaign]
+    let name = &raw.campaign.name;
+    let name_ok = !name.is_empty()
+        && name.len() <= 64
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if !name_ok {
+        return fail(
+            "campaign.name",
+            format!("value {name:?} is not a usable directory name"),
+            Some(
+                "1 to 64 characters of A–Z, a–z, 0–9, `-`, `_`, `.`, not starting with `.`"
+                    .to_owned(),
+            ),
+        );
+    }
+
+    // [material]
+    let m = &raw.material;
+    check_range(
+        "material.density_kg_m3",
+        m.density_kg_m3,
+        Interval::positive(),
+    )?;
+    check_range("material.poisson", m.poisson, Interval::open(-1.0, 0.5))?;
+    if let Some(e) = m.youngs_modulus_pa {
+        check_range("material.youngs_modulus_pa", e, Interval::positive())?;
+    }
+    let dissipation = match (m.alpha, m.restitution) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "material.restitution",
+                "both material.alpha and material.restitution are given",
+                Some("at most one of them (default: alpha = 0.9)".to_owned()),
+            )
+        }
+        (Some(alpha), None) => {
+            let allowed = Interval::closed_open(0.0, 5f64.sqrt());
+            if !allowed.contains(alpha) {
+                return fail(
+                    "material.alpha",
+                    if alpha.is_finite() {
+                        format!("value {} is out of range", fmt_num(alpha))
+                    } else {
+                        format!("value {alpha} is not a finite number")
+                    },
+                    Some("[0, √5 ≈ 2.236)".to_owned()),
+                );
+            }
+            granrheo_sim::spec::Dissipation::Alpha(alpha)
+        }
+        (None, Some(e)) => {
+            check_range("material.restitution", e, Interval::open_closed(0.0, 1.0))?;
+            granrheo_sim::spec::Dissipation::Restitution(e)
+        }
+        (None, None) => granrheo_sim::spec::Dissipation::Alpha(0.9),
+    };
+    let normal_floor = match m.normal_floor.unwrap_or(RawNormalFloor::Unclamped) {
+        RawNormalFloor::Unclamped => granrheo_sim::spec::NormalFloor::Unclamped,
+        RawNormalFloor::Clamped => granrheo_sim::spec::NormalFloor::ClampedAtZero,
+    };
+
+    // [sizes]
+    let s = &raw.sizes;
+    check_range("sizes.d_max_m", s.d_max_m, Interval::open_closed(0.0, 1.0))?;
+    if s.d_min_m.is_finite() && s.d_min_m > s.d_max_m {
+        return fail(
+            "sizes.d_min_m",
+            format!(
+                "value {} is larger than sizes.d_max_m = {}",
+                fmt_num(s.d_min_m),
+                fmt_num(s.d_max_m)
+            ),
+            Some(format!(
+                "(0, {}] (at most sizes.d_max_m)",
+                fmt_num(s.d_max_m)
+            )),
+        );
+    }
+    check_range(
+        "sizes.d_min_m",
+        s.d_min_m,
+        Interval::open_closed(0.0, s.d_max_m),
+    )?;
+    let d_mean = 0.5 * (s.d_min_m + s.d_max_m);
+
+    // [numerics] (κ itself is checked per σ_n below)
+    let n = &raw.numerics;
+    let stiffness = match (m.youngs_modulus_pa, n.kappa) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "numerics.kappa",
+                "both material.youngs_modulus_pa and numerics.kappa are given",
+                Some("exactly one of them".to_owned()),
+            )
+        }
+        (None, None) => {
+            return fail(
+                "numerics.kappa",
+                "no stiffness given",
+                Some("exactly one of material.youngs_modulus_pa and numerics.kappa".to_owned()),
+            )
+        }
+        (Some(e), None) => Stiffness::Youngs(e),
+        (None, Some(k)) => {
+            check_range("numerics.kappa", k, Interval::positive())?;
+            Stiffness::Kappa(k)
+        }
+    };
+    check_range(
+        "numerics.dt_fraction",
+        n.dt_fraction,
+        Interval::open_closed(0.0, MAX_DT_FRACTION),
+    )?;
+    if !Interval::open_closed(0.0, s.d_min_m).contains(n.skin_m) {
+        return fail(
+            "numerics.skin_m",
+            format!("value {} is out of range", fmt_num(n.skin_m)),
+            Some(format!(
+                "(0, {}] (at most sizes.d_min_m)",
+                fmt_num(s.d_min_m)
+            )),
+        );
+    }
+    check_int("numerics.threads", n.threads, 1, 1024)?;
+    check_range(
+        "numerics.max_overlap_fraction",
+        n.max_overlap_fraction,
+        Interval::open_closed(0.0, 0.5),
+    )?;
+
+    // [geometry]
+    let g = &raw.geometry;
+    let min_length = 2.0 * s.d_max_m + n.skin_m;
+    for (key, value) in [("geometry.lx_m", g.lx_m), ("geometry.ly_m", g.ly_m)] {
+        if !value.is_finite() || value < min_length {
+            return fail(
+                key,
+                format!(
+                    "value {} is below 2·d_max + skin = {} (a sphere would meet its own periodic image)",
+                    fmt_num(value),
+                    fmt_num(min_length)
+                ),
+                Some(format!("[{}, ∞)", fmt_num(min_length))),
+            );
+        }
+    }
+    check_int("geometry.n_mobile", g.n_mobile, 1, 100_000_000)?;
+    check_range(
+        "geometry.wall_mass_factor",
+        g.wall_mass_factor,
+        Interval::open_closed(0.0, 1e6),
+    )?;
+    check_range(
+        "geometry.wall_damping_ratio",
+        g.wall_damping_ratio,
+        Interval::closed(0.0, 10.0),
+    )?;
+    // Thinnest possible mobile layer: everything at random close packing.
+    let volume = mean_sphere_volume_m3(s.d_min_m, s.d_max_m);
+    let layer_d = g.n_mobile as f64 * volume / (PHI_RCP * g.lx_m * g.ly_m) / d_mean;
+    if layer_d < MIN_LAYER_D {
+        let needed = (MIN_LAYER_D * d_mean * PHI_RCP * g.lx_m * g.ly_m / volume).ceil();
+        return fail(
+            "geometry.n_mobile",
+            format!(
+                "value {} fills this box only {:.2} d̄ deep at random close packing; a shear cell needs at least {} d̄",
+                g.n_mobile,
+                layer_d,
+                fmt_num(MIN_LAYER_D)
+            ),
+            Some(format!("[{needed}, 100000000] for this box")),
+        );
+    }
+
+    // [protocol]
+    let p = &raw.protocol;
+    check_range(
+        "protocol.pack_mu_p",
+        p.pack_mu_p,
+        Interval::closed(0.0, 10.0),
+    )?;
+    check_range(
+        "protocol.pack_ke_tolerance",
+        p.pack_ke_tolerance,
+        Interval::open_closed(0.0, 1.0),
+    )?;
+    check_int(
+        "protocol.pack_max_steps",
+        p.pack_max_steps,
+        1,
+        1_000_000_000_000,
+    )?;
+    check_range(
+        "protocol.strain_discard",
+        p.strain_discard,
+        Interval::closed(0.0, 1e4),
+    )?;
+    check_range(
+        "protocol.strain_sample",
+        p.strain_sample,
+        Interval::open_closed(0.0, 1e4),
+    )?;
+    let sample_every =
+        match (p.sample_every_strain, p.sample_every_steps) {
+            (Some(_), Some(_)) => {
+                return fail(
+                    "protocol.sample_every_steps",
+                    "both protocol.sample_every_strain and protocol.sample_every_steps are given",
+                    Some("exactly one of them".to_owned()),
+                )
+            }
+            (None, None) => return fail(
+                "protocol.sample_every_strain",
+                "no sample interval given",
+                Some(
+                    "exactly one of protocol.sample_every_strain and protocol.sample_every_steps"
+                        .to_owned(),
+                ),
+            ),
+            (Some(strain), None) => {
+                check_range(
+                    "protocol.sample_every_strain",
+                    strain,
+                    Interval::open_closed(0.0, p.strain_sample),
+                )?;
+                SampleInterval::Strain(strain)
+            }
+            (None, Some(steps)) => {
+                check_int("protocol.sample_every_steps", steps, 1, u64::MAX)?;
+                SampleInterval::Steps(steps)
+            }
+        };
+    check_int("protocol.snapshots", u64::from(p.snapshots), 1, 1_000_000)?;
+
+    // [sweep]
+    let w = &raw.sweep;
+    check_list("sweep.mu_p", &w.mu_p, Interval::closed(0.0, 10.0))?;
+    let targets: Vec<(f64, ShearTarget)> = match (&w.inertial_number, &w.pairs) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "sweep.pairs",
+                "both sweep.inertial_number and sweep.pairs are given",
+                Some("one of them: inertial_number (with sigma_n_pa) or pairs".to_owned()),
+            )
+        }
+        (None, None) => {
+            return fail(
+                "sweep.inertial_number",
+                "no state points given",
+                Some("sweep.inertial_number (with sweep.sigma_n_pa) or sweep.pairs".to_owned()),
+            )
+        }
+        (Some(list), None) => {
+            check_list(
+                "sweep.inertial_number",
+                list,
+                Interval::open_closed(0.0, 10.0),
+            )?;
+            let Some(sigma_n) = w.sigma_n_pa else {
+                return fail(
+                    "sweep.sigma_n_pa",
+                    "required with sweep.inertial_number but missing",
+                    Some(Interval::positive().to_string()),
+                );
+            };
+            check_range("sweep.sigma_n_pa", sigma_n, Interval::positive())?;
+            list.iter()
+                .map(|&i| (sigma_n, ShearTarget::InertialNumber(i)))
+                .collect()
+        }
+        (None, Some(pairs)) => {
+            if let Some(sigma_n) = w.sigma_n_pa {
+                return fail(
+                    "sweep.sigma_n_pa",
+                    format!(
+                        "value {} is not used with sweep.pairs (each pair sets its σ_n)",
+                        fmt_num(sigma_n)
+                    ),
+                    Some("absent when sweep.pairs is given".to_owned()),
+                );
+            }
+            if pairs.is_empty() {
+                return fail(
+                    "sweep.pairs",
+                    "the list is empty",
+                    Some("one or more {sigma_n_pa, wall_speed_m_s} pairs".to_owned()),
+                );
+            }
+            let mut out = Vec::with_capacity(pairs.len());
+            for (i, pair) in pairs.iter().enumerate() {
+                check_range(
+                    &format!("sweep.pairs[{i}].sigma_n_pa"),
+                    pair.sigma_n_pa,
+                    Interval::positive(),
+                )?;
+                check_range(
+                    &format!("sweep.pairs[{i}].wall_speed_m_s"),
+                    pair.wall_speed_m_s,
+                    Interval::open_closed(0.0, 1e3),
+                )?;
+                if let Some(j) = pairs[..i].iter().position(|q| {
+                    q.sigma_n_pa == pair.sigma_n_pa && q.wall_speed_m_s == pair.wall_speed_m_s
+                }) {
+                    return fail(
+                        format!("sweep.pairs[{i}]"),
+                        format!("repeats sweep.pairs[{j}]"),
+                        Some("distinct pairs".to_owned()),
+                    );
+                }
+                out.push((
+                    pair.sigma_n_pa,
+                    ShearTarget::WallSpeed {
+                        wall_speed_m_s: pair.wall_speed_m_s,
+                    },
+                ));
+            }
+            out
+        }
+    };
+    let seeds: Vec<u64> = match (&w.seeds, w.replicas) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "sweep.seeds",
+                "both sweep.seeds and sweep.replicas are given",
+                Some("one of them".to_owned()),
+            )
+        }
+        (Some(seeds), None) => {
+            if w.base_seed.is_some() {
+                return fail(
+                    "sweep.base_seed",
+                    "not used with sweep.seeds",
+                    Some("absent when sweep.seeds is given".to_owned()),
+                );
+            }
+            if seeds.is_empty() {
+                return fail(
+                    "sweep.seeds",
+                    "the list is empty",
+                    Some("one or more distinct seeds".to_owned()),
+                );
+            }
+            check_int("sweep.seeds.len", seeds.len() as u64, 1, 10_000).map_err(|e| {
+                ValidationError {
+                    key: "sweep.seeds".to_owned(),
+                    ..e
+                }
+            })?;
+            for (i, s) in seeds.iter().enumerate() {
+                if let Some(j) = seeds[..i].iter().position(|t| t == s) {
+                    return fail(
+                        format!("sweep.seeds[{i}]"),
+                        format!("value {s} repeats sweep.seeds[{j}]"),
+                        Some("distinct seeds".to_owned()),
+                    );
+                }
+            }
+            seeds.clone()
+        }
+        (None, replicas) => {
+            let replicas = replicas.unwrap_or(1);
+            check_int("sweep.replicas", u64::from(replicas), 1, 10_000)?;
+            let base = w.base_seed.unwrap_or(1);
+            if base.checked_add(u64::from(replicas) - 1).is_none() {
+                return fail(
+                    "sweep.base_seed",
+                    format!("value {base} overflows with {replicas} replicas"),
+                    Some(format!("[0, {}]", u64::MAX - (u64::from(replicas) - 1))),
+                );
+            }
+            (0..u64::from(replicas)).map(|r| base + r).collect()
+        }
+    };
+
+    // κ at every σ_n of the sweep.
+    for &(sigma_n, _) in &targets {
+        let (kappa, key) = match stiffness {
+            Stiffness::Youngs(e) => (
+                kappa_from_youngs(e, m.poisson, sigma_n),
+                "material.youngs_modulus_pa",
+            ),
+            Stiffness::Kappa(k) => (k, "numerics.kappa"),
+        };
+        let lowest = if n.allow_soft {
+            KAPPA_FLOOR
+        } else {
+            KAPPA_RIGID
+        };
+        if !(kappa >= lowest && kappa.is_finite()) {
+            let given = match stiffness {
+                Stiffness::Youngs(e) => {
+                    format!(
+                        "value {} gives κ = {} at σ_n = {} Pa",
+                        fmt_num(e),
+                        fmt_num(kappa),
+                        fmt_num(sigma_n)
+                    )
+                }
+                Stiffness::Kappa(k) => format!("value {}", fmt_num(k)),
+            };
+            let message = if n.allow_soft {
+                format!(
+                    "{given}, below the floor {} even with numerics.allow_soft",
+                    fmt_num(KAPPA_FLOOR)
+                )
+            } else {
+                format!(
+                    "{given}, below the rigid-limit threshold {} (set numerics.allow_soft = true to go down to {})",
+                    fmt_num(KAPPA_RIGID),
+                    fmt_num(KAPPA_FLOOR)
+                )
+            };
+            return fail(key, message, Some(format!("κ ≥ {}", fmt_num(lowest))));
+        }
+    }
+
+    // [analysis]
+    let a = &raw.analysis;
+    let strain_total = p.strain_discard + p.strain_sample;
+    if let Some(onset) = a.steady_onset_strain {
+        check_range(
+            "analysis.steady_onset_strain",
+            onset,
+            Interval::closed_open(0.0, strain_total),
+        )?;
+    }
+    check_range(
+        "analysis.wall_band_d",
+        a.wall_band_d,
+        Interval::closed(0.0, 1e3),
+    )?;
+    // The gap between wall centre planes is at least the layer plus about one d̄.
+    let gap_d = layer_d + 1.0;
+    if 2.0 * a.wall_band_d >= gap_d {
+        return fail(
+            "analysis.wall_band_d",
+            format!(
+                "value {} leaves no bulk slab: the gap is at most about {:.2} d̄ at random close packing",
+                fmt_num(a.wall_band_d),
+                gap_d
+            ),
+            Some(format!("[0, {:.2}) for this cell", 0.5 * gap_d)),
+        );
+    }
+    check_range(
+        "analysis.profile_bin_d",
+        a.profile_bin_d,
+        Interval::open_closed(0.0, 10.0),
+    )?;
+    check_int("analysis.min_blocks", u64::from(a.min_blocks), 2, 1000)?;
+    check_int(
+        "analysis.histogram_bins_linear",
+        u64::from(a.histogram_bins_linear),
+        2,
+        10_000,
+    )?;
+    check_int(
+        "analysis.histogram_bins_log",
+        u64::from(a.histogram_bins_log),
+        2,
+        10_000,
+    )?;
+    check_range("analysis.mu_fl", a.mu_fl, Interval::closed(0.0, 10.0))?;
+    check_range("analysis.beta", a.beta, Interval::closed(0.0, 100.0))?;
+    for (key, wanted) in [
+        ("analysis.coordination", a.coordination),
+        ("analysis.force_histograms", a.force_histograms),
+    ] {
+        if wanted && !p.record_contacts {
+            return fail(
+                key,
+                "value true needs contact lists, but protocol.record_contacts = false",
+                Some("false, or set protocol.record_contacts = true".to_owned()),
+            );
+        }
+    }
+    if a.bulk_stress && !p.bulk_stress {
+        return fail(
+            "analysis.bulk_stress",
+            "value true needs the bulk stress samples, but protocol.bulk_stress = false",
+            Some("false, or set protocol.bulk_stress = true".to_owned()),
+        );
+    }
+
+    // [fit]
+    let f = &raw.fit;
+    check_range(
+        "fit.verdict_tolerance_sigma",
+        f.verdict_tolerance_sigma,
+        Interval::open_closed(0.0, 100.0),
+    )?;
+    check_int(
+        "fit.max_iterations",
+        u64::from(f.max_iterations),
+        1,
+        1_000_000,
+    )?;
+    check_range(
+        "fit.relative_tolerance",
+        f.relative_tolerance,
+        Interval::open_closed(0.0, 0.1),
+    )?;
+
+    // [outputs]
+    if raw.outputs.keep_contacts && !p.record_contacts {
+        return fail(
+            "outputs.keep_contacts",
+            "value true, but protocol.record_contacts = false records none",
+            Some("false, or set protocol.record_contacts = true".to_owned()),
+        );
+    }
+
+    Ok(Checked {
+        raw: raw.clone(),
+        stiffness,
+        dissipation,
+        normal_floor,
+        targets,
+        seeds,
+        sample_every,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intervals_print_and_contain() {
+        let i = Interval::open_closed(0.0, 0.35);
+        assert_eq!(i.to_string(), "(0, 0.35]");
+        assert!(i.contains(0.35) && !i.contains(0.0) && !i.contains(f64::NAN));
+        assert_eq!(Interval::open(-1.0, 0.5).to_string(), "(-1, 0.5)");
+        assert_eq!(Interval::positive().to_string(), "(0, ∞)");
+        assert!(!Interval::positive().contains(f64::INFINITY));
+    }
+
+    #[test]
+    fn numbers_print_short() {
+        assert_eq!(fmt_num(0.1), "0.1");
+        assert_eq!(fmt_num(2650.0), "2650");
+        assert_eq!(fmt_num(29e9), "2.9e10");
+        assert_eq!(fmt_num(1e-5), "1e-5");
+        assert_eq!(fmt_num(0.0), "0");
+    }
+
+    #[test]
+    fn kappa_and_youngs_are_inverse() {
+        // The paper: E = 29 GPa, ν = 0.2, σ_n = 100 Pa → κ ≈ 4.5e5 (DESIGN §3).
+        let kappa = kappa_from_youngs(29e9, 0.2, 100.0);
+        assert!((kappa / 4.5e5 - 1.0).abs() < 0.02, "κ = {kappa}");
+        let e = youngs_from_kappa(kappa, 0.2, 100.0);
+        assert!((e / 29e9 - 1.0).abs() < 1e-12, "E = {e}");
+        // κ = 1e4 at σ_n = 100 Pa, ν = 0.2 → E = 0.96 · 100 Pa · 1e6 = 9.6e7 Pa.
+        let e = youngs_from_kappa(1e4, 0.2, 100.0);
+        assert!((e - 0.96 * 100.0 * 1e6).abs() < 1e-3, "E = {e}");
+    }
+
+    #[test]
+    fn mean_volume_of_uniform_diameters() {
+        let d = 2e-3;
+        let v = mean_sphere_volume_m3(d, d);
+        assert!((v - std::f64::consts::PI / 6.0 * d * d * d).abs() < 1e-20);
+        // ⟨d³⟩ for U[2, 2.5] mm: (2.5⁴ − 2⁴)/(4·0.5) mm³ = 11.53125 mm³.
+        let v = mean_sphere_volume_m3(2e-3, 2.5e-3);
+        assert!((v / (std::f64::consts::PI / 6.0 * 11.53125e-9) - 1.0).abs() < 1e-12);
+    }
+}
