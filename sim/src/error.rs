@@ -1,0 +1,77 @@
+//! Typed engine errors. Every message names what went wrong with the numbers needed to fix it:
+//! a parameter with its value and allowed range, or a step with the sphere tags and the quantity.
+
+use std::fmt;
+
+/// Everything the engine can refuse or stop on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimError {
+    /// A configuration value outside its allowed range (found before any work is done).
+    InvalidParameter {
+        /// Dotted name of the parameter, e.g. `numerics.dt_fraction`.
+        parameter: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// A packing handed to the shear stage that the engine cannot use.
+    InvalidPacking {
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The numerical guard stopped the run.
+    Unstable {
+        /// Step index (since the start of the stage) at which the guard fired.
+        step: u64,
+        /// Tags of the spheres involved (one or two).
+        tags: Vec<u32>,
+        /// Which quantity failed: `non-finite state`, `overlap/diameter`, `kinetic energy`.
+        quantity: &'static str,
+        /// Its value.
+        value: f64,
+        /// The limit it crossed.
+        limit: f64,
+    },
+    /// Random insertion could not place every sphere.
+    InsertionFailed {
+        /// Spheres placed.
+        placed: usize,
+        /// Spheres requested.
+        requested: usize,
+    },
+    /// Compression reached its step limit before the kinetic-energy criterion was met.
+    PackingNotSettled {
+        /// Steps taken.
+        steps: u64,
+        /// Mobile kinetic energy per sphere at the end, in units of σ_n d̄³.
+        kinetic_energy_per_sphere: f64,
+        /// The tolerance asked for, same units.
+        tolerance: f64,
+    },
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SimError::InvalidParameter { parameter, value, allowed } => {
+                write!(f, "invalid parameter {parameter} = {value:e}: allowed {allowed}")
+            }
+            SimError::InvalidPacking { reason } => write!(f, "invalid packing: {reason}"),
+            SimError::Unstable { step, tags, quantity, value, limit } => write!(
+                f,
+                "numerical guard at step {step}: {quantity} = {value:e} (limit {limit:e}) for sphere tag(s) {tags:?}"
+            ),
+            SimError::InsertionFailed { placed, requested } => write!(
+                f,
+                "random insertion placed only {placed} of {requested} spheres in the dilute column"
+            ),
+            SimError::PackingNotSettled { steps, kinetic_energy_per_sphere, tolerance } => write!(
+                f,
+                "compression not settled after {steps} steps: kinetic energy per sphere {kinetic_energy_per_sphere:e} σ_n d̄³ > tolerance {tolerance:e}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}

@@ -1,0 +1,353 @@
+//! The pack stage: rough walls, random non-overlapping insertion into a dilute column, and
+//! compression by the top wall at σ_n until the kinetic energy has decayed.
+//!
+//! Protocol (every constant here is part of the spec of a packing):
+//! 1. One ChaCha12 stream from the case seed draws, in order, the bottom wall, the top wall
+//!    (see `wall`) and the mobile spheres. Bottom plane z = 0.
+//! 2. Insertion: diameters uniform in [d_min, d_max], centres uniform in a column of
+//!    solid fraction [`INSERT_SOLID_FRACTION`] kept d_max/2 + R clear of both wall planes,
+//!    each sphere retried up to [`INSERT_ATTEMPTS`] times. Spheres start at rest. Tags: bottom
+//!    wall spheres first, then mobile spheres, then top wall spheres; within each group sorted
+//!    spatially (z slab, y row, x) for cache locality.
+//! 3. Approach: the top wall moves down at the prescribed speed [`approach_speed_m_s`] (the
+//!    impact speed giving a Hertz overlap of [`APPROACH_OVERLAP_FRACTION`] d̄ for two mean
+//!    spheres) until its contact force has stayed ≥ σ_n L_x L_y for two binary contact times
+//!    (Hertz, two mean spheres at the approach speed) in a row, longer than any single impact.
+//! 4. Pressure control: the wall is stopped (ż = 0) and then obeys M_w z̈ = F_z − σ_n L_x L_y −
+//!    c_w ż (see [`wall_mass_and_damping`]), until, at a check every [`SETTLE_CHECK_EVERY`]
+//!    steps, the mobile kinetic energy per sphere and the wall's kinetic energy per mobile
+//!    sphere are both below `ke_per_sphere_tolerance` σ_n d̄³ and |F_z − σ_n L_x L_y| ≤
+//!    [`SETTLE_FORCE_TOLERANCE`] σ_n L_x L_y.
+
+use crate::contact::ContactLaw;
+use crate::error::SimError;
+use crate::material::{rayleigh_time_s, resolve_alpha, sphere_mass_kg};
+use crate::neighbor::min_image;
+use crate::record::{Packing, SphereKind, SphereState};
+use crate::rng::CaseRng;
+use crate::spec::{Material, PackSpec, SizeDistribution, WallControl};
+use crate::system::{System, SystemConfig, TopWallMode};
+use crate::validate::validate_pack;
+use crate::wall::{rough_monolayer, Disk};
+
+/// Solid fraction of the dilute insertion column.
+pub const INSERT_SOLID_FRACTION: f64 = 0.30;
+/// Placement attempts per sphere before insertion fails.
+pub const INSERT_ATTEMPTS: usize = 100_000;
+/// Overlap (fraction of d̄) of a binary impact at the approach speed.
+pub const APPROACH_OVERLAP_FRACTION: f64 = 0.002;
+/// Steps between settling checks.
+pub const SETTLE_CHECK_EVERY: u64 = 100;
+/// Relative tolerance on the wall force at the settling check.
+pub const SETTLE_FORCE_TOLERANCE: f64 = 0.05;
+
+/// Mean sphere volume of a uniform diameter distribution, π/6 ⟨d³⟩, m³.
+pub fn mean_sphere_volume_m3(sizes: &SizeDistribution) -> f64 {
+    let (a, b) = (sizes.d_min_m, sizes.d_max_m);
+    let mean_d3 = if b > a {
+        (b.powi(4) - a.powi(4)) / (4.0 * (b - a))
+    } else {
+        a * a * a
+    };
+    std::f64::consts::PI / 6.0 * mean_d3
+}
+
+/// Mean diameter d̄ = (d_min + d_max)/2, m.
+pub fn mean_diameter_m(sizes: &SizeDistribution) -> f64 {
+    0.5 * (sizes.d_min_m + sizes.d_max_m)
+}
+
+/// Impact speed at which two mean spheres reach a Hertz overlap δ = f d̄:
+/// v = √(16 E_eff √R_eff δ^{5/2} / (15 m_eff)), m/s.
+pub fn approach_speed_m_s(law: &ContactLaw, material: &Material, sizes: &SizeDistribution) -> f64 {
+    let d = mean_diameter_m(sizes);
+    let r_eff = 0.25 * d;
+    let m_eff = 0.5 * sphere_mass_kg(material, 0.5 * d);
+    let delta = APPROACH_OVERLAP_FRACTION * d;
+    (16.0 * law.e_eff_pa * r_eff.sqrt() * delta * delta * delta.sqrt() / (15.0 * m_eff)).sqrt()
+}
+
+/// Wall mass M_w = mass_factor × m̄ × (glued spheres in the top wall), kg, and damping
+/// c_w = damping_ratio × 2√(M_w k_eff), N s/m, where k_eff is an estimate of the packing's
+/// stiffness against the wall: per contact 1.5 k_n √δ̄ (two mean spheres, δ̄ the overlap under
+/// the mean contact force σ_n d̄²), L_x L_y/d̄² contacts in parallel per layer, and H/d̄ layers
+/// in series.
+#[allow(clippy::too_many_arguments)]
+pub fn wall_mass_and_damping(
+    control: &WallControl,
+    law: &ContactLaw,
+    mean_mobile_mass_kg: f64,
+    n_top_wall: usize,
+    d_mean_m: f64,
+    area_m2: f64,
+    height_m: f64,
+    sigma_n_pa: f64,
+) -> (f64, f64) {
+    let mass = control.mass_factor * mean_mobile_mass_kg * n_top_wall.max(1) as f64;
+    let k_n = 4.0 / 3.0 * (0.25 * d_mean_m).sqrt() * law.e_eff_pa;
+    let delta = (sigma_n_pa * d_mean_m * d_mean_m / k_n).cbrt().powi(2);
+    let layers = (height_m / d_mean_m).max(1.0);
+    let k_eff = 1.5 * k_n * delta.sqrt() * (area_m2 / (d_mean_m * d_mean_m)) / layers;
+    (mass, control.damping_ratio * 2.0 * (mass * k_eff).sqrt())
+}
+
+fn spatial_sort(items: &mut [(f64, f64, f64, f64)], cell: f64) {
+    items.sort_by(|a, b| {
+        let ka = ((a.2 / cell).floor() as i64, (a.1 / cell).floor() as i64);
+        let kb = ((b.2 / cell).floor() as i64, (b.1 / cell).floor() as i64);
+        ka.cmp(&kb).then(a.0.total_cmp(&b.0))
+    });
+}
+
+/// Random non-overlapping insertion of `n` spheres with centres in z ∈ [z_lo + R, z_hi − R].
+/// Returns (x, y, z, r).
+fn insert_spheres(
+    rng: &mut CaseRng,
+    sizes: &SizeDistribution,
+    lx: f64,
+    ly: f64,
+    z_lo: f64,
+    z_hi: f64,
+    n: usize,
+) -> Result<Vec<(f64, f64, f64, f64)>, SimError> {
+    let cell = sizes.d_max_m;
+    let nx = ((lx / cell).floor() as usize).max(1);
+    let ny = ((ly / cell).floor() as usize).max(1);
+    let nz = (((z_hi - z_lo) / cell).floor() as usize).max(1);
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
+    let mut out: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(n);
+    let idx = |x: f64, y: f64, z: f64| -> (usize, usize, usize) {
+        (
+            ((x / lx * nx as f64) as usize).min(nx - 1),
+            ((y / ly * ny as f64) as usize).min(ny - 1),
+            (((z - z_lo) / (z_hi - z_lo) * nz as f64).max(0.0) as usize).min(nz - 1),
+        )
+    };
+    let mut cells: Vec<usize> = Vec::with_capacity(27);
+    for _ in 0..n {
+        let r = 0.5 * rng.uniform_in(sizes.d_min_m, sizes.d_max_m);
+        let mut placed = false;
+        for _ in 0..INSERT_ATTEMPTS {
+            let x = rng.uniform_in(0.0, lx);
+            let y = rng.uniform_in(0.0, ly);
+            let z = rng.uniform_in(z_lo + r, z_hi - r);
+            let (ix, iy, iz) = idx(x, y, z);
+            cells.clear();
+            for dz in [-1i64, 0, 1] {
+                let kz = iz as i64 + dz;
+                if kz < 0 || kz >= nz as i64 {
+                    continue;
+                }
+                for dy in [-1i64, 0, 1] {
+                    let ky = (iy as i64 + dy).rem_euclid(ny as i64) as usize;
+                    for dx in [-1i64, 0, 1] {
+                        let kx = (ix as i64 + dx).rem_euclid(nx as i64) as usize;
+                        let c = (kz as usize * ny + ky) * nx + kx;
+                        if !cells.contains(&c) {
+                            cells.push(c);
+                        }
+                    }
+                }
+            }
+            let free = cells.iter().all(|&c| {
+                grid[c].iter().all(|&k| {
+                    let (xk, yk, zk, rk) = out[k as usize];
+                    let dx = min_image(x - xk, lx);
+                    let dy = min_image(y - yk, ly);
+                    let dz = z - zk;
+                    dx * dx + dy * dy + dz * dz >= (r + rk) * (r + rk)
+                })
+            });
+            if free {
+                grid[(iz * ny + iy) * nx + ix].push(out.len() as u32);
+                out.push((x, y, z, r));
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(SimError::InsertionFailed {
+                placed: out.len(),
+                requested: n,
+            });
+        }
+    }
+    Ok(out)
+}
+
+fn wall_spheres(
+    disks: &[Disk],
+    z: f64,
+    kind: SphereKind,
+    cell: f64,
+    first_tag: u32,
+) -> Vec<SphereState> {
+    let mut items: Vec<(f64, f64, f64, f64)> =
+        disks.iter().map(|&(x, y, r)| (x, y, z, r)).collect();
+    spatial_sort(&mut items, cell);
+    items
+        .iter()
+        .enumerate()
+        .map(|(k, &(x, y, z, r))| SphereState {
+            tag: first_tag + k as u32,
+            kind,
+            radius_m: r,
+            pos_m: [x, y, z],
+            vel_m_s: [0.0; 3],
+            omega_rad_s: [0.0; 3],
+        })
+        .collect()
+}
+
+/// Builds walls, inserts the mobile spheres and compresses them at σ_n (module docs).
+pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
+    validate_pack(spec)?;
+    let c = &spec.contact;
+    let alpha = resolve_alpha(c.dissipation, c.normal_floor).ok_or(SimError::InvalidParameter {
+        parameter: "contact.dissipation",
+        value: f64::NAN,
+        allowed: "a restitution reachable with this normal floor".into(),
+    })?;
+    let law = ContactLaw::new(c, alpha);
+    let sizes = spec.sizes;
+    let (lx, ly) = (spec.cell.lx_m, spec.cell.ly_m);
+    let area = lx * ly;
+    let d_mean = mean_diameter_m(&sizes);
+    let mut rng = CaseRng::new(spec.seed);
+    let bottom = rough_monolayer(&mut rng, &sizes, lx, ly);
+    let top = rough_monolayer(&mut rng, &sizes, lx, ly);
+    let n = spec.cell.n_mobile;
+    let h_solid = n as f64 * mean_sphere_volume_m3(&sizes) / area;
+    let h_col = h_solid / INSERT_SOLID_FRACTION + sizes.d_max_m;
+    let z_bottom = 0.0;
+    let z_lo = z_bottom + 0.5 * sizes.d_max_m;
+    let z_hi = z_lo + h_col;
+    let z_top = z_hi + 0.5 * sizes.d_max_m;
+    let mut mobile = insert_spheres(&mut rng, &sizes, lx, ly, z_lo, z_hi, n)?;
+    spatial_sort(&mut mobile, sizes.d_max_m);
+
+    let mut spheres = wall_spheres(&bottom, z_bottom, SphereKind::BottomWall, sizes.d_max_m, 0);
+    let nb = spheres.len() as u32;
+    spheres.extend(
+        mobile
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y, z, r))| SphereState {
+                tag: nb + k as u32,
+                kind: SphereKind::Mobile,
+                radius_m: r,
+                pos_m: [x, y, z],
+                vel_m_s: [0.0; 3],
+                omega_rad_s: [0.0; 3],
+            }),
+    );
+    let n_top = top.len();
+    spheres.extend(wall_spheres(
+        &top,
+        z_top,
+        SphereKind::TopWall,
+        sizes.d_max_m,
+        nb + n as u32,
+    ));
+
+    let material = c.material;
+    let mean_mass = material.density_kg_m3 * mean_sphere_volume_m3(&sizes);
+    let (wall_mass, wall_damping) = wall_mass_and_damping(
+        &spec.wall,
+        &law,
+        mean_mass,
+        n_top,
+        d_mean,
+        area,
+        h_solid / 0.6,
+        spec.sigma_n_pa,
+    );
+    let dt = spec.numerics.dt_fraction * rayleigh_time_s(&material, sizes.d_min_m);
+    let v_app = approach_speed_m_s(&law, &material, &sizes);
+    let load = spec.sigma_n_pa * area;
+    let ke_limit = 10.0 * load * h_col + n as f64 * mean_mass * v_app * v_app;
+    let mut cfg = SystemConfig {
+        lx_m: lx,
+        ly_m: ly,
+        material,
+        law,
+        dt_s: dt,
+        skin_m: spec.numerics.skin_m,
+        threads: spec.numerics.threads,
+        max_overlap_fraction: spec.numerics.max_overlap_fraction,
+        kinetic_energy_limit_j: ke_limit,
+        wall_speed_m_s: 0.0,
+        top_wall: TopWallMode::Fixed,
+        z_bottom_m: z_bottom,
+        z_top_m: z_top,
+        top_wall_vz_m_s: -v_app,
+    };
+    let mut sys = System::new(cfg, &spheres)?;
+    // Approach at constant speed.
+    let t_c =
+        crate::collision::hertz_contact_time_s(&law, &material, 0.5 * d_mean, 0.5 * d_mean, v_app);
+    let hold_steps = (2.0 * t_c / dt).ceil() as u64;
+    let mut hold = 0u64;
+    let mut steps = 0u64;
+    while hold < hold_steps {
+        if steps >= spec.max_steps {
+            return Err(not_settled(&sys, steps, n, spec, d_mean));
+        }
+        sys.advance(1)?;
+        steps += 1;
+        if sys.wall_force_n(SphereKind::TopWall)[2] >= load {
+            hold += 1;
+        } else {
+            hold = 0;
+        }
+    }
+    // Pressure control from rest.
+    cfg.top_wall = TopWallMode::Pressure {
+        sigma_n_pa: spec.sigma_n_pa,
+        mass_kg: wall_mass,
+        damping_n_s_m: wall_damping,
+    };
+    cfg.z_top_m = sys.z_top_m();
+    cfg.top_wall_vz_m_s = 0.0;
+    let state = sys.spheres(false);
+    let mut sys = System::new(cfg, &state)?;
+    let ke_scale = spec.sigma_n_pa * d_mean * d_mean * d_mean;
+    loop {
+        let chunk = SETTLE_CHECK_EVERY.min(spec.max_steps.saturating_sub(steps));
+        if chunk == 0 {
+            return Err(not_settled(&sys, steps, n, spec, d_mean));
+        }
+        sys.advance(chunk)?;
+        steps += chunk;
+        let (et, er) = sys.kinetic_energy_j();
+        let ke_per = (et + er) / n as f64 / ke_scale;
+        let wall_ke_per = 0.5 * wall_mass * sys.top_wall_vz_m_s().powi(2) / n as f64 / ke_scale;
+        let fz = sys.wall_force_n(SphereKind::TopWall)[2];
+        if ke_per < spec.ke_per_sphere_tolerance
+            && wall_ke_per < spec.ke_per_sphere_tolerance
+            && (fz - load).abs() <= SETTLE_FORCE_TOLERANCE * load
+        {
+            break;
+        }
+    }
+    let (et, er) = sys.kinetic_energy_j();
+    Ok(Packing {
+        lx_m: lx,
+        ly_m: ly,
+        z_bottom_m: z_bottom,
+        z_top_m: sys.z_top_m(),
+        top_wall_vz_m_s: sys.top_wall_vz_m_s(),
+        spheres: sys.spheres(true),
+        steps,
+        final_kinetic_energy_j: et + er,
+    })
+}
+
+fn not_settled(sys: &System, steps: u64, n: usize, spec: &PackSpec, d_mean: f64) -> SimError {
+    let (et, er) = sys.kinetic_energy_j();
+    SimError::PackingNotSettled {
+        steps,
+        kinetic_energy_per_sphere: (et + er) / n as f64 / (spec.sigma_n_pa * d_mean.powi(3)),
+        tolerance: spec.ke_per_sphere_tolerance,
+    }
+}

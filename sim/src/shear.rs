@@ -1,0 +1,228 @@
+//! The shear stage: from a packing, the bottom wall moves at −U_w/2 and the top wall at
+//! +U_w/2 in x while the top wall keeps σ_n; the run lasts strain_total = U_w t / H₀.
+//!
+//! Start: every mobile sphere gets the packing's velocity plus the linear profile
+//! u_x(z) = U_w (z − z_mid)/H₀ (z_mid the mid-plane between the walls); contact history is
+//! empty (springs start at zero: the pack stage's springs are not carried over); the top wall
+//! starts with the packing's ż. Wall mass and damping as in `pack::wall_mass_and_damping`.
+//!
+//! Recorded (only on request): scalar samples every `sample_every_steps` steps (step > 0), the
+//! bulk Love–Weber stress σ = (Σ_contacts f ⊗ b + Σ_mobile m u′ ⊗ u′)/(L_x L_y H),
+//! compressive positive, u′ = u − u_x(z) e_x with the current H, only when asked; snapshots
+//! every `snapshot_every_steps` steps with particles and/or contacts.
+
+use crate::contact::ContactLaw;
+use crate::error::SimError;
+use crate::material::{rayleigh_time_s, resolve_alpha};
+use crate::pack::wall_mass_and_damping;
+use crate::record::{Packing, Recorder, Sample, ShearSummary, Snapshot, SphereKind};
+use crate::spec::ShearSpec;
+use crate::system::{System, SystemConfig, TopWallMode};
+use crate::validate::validate_shear;
+
+fn check_packing(p: &Packing, skin: f64) -> Result<(f64, f64), SimError> {
+    let bad = |reason: String| Err(SimError::InvalidPacking { reason });
+    if !(p.lx_m > 0.0 && p.ly_m > 0.0 && p.z_top_m > p.z_bottom_m) {
+        return bad(format!(
+            "box {} × {} m with walls at {} and {} m",
+            p.lx_m, p.ly_m, p.z_bottom_m, p.z_top_m
+        ));
+    }
+    let mut d_min = f64::INFINITY;
+    let mut d_max = 0.0f64;
+    let mut n_mobile = 0usize;
+    let mut n_top = 0usize;
+    for s in &p.spheres {
+        if !(s.radius_m > 0.0 && s.radius_m.is_finite()) {
+            return bad(format!("sphere tag {} has radius {}", s.tag, s.radius_m));
+        }
+        d_max = d_max.max(2.0 * s.radius_m);
+        match s.kind {
+            SphereKind::Mobile => {
+                n_mobile += 1;
+                d_min = d_min.min(2.0 * s.radius_m);
+            }
+            SphereKind::TopWall => n_top += 1,
+            SphereKind::BottomWall => {}
+        }
+    }
+    if n_mobile == 0 || n_top == 0 {
+        return bad(format!("{n_mobile} mobile and {n_top} top-wall spheres"));
+    }
+    let reach = 2.0 * (d_max + skin);
+    if p.lx_m <= reach || p.ly_m <= reach {
+        return bad(format!(
+            "box {} × {} m not larger than 2 (d_max + skin) = {reach} m",
+            p.lx_m, p.ly_m
+        ));
+    }
+    Ok((d_min, n_top as f64))
+}
+
+/// Runs the shear stage (module docs).
+pub fn shear(
+    packing: &Packing,
+    spec: &ShearSpec,
+    recorder: &mut dyn Recorder,
+) -> Result<ShearSummary, SimError> {
+    validate_shear(spec)?;
+    let (d_min, n_top) = check_packing(packing, spec.numerics.skin_m)?;
+    let c = &spec.contact;
+    let alpha = resolve_alpha(c.dissipation, c.normal_floor).ok_or(SimError::InvalidParameter {
+        parameter: "contact.dissipation",
+        value: f64::NAN,
+        allowed: "a restitution reachable with this normal floor".into(),
+    })?;
+    let law = ContactLaw::new(c, alpha);
+    let material = c.material;
+    let dt = spec.numerics.dt_fraction * rayleigh_time_s(&material, d_min);
+    let (lx, ly) = (packing.lx_m, packing.ly_m);
+    let area = lx * ly;
+    let h0 = packing.z_top_m - packing.z_bottom_m;
+    let z_mid = 0.5 * (packing.z_top_m + packing.z_bottom_m);
+    let u_w = spec.wall_speed_m_s;
+    let mut spheres = packing.spheres.clone();
+    let (mut mass_sum, mut d_sum, mut n_mobile) = (0.0, 0.0, 0usize);
+    for s in &mut spheres {
+        if s.kind == SphereKind::Mobile {
+            s.vel_m_s[0] += u_w * (s.pos_m[2] - z_mid) / h0;
+            mass_sum += crate::material::sphere_mass_kg(&material, s.radius_m);
+            d_sum += 2.0 * s.radius_m;
+            n_mobile += 1;
+        }
+    }
+    let mean_mass = mass_sum / n_mobile as f64;
+    let d_mean = d_sum / n_mobile as f64;
+    let (wall_mass, wall_damping) = wall_mass_and_damping(
+        &spec.wall,
+        &law,
+        mean_mass,
+        n_top as usize,
+        d_mean,
+        area,
+        h0,
+        spec.sigma_n_pa,
+    );
+    let load = spec.sigma_n_pa * area;
+    let ke_limit = 100.0 * (load * h0 + n_mobile as f64 * mean_mass * u_w * u_w);
+    let cfg = SystemConfig {
+        lx_m: lx,
+        ly_m: ly,
+        material,
+        law,
+        dt_s: dt,
+        skin_m: spec.numerics.skin_m,
+        threads: spec.numerics.threads,
+        max_overlap_fraction: spec.numerics.max_overlap_fraction,
+        kinetic_energy_limit_j: ke_limit,
+        wall_speed_m_s: u_w,
+        top_wall: TopWallMode::Pressure {
+            sigma_n_pa: spec.sigma_n_pa,
+            mass_kg: wall_mass,
+            damping_n_s_m: wall_damping,
+        },
+        z_bottom_m: packing.z_bottom_m,
+        z_top_m: packing.z_top_m,
+        top_wall_vz_m_s: packing.top_wall_vz_m_s,
+    };
+    let mut sys = System::new(cfg, &spheres)?;
+    let total_steps = (spec.strain_total * h0 / (u_w * dt)).ceil() as u64;
+    let rec = spec.record;
+    let progress_every = (total_steps / 100).max(1);
+    let next_multiple =
+        |s: u64, every: u64| s.checked_div(every).map_or(u64::MAX, |q| (q + 1) * every);
+    while sys.step_index() < total_steps {
+        let s = sys.step_index();
+        let target = next_multiple(s, rec.sample_every_steps)
+            .min(next_multiple(s, rec.snapshot_every_steps))
+            .min(next_multiple(s, progress_every))
+            .min(total_steps);
+        sys.advance(target - s)?;
+        let now = sys.step_index();
+        let strain = u_w * sys.time_s() / h0;
+        if rec.sample_every_steps > 0 && now % rec.sample_every_steps == 0 {
+            recorder.on_sample(&sample(&sys, rec.bulk_stress, u_w, strain));
+        }
+        if rec.snapshot_every_steps > 0
+            && now % rec.snapshot_every_steps == 0
+            && (rec.snapshot_particles || rec.snapshot_contacts)
+        {
+            recorder.on_snapshot(&Snapshot {
+                step: now,
+                time_s: sys.time_s(),
+                strain,
+                z_bottom_m: packing.z_bottom_m,
+                z_top_m: sys.z_top_m(),
+                spheres: if rec.snapshot_particles {
+                    sys.spheres(true)
+                } else {
+                    Vec::new()
+                },
+                contacts: if rec.snapshot_contacts {
+                    sys.contacts()
+                } else {
+                    Vec::new()
+                },
+            });
+        }
+        if now % progress_every == 0 || now == total_steps {
+            recorder.on_progress((strain / spec.strain_total).min(1.0));
+        }
+    }
+    Ok(ShearSummary {
+        steps: sys.step_index(),
+        dt_s: dt,
+        initial_height_m: h0,
+        neighbour_rebuilds: sys.neighbour_rebuilds(),
+    })
+}
+
+/// One scalar sample of the current (synchronised) state.
+pub fn sample(sys: &System, bulk_stress: bool, wall_speed_m_s: f64, strain: f64) -> Sample {
+    let cfg = sys.config();
+    let z_b = cfg.z_bottom_m;
+    let z_t = sys.z_top_m();
+    let height = z_t - z_b;
+    let (kt, kr) = sys.kinetic_energy_j();
+    let (contacts, max_overlap) = sys.contact_stats();
+    let bulk = if bulk_stress {
+        let mut s = sys.contact_virial_n_m();
+        let z_mid = 0.5 * (z_t + z_b);
+        let masses = sys.masses_kg();
+        for (k, sp) in sys.spheres(false).iter().enumerate() {
+            if sp.kind != SphereKind::Mobile {
+                continue;
+            }
+            let u = [
+                sp.vel_m_s[0] - wall_speed_m_s * (sp.pos_m[2] - z_mid) / height,
+                sp.vel_m_s[1],
+                sp.vel_m_s[2],
+            ];
+            for a in 0..3 {
+                for b in 0..3 {
+                    s[3 * a + b] += masses[k] * u[a] * u[b];
+                }
+            }
+        }
+        let v = cfg.lx_m * cfg.ly_m * height;
+        for x in &mut s {
+            *x /= v;
+        }
+        Some(s)
+    } else {
+        None
+    };
+    Sample {
+        step: sys.step_index(),
+        time_s: sys.time_s(),
+        strain,
+        height_m: height,
+        top_force_n: sys.wall_force_n(SphereKind::TopWall),
+        bottom_force_n: sys.wall_force_n(SphereKind::BottomWall),
+        kinetic_translational_j: kt,
+        kinetic_rotational_j: kr,
+        contacts,
+        max_overlap_m: max_overlap,
+        bulk_stress_pa: bulk,
+    }
+}

@@ -1,0 +1,939 @@
+//! The particle system and its time step: state in structure-of-arrays form, the Verlet pair
+//! list with tangential history, the per-pair force pass and the per-particle gather, the walls
+//! and the top-wall pressure control, and the numerical guard.
+//!
+//! Integrator: velocity Verlet (kick ½dt, drift dt, forces, kick ½dt). Forces are evaluated with
+//! the half-step velocities, as in LAMMPS; the small velocity lag this causes lowers the measured
+//! restitution at coarse dt (see `collision`). Rotations are integrated for ω only (spheres need
+//! no orientation).
+//!
+//! Determinism: each pair's force is computed independently into its own slot; every particle
+//! then gathers its pairs in the fixed order of the pair list (sorted by tag pair), so the sums
+//! are the same for any chunking and any number of threads. Global sums (wall forces, energies)
+//! are taken serially in tag order. Contact history ξ lives with the pair and is carried across
+//! rebuilds by merging the old and new (i, j)-sorted lists.
+
+// `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use crate::contact::{pair_force, ContactLaw, PairKinematics};
+use crate::error::SimError;
+use crate::material::sphere_mass_kg;
+use crate::neighbor::{CellList, Pair};
+use crate::parallel::par_chunks2;
+use crate::record::{ContactState, SphereKind, SphereState};
+use crate::spec::Material;
+use crate::vec3::{dot, is_finite, norm2, Vec3};
+
+/// How the top wall moves in z.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TopWallMode {
+    /// z fixed velocity (given at construction, usually 0).
+    Fixed,
+    /// M_w z̈ = F_z − σ_n L_x L_y − c_w ż.
+    Pressure {
+        /// Target normal stress σ_n, Pa.
+        sigma_n_pa: f64,
+        /// Wall mass M_w, kg.
+        mass_kg: f64,
+        /// Damping coefficient c_w, N s/m.
+        damping_n_s_m: f64,
+    },
+}
+
+/// Everything a [`System`] needs besides its spheres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SystemConfig {
+    /// Periodic length in x, m.
+    pub lx_m: f64,
+    /// Periodic length in y, m.
+    pub ly_m: f64,
+    /// Material of every sphere (masses from its density).
+    pub material: Material,
+    /// Contact law constants.
+    pub law: ContactLaw,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Verlet skin, m.
+    pub skin_m: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Guard: largest allowed δ / min(d_i, d_j).
+    pub max_overlap_fraction: f64,
+    /// Guard: largest allowed mobile kinetic energy, J (infinite disables).
+    pub kinetic_energy_limit_j: f64,
+    /// Relative wall speed U_w, m/s: bottom spheres move at −U_w/2, top at +U_w/2 in x.
+    pub wall_speed_m_s: f64,
+    /// Top wall z motion.
+    pub top_wall: TopWallMode,
+    /// Bottom wall reference plane, m.
+    pub z_bottom_m: f64,
+    /// Top wall reference plane, m.
+    pub z_top_m: f64,
+    /// Top wall z velocity at the start, m/s.
+    pub top_wall_vz_m_s: f64,
+}
+
+/// Kinematic state of one sphere, packed for the pair pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Kin {
+    pos: Vec3,
+    vel: Vec3,
+    omega: Vec3,
+    radius: f64,
+}
+
+/// Result of the pair pass for one chunk.
+#[derive(Clone, Copy, Debug)]
+struct PairChunkReport {
+    /// Worst δ / min(d) above the limit: (ratio, pair index).
+    worst_overlap: Option<(f64, usize)>,
+}
+
+/// Result of the gather pass for one chunk.
+#[derive(Clone, Copy, Debug)]
+struct GatherChunkReport {
+    first_non_finite: Option<usize>,
+    max_disp2: f64,
+}
+
+const KE_CHECK_EVERY: u64 = 64;
+
+/// A periodic box of spheres with optional rough walls. See the module docs for the step.
+#[derive(Debug)]
+pub struct System {
+    cfg: SystemConfig,
+    frictional: bool,
+    tag: Vec<u32>,
+    kind: Vec<SphereKind>,
+    mobile: Vec<bool>,
+    mass: Vec<f64>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    top_dz: Vec<f64>,
+    kin: Vec<Kin>,
+    /// Force (0..3) and torque (3..6) on every sphere from the last force evaluation.
+    ft: Vec<[f64; 6]>,
+    pos_at_build: Vec<Vec3>,
+    radius: Vec<f64>,
+    top_idx: Vec<u32>,
+    bottom_idx: Vec<u32>,
+    // Verlet list
+    cells: CellList,
+    pairs: Vec<Pair>,
+    xi: Vec<Vec3>,
+    pair_out: Vec<[f64; 6]>,
+    gather_start: Vec<u32>,
+    gather: Vec<u32>,
+    scratch_pairs: Vec<Pair>,
+    scratch_xi: Vec<Vec3>,
+    // walls
+    z_top: f64,
+    vz_top: f64,
+    top_fz: f64,
+    // counters
+    step: u64,
+    time_s: f64,
+    rebuilds: u64,
+    max_disp2: f64,
+}
+
+impl System {
+    /// Builds a system from spheres sorted by unique tag; computes the initial forces.
+    /// Wall spheres get the wall velocities; top-wall spheres keep their z offset from the
+    /// top plane.
+    pub fn new(cfg: SystemConfig, spheres: &[SphereState]) -> Result<System, SimError> {
+        for w in spheres.windows(2) {
+            if w[0].tag >= w[1].tag {
+                return Err(SimError::InvalidPacking {
+                    reason: format!("sphere tags not strictly increasing at tag {}", w[1].tag),
+                });
+            }
+        }
+        let n = spheres.len();
+        let mut s = System {
+            cfg,
+            frictional: cfg.law.mu_p > 0.0,
+            tag: Vec::with_capacity(n),
+            kind: Vec::with_capacity(n),
+            mobile: Vec::with_capacity(n),
+            mass: Vec::with_capacity(n),
+            inv_mass: Vec::with_capacity(n),
+            inv_inertia: Vec::with_capacity(n),
+            top_dz: Vec::with_capacity(n),
+            kin: Vec::with_capacity(n),
+            ft: vec![[0.0; 6]; n],
+            pos_at_build: Vec::with_capacity(n),
+            radius: Vec::with_capacity(n),
+            top_idx: Vec::new(),
+            bottom_idx: Vec::new(),
+            cells: CellList::default(),
+            pairs: Vec::new(),
+            xi: Vec::new(),
+            pair_out: Vec::new(),
+            gather_start: Vec::new(),
+            gather: Vec::new(),
+            scratch_pairs: Vec::new(),
+            scratch_xi: Vec::new(),
+            z_top: cfg.z_top_m,
+            vz_top: cfg.top_wall_vz_m_s,
+            top_fz: 0.0,
+            step: 0,
+            time_s: 0.0,
+            rebuilds: 0,
+            max_disp2: 0.0,
+        };
+        let half_u = 0.5 * cfg.wall_speed_m_s;
+        for (idx, sp) in spheres.iter().enumerate() {
+            let m = sphere_mass_kg(&cfg.material, sp.radius_m);
+            let is_mobile = sp.kind == SphereKind::Mobile;
+            s.tag.push(sp.tag);
+            s.kind.push(sp.kind);
+            s.mobile.push(is_mobile);
+            s.mass.push(m);
+            s.inv_mass.push(if is_mobile { 1.0 / m } else { 0.0 });
+            s.inv_inertia.push(if is_mobile {
+                1.0 / (0.4 * m * sp.radius_m * sp.radius_m)
+            } else {
+                0.0
+            });
+            s.radius.push(sp.radius_m);
+            let (vel, omega) = match sp.kind {
+                SphereKind::Mobile => (sp.vel_m_s, sp.omega_rad_s),
+                SphereKind::BottomWall => {
+                    s.bottom_idx.push(idx as u32);
+                    ([-half_u, 0.0, 0.0], [0.0; 3])
+                }
+                SphereKind::TopWall => {
+                    s.top_idx.push(idx as u32);
+                    ([half_u, 0.0, s.vz_top], [0.0; 3])
+                }
+            };
+            s.top_dz.push(if sp.kind == SphereKind::TopWall {
+                sp.pos_m[2] - cfg.z_top_m
+            } else {
+                0.0
+            });
+            s.kin.push(Kin {
+                pos: sp.pos_m,
+                vel,
+                omega,
+                radius: sp.radius_m,
+            });
+            if !is_finite(sp.pos_m) || !is_finite(vel) || !is_finite(omega) {
+                return Err(SimError::InvalidPacking {
+                    reason: format!("non-finite state of sphere tag {}", sp.tag),
+                });
+            }
+        }
+        s.rebuild();
+        s.rebuilds = 0;
+        s.compute_forces(false)?;
+        Ok(s)
+    }
+
+    /// Steps taken since construction.
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time since construction, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Neighbour-list rebuilds since construction (the initial build not counted).
+    pub fn neighbour_rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Time step, s.
+    pub fn dt_s(&self) -> f64 {
+        self.cfg.dt_s
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SystemConfig {
+        &self.cfg
+    }
+
+    /// Number of spheres (mobile and wall).
+    pub fn len(&self) -> usize {
+        self.tag.len()
+    }
+
+    /// True when there are no spheres.
+    pub fn is_empty(&self) -> bool {
+        self.tag.is_empty()
+    }
+
+    /// Number of Verlet pairs currently listed.
+    pub fn verlet_pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Top wall reference plane z, m.
+    pub fn z_top_m(&self) -> f64 {
+        self.z_top
+    }
+
+    /// Top wall z velocity, m/s.
+    pub fn top_wall_vz_m_s(&self) -> f64 {
+        self.vz_top
+    }
+
+    /// Sets the mobile velocities (tag order of mobile spheres) — used to impose the initial
+    /// shear profile. Forces are not recomputed (they depend on velocities only through damping
+    /// and are recomputed at the next step).
+    pub fn set_mobile_velocity(&mut self, f: impl Fn(Vec3) -> Vec3) {
+        for k in self.kin.iter_mut().zip(self.mobile.iter()) {
+            if *k.1 {
+                k.0.vel = f(k.0.pos);
+            }
+        }
+    }
+
+    /// Advances `steps` steps. On return positions, velocities and forces are synchronised
+    /// (the half kicks of consecutive steps are fused internally, with bitwise the same result).
+    pub fn advance(&mut self, steps: u64) -> Result<(), SimError> {
+        if steps == 0 {
+            return Ok(());
+        }
+        self.first_half_and_drift();
+        for s in 0..steps {
+            if self.max_disp2 > 0.25 * self.cfg.skin_m * self.cfg.skin_m {
+                self.rebuild();
+            }
+            let last = s + 1 == steps;
+            self.compute_forces(!last)?;
+            self.step += 1;
+            self.time_s = self.step as f64 * self.cfg.dt_s;
+            if self.step % KE_CHECK_EVERY == 0 {
+                self.check_kinetic_energy()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// First half kick (mobile spheres and top wall) and drift (all spheres).
+    fn first_half_and_drift(&mut self) {
+        let h = 0.5 * self.cfg.dt_s;
+        let dt = self.cfg.dt_s;
+        let mut md2 = self.max_disp2;
+        for i in 0..self.kin.len() {
+            if self.mobile[i] {
+                let k = &mut self.kin[i];
+                let f = &self.ft[i];
+                let im = self.inv_mass[i] * h;
+                let ii = self.inv_inertia[i] * h;
+                for c in 0..3 {
+                    k.vel[c] += f[c] * im;
+                    k.omega[c] += f[c + 3] * ii;
+                    k.pos[c] += k.vel[c] * dt;
+                }
+                let d = [
+                    k.pos[0] - self.pos_at_build[i][0],
+                    k.pos[1] - self.pos_at_build[i][1],
+                    k.pos[2] - self.pos_at_build[i][2],
+                ];
+                md2 = md2.max(norm2(d));
+            }
+        }
+        self.max_disp2 = md2;
+        self.walls_first_half_and_drift();
+    }
+
+    /// Top wall: first half kick and drift; wall spheres moved to the new wall positions.
+    fn walls_first_half_and_drift(&mut self) {
+        let h = 0.5 * self.cfg.dt_s;
+        let dt = self.cfg.dt_s;
+        if let TopWallMode::Pressure {
+            sigma_n_pa,
+            mass_kg,
+            damping_n_s_m,
+        } = self.cfg.top_wall
+        {
+            let load = sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m;
+            self.vz_top += (self.top_fz - load - damping_n_s_m * self.vz_top) / mass_kg * h;
+        }
+        self.z_top += self.vz_top * dt;
+        let half_u = 0.5 * self.cfg.wall_speed_m_s;
+        let mut md2 = self.max_disp2;
+        for &b in &self.bottom_idx {
+            let b = b as usize;
+            let k = &mut self.kin[b];
+            k.pos[0] -= half_u * dt;
+            let d = [
+                k.pos[0] - self.pos_at_build[b][0],
+                k.pos[1] - self.pos_at_build[b][1],
+                k.pos[2] - self.pos_at_build[b][2],
+            ];
+            md2 = md2.max(norm2(d));
+        }
+        for &t in &self.top_idx {
+            let t = t as usize;
+            let k = &mut self.kin[t];
+            k.pos[0] += half_u * dt;
+            k.pos[2] = self.z_top + self.top_dz[t];
+            k.vel = [half_u, 0.0, self.vz_top];
+            let d = [
+                k.pos[0] - self.pos_at_build[t][0],
+                k.pos[1] - self.pos_at_build[t][1],
+                k.pos[2] - self.pos_at_build[t][2],
+            ];
+            md2 = md2.max(norm2(d));
+        }
+        self.max_disp2 = md2;
+    }
+
+    /// Rebuilds the Verlet list (wrapping x, y into the box) and carries the history over.
+    fn rebuild(&mut self) {
+        let (lx, ly) = (self.cfg.lx_m, self.cfg.ly_m);
+        for k in &mut self.kin {
+            if k.pos[0] >= lx {
+                k.pos[0] -= lx;
+            } else if k.pos[0] < 0.0 {
+                k.pos[0] += lx;
+            }
+            if k.pos[1] >= ly {
+                k.pos[1] -= ly;
+            } else if k.pos[1] < 0.0 {
+                k.pos[1] += ly;
+            }
+        }
+        self.pos_at_build.clear();
+        self.pos_at_build.extend(self.kin.iter().map(|k| k.pos));
+        std::mem::swap(&mut self.pairs, &mut self.scratch_pairs);
+        std::mem::swap(&mut self.xi, &mut self.scratch_xi);
+        self.pairs.clear();
+        let law = self.cfg.law;
+        let (radius, mass, pairs) = (&self.radius, &self.mass, &mut self.pairs);
+        self.cells.build(
+            &self.pos_at_build,
+            radius,
+            &self.mobile,
+            lx,
+            ly,
+            self.cfg.skin_m,
+            |i, j, sx, sy| {
+                let (k_n, eta_n) = law.pair_constants(
+                    radius[i as usize],
+                    radius[j as usize],
+                    mass[i as usize],
+                    mass[j as usize],
+                );
+                pairs.push(Pair {
+                    i,
+                    j,
+                    shift_x: sx,
+                    shift_y: sy,
+                    k_n,
+                    eta_n,
+                });
+            },
+        );
+        self.xi.clear();
+        if self.frictional {
+            self.xi.resize(self.pairs.len(), [0.0; 3]);
+            let old = &self.scratch_pairs;
+            let mut o = 0usize;
+            for (k, p) in self.pairs.iter().enumerate() {
+                while o < old.len() && (old[o].i, old[o].j) < (p.i, p.j) {
+                    o += 1;
+                }
+                if o < old.len() && (old[o].i, old[o].j) == (p.i, p.j) {
+                    self.xi[k] = self.scratch_xi[o];
+                }
+            }
+        }
+        self.pair_out.clear();
+        self.pair_out.resize(self.pairs.len(), [0.0; 6]);
+        let n = self.kin.len();
+        self.gather_start.clear();
+        self.gather_start.resize(n + 1, 0);
+        for p in &self.pairs {
+            self.gather_start[p.i as usize + 1] += 1;
+            self.gather_start[p.j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.gather_start[i + 1] += self.gather_start[i];
+        }
+        let mut fill: Vec<u32> = self.gather_start[..n].to_vec();
+        self.gather.clear();
+        self.gather.resize(2 * self.pairs.len(), 0);
+        for (k, p) in self.pairs.iter().enumerate() {
+            self.gather[fill[p.i as usize] as usize] = (k as u32) << 1;
+            fill[p.i as usize] += 1;
+            self.gather[fill[p.j as usize] as usize] = ((k as u32) << 1) | 1;
+            fill[p.j as usize] += 1;
+        }
+        self.max_disp2 = 0.0;
+        self.rebuilds += 1;
+    }
+
+    /// Pair pass, gather pass (with the second half kick, and when `fuse_next` the next step's
+    /// first half kick and drift), then the walls.
+    fn compute_forces(&mut self, fuse_next: bool) -> Result<(), SimError> {
+        let dt = self.cfg.dt_s;
+        let law = self.cfg.law;
+        let frictional = self.frictional;
+        let limit = self.cfg.max_overlap_fraction;
+        let threads = self.cfg.threads;
+        // Pair pass.
+        {
+            let pairs = &self.pairs;
+            let kin = &self.kin;
+            let reports = par_chunks2(threads, &mut self.pair_out, &mut self.xi, |off, out, xi| {
+                let mut worst: Option<(f64, usize)> = None;
+                for (local, o) in out.iter_mut().enumerate() {
+                    let k = off + local;
+                    let p = &pairs[k];
+                    let a = &kin[p.i as usize];
+                    let b = &kin[p.j as usize];
+                    let branch = [
+                        a.pos[0] - b.pos[0] + p.shift_x,
+                        a.pos[1] - b.pos[1] + p.shift_y,
+                        a.pos[2] - b.pos[2],
+                    ];
+                    let reach = a.radius + b.radius;
+                    if norm2(branch) >= reach * reach {
+                        *o = [0.0; 6];
+                        if frictional {
+                            xi[local] = [0.0; 3];
+                        }
+                        continue;
+                    }
+                    let kinm = PairKinematics {
+                        branch,
+                        r_i: a.radius,
+                        r_j: b.radius,
+                        v_rel: [
+                            a.vel[0] - b.vel[0],
+                            a.vel[1] - b.vel[1],
+                            a.vel[2] - b.vel[2],
+                        ],
+                        omega_i: a.omega,
+                        omega_j: b.omega,
+                    };
+                    let mut dummy = [0.0; 3];
+                    let spring = if frictional {
+                        &mut xi[local]
+                    } else {
+                        &mut dummy
+                    };
+                    let pf = pair_force(&law, p.k_n, p.eta_n, &kinm, spring, dt, frictional);
+                    *o = [
+                        pf.force_on_i[0],
+                        pf.force_on_i[1],
+                        pf.force_on_i[2],
+                        pf.torque_per_radius[0],
+                        pf.torque_per_radius[1],
+                        pf.torque_per_radius[2],
+                    ];
+                    let ratio = pf.delta / (2.0 * a.radius.min(b.radius));
+                    if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
+                        worst = Some((ratio, k));
+                    }
+                }
+                PairChunkReport {
+                    worst_overlap: worst,
+                }
+            });
+            let mut worst: Option<(f64, usize)> = None;
+            for r in reports {
+                if let Some(w) = r.worst_overlap {
+                    if worst.is_none_or(|b| !(w.0 <= b.0)) {
+                        worst = Some(w);
+                    }
+                }
+            }
+            if let Some((ratio, k)) = worst {
+                let p = self.pairs[k];
+                return Err(SimError::Unstable {
+                    step: self.step + 1,
+                    tags: vec![self.tag[p.i as usize], self.tag[p.j as usize]],
+                    quantity: "overlap/diameter",
+                    value: ratio,
+                    limit,
+                });
+            }
+        }
+        // Gather pass.
+        let h = 0.5 * dt;
+        {
+            let pair_out = &self.pair_out;
+            let gather = &self.gather;
+            let gstart = &self.gather_start;
+            let mobile = &self.mobile;
+            let inv_mass = &self.inv_mass;
+            let inv_inertia = &self.inv_inertia;
+            let pos_at_build = &self.pos_at_build;
+            let reports = par_chunks2(threads, &mut self.ft, &mut self.kin, |off, ft, kin| {
+                let mut first_bad = None;
+                let mut md2 = 0.0f64;
+                for local in 0..ft.len() {
+                    let i = off + local;
+                    let mut f = [0.0f64; 6];
+                    for &e in &gather[gstart[i] as usize..gstart[i + 1] as usize] {
+                        let o = &pair_out[(e >> 1) as usize];
+                        if e & 1 == 0 {
+                            f[0] += o[0];
+                            f[1] += o[1];
+                            f[2] += o[2];
+                        } else {
+                            f[0] -= o[0];
+                            f[1] -= o[1];
+                            f[2] -= o[2];
+                        }
+                        f[3] += o[3];
+                        f[4] += o[4];
+                        f[5] += o[5];
+                    }
+                    let k = &mut kin[local];
+                    f[3] *= k.radius;
+                    f[4] *= k.radius;
+                    f[5] *= k.radius;
+                    ft[local] = f;
+                    if mobile[i] {
+                        let im = inv_mass[i] * h;
+                        let ii = inv_inertia[i] * h;
+                        for c in 0..3 {
+                            k.vel[c] += f[c] * im;
+                            k.omega[c] += f[c + 3] * ii;
+                        }
+                        if !(is_finite(k.vel) && is_finite(k.omega) && is_finite(k.pos))
+                            && first_bad.is_none()
+                        {
+                            first_bad = Some(i);
+                        }
+                        if fuse_next {
+                            for c in 0..3 {
+                                k.vel[c] += f[c] * im;
+                                k.omega[c] += f[c + 3] * ii;
+                                k.pos[c] += k.vel[c] * dt;
+                            }
+                            let d = [
+                                k.pos[0] - pos_at_build[i][0],
+                                k.pos[1] - pos_at_build[i][1],
+                                k.pos[2] - pos_at_build[i][2],
+                            ];
+                            md2 = md2.max(norm2(d));
+                        }
+                    }
+                }
+                GatherChunkReport {
+                    first_non_finite: first_bad,
+                    max_disp2: md2,
+                }
+            });
+            let mut md2 = 0.0f64;
+            for r in &reports {
+                if let Some(i) = r.first_non_finite {
+                    return Err(SimError::Unstable {
+                        step: self.step + 1,
+                        tags: vec![self.tag[i]],
+                        quantity: "non-finite state",
+                        value: f64::NAN,
+                        limit: f64::MAX,
+                    });
+                }
+                md2 = md2.max(r.max_disp2);
+            }
+            self.max_disp2 = md2;
+        }
+        // Walls: force on the top wall, its second half kick, then (fused) the next first half.
+        let mut fz = 0.0;
+        for &t in &self.top_idx {
+            fz += self.ft[t as usize][2];
+        }
+        self.top_fz = fz;
+        if let TopWallMode::Pressure {
+            sigma_n_pa,
+            mass_kg,
+            damping_n_s_m,
+        } = self.cfg.top_wall
+        {
+            let load = sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m;
+            self.vz_top += (fz - load - damping_n_s_m * self.vz_top) / mass_kg * h;
+            if !self.vz_top.is_finite() {
+                return Err(SimError::Unstable {
+                    step: self.step + 1,
+                    tags: self
+                        .top_idx
+                        .first()
+                        .map(|&t| vec![self.tag[t as usize]])
+                        .unwrap_or_default(),
+                    quantity: "non-finite state",
+                    value: self.vz_top,
+                    limit: f64::MAX,
+                });
+            }
+        }
+        let half_u = 0.5 * self.cfg.wall_speed_m_s;
+        for &t in &self.top_idx {
+            self.kin[t as usize].vel = [half_u, 0.0, self.vz_top];
+        }
+        if fuse_next {
+            self.walls_first_half_and_drift();
+        }
+        Ok(())
+    }
+
+    fn check_kinetic_energy(&self) -> Result<(), SimError> {
+        let limit = self.cfg.kinetic_energy_limit_j;
+        if !limit.is_finite() {
+            return Ok(());
+        }
+        let ke = self.kinetic_energy_j().0;
+        if !(ke <= limit) {
+            // Name the sphere with the largest kinetic energy.
+            let mut best = (0.0f64, 0usize);
+            for i in 0..self.kin.len() {
+                if self.mobile[i] {
+                    let e = 0.5 * self.mass[i] * norm2(self.kin[i].vel);
+                    if !(e <= best.0) {
+                        best = (e, i);
+                    }
+                }
+            }
+            return Err(SimError::Unstable {
+                step: self.step,
+                tags: vec![self.tag[best.1]],
+                quantity: "kinetic energy",
+                value: ke,
+                limit,
+            });
+        }
+        Ok(())
+    }
+
+    /// (translational, rotational) kinetic energy of the mobile spheres, J, summed in tag order.
+    pub fn kinetic_energy_j(&self) -> (f64, f64) {
+        let (mut et, mut er) = (0.0, 0.0);
+        for i in 0..self.kin.len() {
+            if self.mobile[i] {
+                let k = &self.kin[i];
+                et += 0.5 * self.mass[i] * norm2(k.vel);
+                er += 0.5 * (0.4 * self.mass[i] * k.radius * k.radius) * norm2(k.omega);
+            }
+        }
+        (et, er)
+    }
+
+    /// Total linear momentum of the mobile spheres, kg m/s, summed in tag order.
+    pub fn momentum_kg_m_s(&self) -> Vec3 {
+        let mut p = [0.0; 3];
+        for i in 0..self.kin.len() {
+            if self.mobile[i] {
+                for (c, pc) in p.iter_mut().enumerate() {
+                    *pc += self.mass[i] * self.kin[i].vel[c];
+                }
+            }
+        }
+        p
+    }
+
+    /// Elastic energy stored in the touching pairs' normal springs, (2/5) k_n δ^{5/2}, J
+    /// (the tangential springs are not included).
+    pub fn normal_elastic_energy_j(&self) -> f64 {
+        let mut e = 0.0;
+        for p in &self.pairs {
+            let (b, reach) = self.branch(p);
+            let r2 = norm2(b);
+            if r2 < reach * reach {
+                let d = reach - r2.sqrt();
+                e += 0.4 * p.k_n * d * d * d.sqrt();
+            }
+        }
+        e
+    }
+
+    /// Sum of the contact forces on the spheres of one wall body (in tag order), N.
+    pub fn wall_force_n(&self, kind: SphereKind) -> Vec3 {
+        let idx = match kind {
+            SphereKind::TopWall => &self.top_idx,
+            SphereKind::BottomWall => &self.bottom_idx,
+            SphereKind::Mobile => return [0.0; 3],
+        };
+        let mut f = [0.0; 3];
+        for &i in idx {
+            for (c, fc) in f.iter_mut().enumerate() {
+                *fc += self.ft[i as usize][c];
+            }
+        }
+        f
+    }
+
+    #[inline]
+    fn branch(&self, p: &Pair) -> (Vec3, f64) {
+        let a = &self.kin[p.i as usize];
+        let b = &self.kin[p.j as usize];
+        (
+            [
+                a.pos[0] - b.pos[0] + p.shift_x,
+                a.pos[1] - b.pos[1] + p.shift_y,
+                a.pos[2] - b.pos[2],
+            ],
+            a.radius + b.radius,
+        )
+    }
+
+    /// (touching pairs, largest overlap δ in m).
+    pub fn contact_stats(&self) -> (u64, f64) {
+        let mut n = 0u64;
+        let mut max_d = 0.0f64;
+        for p in &self.pairs {
+            let (b, reach) = self.branch(p);
+            let r2 = norm2(b);
+            if r2 < reach * reach {
+                n += 1;
+                max_d = max_d.max(reach - r2.sqrt());
+            }
+        }
+        (n, max_d)
+    }
+
+    /// Touching pairs as (tag_i, tag_j), sorted.
+    pub fn touching_pairs(&self) -> Vec<(u32, u32)> {
+        self.pairs
+            .iter()
+            .filter(|p| {
+                let (b, reach) = self.branch(p);
+                norm2(b) < reach * reach
+            })
+            .map(|p| (self.tag[p.i as usize], self.tag[p.j as usize]))
+            .collect()
+    }
+
+    /// Every listed Verlet pair as (tag_i, tag_j), sorted.
+    pub fn verlet_pairs(&self) -> Vec<(u32, u32)> {
+        self.pairs
+            .iter()
+            .map(|p| (self.tag[p.i as usize], self.tag[p.j as usize]))
+            .collect()
+    }
+
+    /// Touching pairs with their forces from the last evaluation, sorted by (tag_i, tag_j).
+    pub fn contacts(&self) -> Vec<ContactState> {
+        let mut out = Vec::new();
+        for (k, p) in self.pairs.iter().enumerate() {
+            let (b, reach) = self.branch(p);
+            let r2 = norm2(b);
+            if r2 >= reach * reach {
+                continue;
+            }
+            let r = r2.sqrt();
+            let n = [b[0] / r, b[1] / r, b[2] / r];
+            let o = &self.pair_out[k];
+            let f = [o[0], o[1], o[2]];
+            let f_n = dot(f, n);
+            out.push(ContactState {
+                tag_i: self.tag[p.i as usize],
+                tag_j: self.tag[p.j as usize],
+                f_n_n: f_n,
+                f_t_n: [f[0] - f_n * n[0], f[1] - f_n * n[1], f[2] - f_n * n[2]],
+                delta_m: reach - r,
+                branch_m: b,
+            });
+        }
+        out
+    }
+
+    /// Contact part of the Love–Weber stress: Σ over touching pairs of f_a b_b (f on i,
+    /// b = r_i − r_j), N m, row-major; compressive positive.
+    pub fn contact_virial_n_m(&self) -> [f64; 9] {
+        let mut s = [0.0; 9];
+        for (k, p) in self.pairs.iter().enumerate() {
+            let (b, reach) = self.branch(p);
+            if norm2(b) >= reach * reach {
+                continue;
+            }
+            let o = &self.pair_out[k];
+            for a in 0..3 {
+                for c in 0..3 {
+                    s[3 * a + c] += o[a] * b[c];
+                }
+            }
+        }
+        s
+    }
+
+    /// Every sphere's state, sorted by tag (positions as stored: x, y wrapped at the last
+    /// rebuild, so within one skin of [0, L)). `wrap` wraps x, y into [0, L).
+    pub fn spheres(&self, wrap: bool) -> Vec<SphereState> {
+        let (lx, ly) = (self.cfg.lx_m, self.cfg.ly_m);
+        (0..self.kin.len())
+            .map(|i| {
+                let k = &self.kin[i];
+                let mut pos = k.pos;
+                if wrap {
+                    pos[0] = pos[0].rem_euclid(lx);
+                    pos[1] = pos[1].rem_euclid(ly);
+                    if pos[0] >= lx {
+                        pos[0] = 0.0;
+                    }
+                    if pos[1] >= ly {
+                        pos[1] = 0.0;
+                    }
+                }
+                SphereState {
+                    tag: self.tag[i],
+                    kind: self.kind[i],
+                    radius_m: k.radius,
+                    pos_m: pos,
+                    vel_m_s: k.vel,
+                    omega_rad_s: k.omega,
+                }
+            })
+            .collect()
+    }
+
+    /// Mass of each sphere in tag order, kg.
+    pub fn masses_kg(&self) -> &[f64] {
+        &self.mass
+    }
+
+    /// The full dynamic state as bytes, for hashing: every sphere's position, velocity and
+    /// spin, the top wall's z and ż, and every nonzero tangential spring with its tag pair.
+    pub fn state_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(self.kin.len() * 72 + self.xi.len() * 32 + 32);
+        out.extend_from_slice(&self.step.to_le_bytes());
+        for (i, k) in self.kin.iter().enumerate() {
+            out.extend_from_slice(&self.tag[i].to_le_bytes());
+            for v in k.pos.iter().chain(k.vel.iter()).chain(k.omega.iter()) {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&self.z_top.to_le_bytes());
+        out.extend_from_slice(&self.vz_top.to_le_bytes());
+        for (k, x) in self.xi.iter().enumerate() {
+            if x[0] != 0.0 || x[1] != 0.0 || x[2] != 0.0 {
+                let p = &self.pairs[k];
+                out.extend_from_slice(&self.tag[p.i as usize].to_le_bytes());
+                out.extend_from_slice(&self.tag[p.j as usize].to_le_bytes());
+                for v in x {
+                    out.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+        out
+    }
+
+    /// Tangential springs of the touching pairs, ((tag_i, tag_j), ξ in m), sorted.
+    pub fn springs(&self) -> Vec<((u32, u32), Vec3)> {
+        self.xi
+            .iter()
+            .enumerate()
+            .filter(|(_, x)| x[0] != 0.0 || x[1] != 0.0 || x[2] != 0.0)
+            .map(|(k, x)| {
+                (
+                    (
+                        self.tag[self.pairs[k].i as usize],
+                        self.tag[self.pairs[k].j as usize],
+                    ),
+                    *x,
+                )
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,205 @@
+//! Validation of every spec before any work is done. Each failure names the parameter, the
+//! value and the allowed range.
+
+use crate::error::SimError;
+use crate::material::alpha_from_restitution;
+use crate::spec::{
+    ContactSpec, Dissipation, Numerics, PackSpec, ShearSpec, SizeDistribution, WallControl,
+};
+
+/// Largest accepted `numerics.dt_fraction` (time step over the Rayleigh time of the smallest
+/// sphere). Measured: a dense sheared cell at μ_p = 0.4 with the tangential springs loaded runs
+/// stably up to about 0.7 t_R and blows up above (tests/physics `stability`); the bound keeps a
+/// margin below that.
+pub const MAX_DT_FRACTION: f64 = 0.5;
+
+fn check(parameter: &'static str, value: f64, ok: bool, allowed: &str) -> Result<(), SimError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(SimError::InvalidParameter {
+            parameter,
+            value,
+            allowed: allowed.to_string(),
+        })
+    }
+}
+
+fn validate_contact(c: &ContactSpec) -> Result<(), SimError> {
+    let m = &c.material;
+    check(
+        "contact.material.youngs_pa",
+        m.youngs_pa,
+        m.youngs_pa > 0.0,
+        "> 0",
+    )?;
+    check(
+        "contact.material.poisson",
+        m.poisson,
+        m.poisson > -1.0 && m.poisson < 0.5,
+        "in (-1, 0.5)",
+    )?;
+    check(
+        "contact.material.density_kg_m3",
+        m.density_kg_m3,
+        m.density_kg_m3 > 0.0,
+        "> 0",
+    )?;
+    check(
+        "contact.mu_p",
+        c.mu_p,
+        c.mu_p >= 0.0 && c.mu_p <= 10.0,
+        "in [0, 10]",
+    )?;
+    match c.dissipation {
+        Dissipation::Alpha(a) => check(
+            "contact.dissipation.alpha",
+            a,
+            (0.0..2.2).contains(&a),
+            "in [0, 2.2)",
+        )?,
+        Dissipation::Restitution(e) => {
+            check(
+                "contact.dissipation.restitution",
+                e,
+                e > 0.0 && e <= 1.0,
+                "in (0, 1]",
+            )?;
+            if alpha_from_restitution(e, c.normal_floor).is_none() {
+                return Err(SimError::InvalidParameter {
+                    parameter: "contact.dissipation.restitution",
+                    value: e,
+                    allowed: "a value reachable with the clamped normal floor (about ≥ 0.35)"
+                        .into(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn validate_numerics(n: &Numerics, sizes_d_min: Option<f64>) -> Result<(), SimError> {
+    check(
+        "numerics.dt_fraction",
+        n.dt_fraction,
+        n.dt_fraction > 0.0 && n.dt_fraction <= MAX_DT_FRACTION,
+        &format!("in (0, {MAX_DT_FRACTION}] (measured stability bound, in Rayleigh times)"),
+    )?;
+    check("numerics.skin_m", n.skin_m, n.skin_m > 0.0, "> 0")?;
+    if let Some(d) = sizes_d_min {
+        check("numerics.skin_m", n.skin_m, n.skin_m <= d, "≤ d_min")?;
+    }
+    check(
+        "numerics.threads",
+        n.threads as f64,
+        n.threads >= 1 && n.threads <= 256,
+        "in [1, 256]",
+    )?;
+    check(
+        "numerics.max_overlap_fraction",
+        n.max_overlap_fraction,
+        n.max_overlap_fraction > 0.0 && n.max_overlap_fraction <= 0.5,
+        "in (0, 0.5]",
+    )
+}
+
+fn validate_wall(w: &WallControl) -> Result<(), SimError> {
+    check(
+        "wall.mass_factor",
+        w.mass_factor,
+        w.mass_factor > 0.0 && w.mass_factor <= 1e6,
+        "in (0, 1e6]",
+    )?;
+    check(
+        "wall.damping_ratio",
+        w.damping_ratio,
+        w.damping_ratio >= 0.0 && w.damping_ratio <= 100.0,
+        "in [0, 100]",
+    )
+}
+
+fn validate_sizes(s: &SizeDistribution) -> Result<(), SimError> {
+    check("sizes.d_min_m", s.d_min_m, s.d_min_m > 0.0, "> 0")?;
+    check(
+        "sizes.d_max_m",
+        s.d_max_m,
+        s.d_max_m >= s.d_min_m && s.d_max_m <= 4.0 * s.d_min_m,
+        "in [d_min, 4 d_min]",
+    )
+}
+
+/// Checks a pack spec completely (no work is done).
+pub fn validate_pack(spec: &PackSpec) -> Result<(), SimError> {
+    validate_contact(&spec.contact)?;
+    validate_sizes(&spec.sizes)?;
+    validate_numerics(&spec.numerics, Some(spec.sizes.d_min_m))?;
+    validate_wall(&spec.wall)?;
+    let reach = 2.0 * (spec.sizes.d_max_m + spec.numerics.skin_m);
+    check(
+        "cell.lx_m",
+        spec.cell.lx_m,
+        spec.cell.lx_m > reach,
+        "> 2 (d_max + skin)",
+    )?;
+    check(
+        "cell.ly_m",
+        spec.cell.ly_m,
+        spec.cell.ly_m > reach,
+        "> 2 (d_max + skin)",
+    )?;
+    check(
+        "cell.n_mobile",
+        spec.cell.n_mobile as f64,
+        spec.cell.n_mobile >= 1 && spec.cell.n_mobile <= 10_000_000,
+        "in [1, 1e7]",
+    )?;
+    check("sigma_n_pa", spec.sigma_n_pa, spec.sigma_n_pa > 0.0, "> 0")?;
+    check(
+        "ke_per_sphere_tolerance",
+        spec.ke_per_sphere_tolerance,
+        spec.ke_per_sphere_tolerance > 0.0,
+        "> 0",
+    )?;
+    check(
+        "max_steps",
+        spec.max_steps as f64,
+        spec.max_steps >= 1,
+        "≥ 1",
+    )
+}
+
+/// Checks a shear spec completely (no work is done).
+pub fn validate_shear(spec: &ShearSpec) -> Result<(), SimError> {
+    validate_contact(&spec.contact)?;
+    validate_numerics(&spec.numerics, None)?;
+    validate_wall(&spec.wall)?;
+    check("sigma_n_pa", spec.sigma_n_pa, spec.sigma_n_pa > 0.0, "> 0")?;
+    check(
+        "wall_speed_m_s",
+        spec.wall_speed_m_s,
+        spec.wall_speed_m_s > 0.0,
+        "> 0",
+    )?;
+    check(
+        "strain_total",
+        spec.strain_total,
+        spec.strain_total > 0.0 && spec.strain_total <= 1e6,
+        "in (0, 1e6]",
+    )?;
+    let r = &spec.record;
+    if r.bulk_stress && r.sample_every_steps == 0 {
+        return Err(SimError::InvalidParameter {
+            parameter: "record.bulk_stress",
+            value: 1.0,
+            allowed: "only with record.sample_every_steps > 0".into(),
+        });
+    }
+    if (r.snapshot_particles || r.snapshot_contacts) && r.snapshot_every_steps == 0 {
+        return Err(SimError::InvalidParameter {
+            parameter: "record.snapshot_every_steps",
+            value: 0.0,
+            allowed: "> 0 when snapshots of particles or contacts are requested".into(),
+        });
+    }
+    Ok(())
+}
