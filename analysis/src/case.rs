@@ -41,8 +41,16 @@ pub struct ObservedCase {
     pub trusted: bool,
     /// Measured normal stress on the walls (mean of top and bottom), Pa.
     pub sigma_n_pa: Estimate,
+    /// Normal stress on the top wall, Pa.
+    pub sigma_n_top_pa: Estimate,
+    /// Normal stress on the bottom wall, Pa.
+    pub sigma_n_bottom_pa: Estimate,
     /// Shear stress on the walls (mean of top and bottom), Pa.
     pub tau_pa: Estimate,
+    /// Shear stress on the top wall, Pa.
+    pub tau_top_pa: Estimate,
+    /// Shear stress on the bottom wall, Pa.
+    pub tau_bottom_pa: Estimate,
     /// μ_eff = τ/σ_n.
     pub mu_eff: Estimate,
     /// Nominal shear rate U_w/H, 1/s.
@@ -51,6 +59,12 @@ pub struct ObservedCase {
     pub inertial_number: Estimate,
     /// Inertial number from the bulk velocity-profile slope (NaN when no snapshots).
     pub inertial_number_bulk: Estimate,
+    /// Bulk shear rate from the slope of the mean velocity profile in the bulk slab, 1/s
+    /// (NaN when no snapshots).
+    pub bulk_shear_rate_per_s: Estimate,
+    /// Frictional number M = I/√(μ_fl + β μ_p) with the observe settings' μ_fl and β (the
+    /// fit stage refits them; this column is for a first look).
+    pub frictional_number: Estimate,
     /// Solid fraction in the bulk slab.
     pub phi_s: Estimate,
     /// Whole-gap solid fraction.
