@@ -104,8 +104,8 @@ fn noiseless_eq1_with_analytic_gradient() {
         &opts,
     );
     assert!(fit.converged());
-    for k in 0..3 {
-        assert!(((fit.params[k] - truth[k]) / truth[k]).abs() < 1e-8);
+    for (got, want) in fit.params.iter().zip(truth) {
+        assert!(((got - want) / want).abs() < 1e-8, "{got} vs {want}");
     }
 }
 

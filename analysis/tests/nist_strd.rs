@@ -192,6 +192,7 @@ fn check(d: &Dataset, start: usize, method: JacobianMethod) {
         fit.chi2
     );
     let se = fit.se_scaled();
+    #[allow(clippy::needless_range_loop)]
     for k in 0..d.certified.len() {
         assert!(
             rel(fit.params[k], d.certified[k]) < 1e-6,

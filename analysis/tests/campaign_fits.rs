@@ -1,0 +1,348 @@
+//! campaign_fits on synthetic rows built from the paper's own equations and constants.
+
+use granrheo_analysis::campaign::{
+    best_frictional_number, campaign_fits, find_fit, mu_p_label, param_value, CampaignFitSettings,
+    PaperValues,
+};
+use granrheo_analysis::case::{Estimate, ObservedCase};
+use granrheo_analysis::fits::{CampaignFits, FitStatus};
+use granrheo_analysis::models;
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+
+const MU_P: [f64; 5] = [1e-5, 1e-3, 0.03, 0.1, 0.4];
+
+fn est(mean: f64, se: f64) -> Estimate {
+    Estimate {
+        mean,
+        se,
+        n_eff: 20.0,
+    }
+}
+
+fn inertial_numbers() -> Vec<f64> {
+    (0..7)
+        .map(|k| 1e-3 * (600.0f64).powf(k as f64 / 6.0))
+        .collect()
+}
+
+/// Rows from Eq. 3 + Eq. 8a (μ_eff), Eq. 4 + φ_s = φ_m/(1 + b I) (φ_s), Θ = 0.5 I^(1 + 2.5 μ_p).
+fn synthetic_rows(p: &PaperValues) -> Vec<ObservedCase> {
+    let mut rows = Vec::new();
+    for (a, &mu_p) in MU_P.iter().enumerate() {
+        for (b, &i) in inertial_numbers().iter().enumerate() {
+            let mu_s = models::mu_s_of_mu_p(mu_p, p.mu_c, p.delta_mu, p.mu_0);
+            let m = models::frictional_number(i, mu_p, p.mu_fl, p.beta);
+            let mu = mu_s + models::mu_excess_of_m(m, p.delta_mu_m, p.m0);
+            let phi_m = models::phi_m_of_mu_p(mu_p, p.phi_1, p.delta_phi, p.mu_0);
+            let phi = models::phi_of_i(i, phi_m, 0.3 + mu_p, 1.0);
+            let theta = 0.5 * i.powf(1.0 + 2.5 * mu_p);
+            let z_c = 4.0 + 2.0 / (1.0 + mu_p / 0.05) - 3.0 * i.sqrt();
+            rows.push(ObservedCase {
+                case_id: format!("c{a}{b}"),
+                mu_p,
+                trusted: true,
+                mu_eff: est(mu, 0.002),
+                inertial_number: est(i, 1e-3 * i),
+                phi_s: est(phi, 0.001),
+                theta: est(theta, 0.05 * theta),
+                z_c: est(z_c, 0.05),
+                phi_nr: est(phi - 0.01, 0.001),
+                ..Default::default()
+            });
+        }
+    }
+    // Two untrusted rows and one with a NaN mean: must be excluded and counted.
+    let mut bad = rows[3].clone();
+    bad.trusted = false;
+    bad.mu_eff.mean = 5.0;
+    rows.push(bad.clone());
+    rows.push(bad);
+    let mut nan = rows[10].clone();
+    nan.mu_eff.mean = f64::NAN;
+    rows.push(nan);
+    rows
+}
+
+fn value(fits: &CampaignFits, group: &str, label: &str, name: &str) -> f64 {
+    let f = find_fit(fits, group, label).unwrap_or_else(|| panic!("no fit {group}/{label}"));
+    assert!(
+        matches!(f.status, FitStatus::Converged(_)),
+        "{group}/{label}: {:?}",
+        f.status
+    );
+    param_value(f, name).unwrap_or_else(|| panic!("{group}/{label} has no {name}"))
+}
+
+fn assert_rel(got: f64, want: f64, tol: f64, what: &str) {
+    let rel = ((got - want) / want).abs();
+    assert!(rel < tol, "{what}: {got:.12e} vs {want:.12e} (rel {rel:e})");
+}
+
+#[test]
+fn recovers_the_paper_constants_from_noiseless_rows() {
+    let paper = PaperValues::default();
+    let rows = synthetic_rows(&paper);
+    let fits = campaign_fits(&rows, &CampaignFitSettings::default());
+
+    let input = find_fit(&fits, "input", "").unwrap();
+    assert_eq!(param_value(input, "rows_used"), Some(35.0));
+    assert_eq!(param_value(input, "rows_excluded_untrusted"), Some(2.0));
+    assert_eq!(param_value(input, "rows_excluded_not_finite"), Some(1.0));
+
+    // Per-μ_p Eq. 1: μ_s equals Eq. 3 at that μ_p, μ_1 = μ_s + Δμ_m, I_0 = M_0 √μ_g.
+    for &mu_p in &MU_P {
+        let l = mu_p_label(mu_p);
+        let mu_s = models::mu_s_of_mu_p(mu_p, paper.mu_c, paper.delta_mu, paper.mu_0);
+        assert_rel(value(&fits, "mu_of_I", &l, "mu_s"), mu_s, 1e-7, "mu_s");
+        assert_rel(
+            value(&fits, "mu_of_I", &l, "mu_1"),
+            mu_s + paper.delta_mu_m,
+            1e-7,
+            "mu_1",
+        );
+        let i0 = paper.m0 * (paper.mu_fl + paper.beta * mu_p).sqrt();
+        assert_rel(value(&fits, "mu_of_I", &l, "I0"), i0, 1e-6, "I0");
+        let phi_m = models::phi_m_of_mu_p(mu_p, paper.phi_1, paper.delta_phi, paper.mu_0);
+        assert_rel(value(&fits, "phi_of_I", &l, "phi_m"), phi_m, 1e-7, "phi_m");
+        assert_rel(value(&fits, "phi_of_I", &l, "alpha"), 1.0, 1e-6, "alpha");
+        assert_rel(
+            value(&fits, "phi_of_I", &format!("{l} alpha=1"), "phi_m"),
+            phi_m,
+            1e-7,
+            "phi_m a=1",
+        );
+        // Θ ∝ I^ξ with ξ = 1 + 2.5 μ_p.
+        assert_rel(
+            value(&fits, "theta", &format!("xi {l}"), "xi"),
+            1.0 + 2.5 * mu_p,
+            1e-7,
+            "xi",
+        );
+    }
+    for label in ["shared_mu0", "free_mu0"] {
+        assert_rel(
+            value(&fits, "mu_s_of_mu_p", label, "mu_c"),
+            paper.mu_c,
+            1e-6,
+            "mu_c",
+        );
+        assert_rel(
+            value(&fits, "mu_s_of_mu_p", label, "delta_mu"),
+            paper.delta_mu,
+            1e-6,
+            "delta_mu",
+        );
+        assert_rel(
+            value(&fits, "mu_s_of_mu_p", label, "mu_0"),
+            paper.mu_0,
+            1e-6,
+            "mu_0 (mu_s)",
+        );
+        assert_rel(
+            value(&fits, "phi_m_of_mu_p", label, "phi_1"),
+            paper.phi_1,
+            1e-6,
+            "phi_1",
+        );
+        assert_rel(
+            value(&fits, "phi_m_of_mu_p", label, "delta_phi"),
+            paper.delta_phi,
+            1e-6,
+            "delta_phi",
+        );
+        assert_rel(
+            value(&fits, "phi_m_of_mu_p", label, "mu_0"),
+            paper.mu_0,
+            1e-6,
+            "mu_0 (phi_m)",
+        );
+    }
+    // Frictional number: β (with μ_fl held at 0.1) and Eq. 8a constants.
+    assert_rel(
+        value(&fits, "frictional_number", "best_collapse", "beta"),
+        paper.beta,
+        1e-6,
+        "beta",
+    );
+    let (mu_fl, beta) = best_frictional_number(&fits).unwrap();
+    assert_eq!(mu_fl, 0.1);
+    assert_rel(beta, 3.5, 1e-6, "beta");
+    let at_paper = value(
+        &fits,
+        "frictional_number",
+        "paper_mu_fl_beta",
+        "collapse_measure",
+    );
+    let no_friction = value(&fits, "frictional_number", "beta=0", "collapse_measure");
+    assert!(
+        at_paper < 1e-10,
+        "collapse measure at the paper's (mu_fl, beta): {at_paper}"
+    );
+    assert!(
+        no_friction > 1.0,
+        "M = I/sqrt(mu_fl) must collapse worse: {no_friction}"
+    );
+    for label in ["best_M", "paper_M"] {
+        assert_rel(value(&fits, "mu_of_M", label, "M0"), paper.m0, 1e-6, "M0");
+        assert_rel(
+            value(&fits, "mu_of_M", label, "delta_mu_m"),
+            paper.delta_mu_m,
+            1e-6,
+            "delta_mu_m",
+        );
+    }
+    // Groups named as paper.toml's sections, each present.
+    for g in [
+        "mu_of_I",
+        "phi_of_I",
+        "mu_s_of_mu_p",
+        "phi_m_of_mu_p",
+        "frictional_number",
+        "mu_of_M",
+        "phi_of_M",
+        "viscosity",
+        "theta",
+    ] {
+        assert!(fits.fits.iter().any(|f| f.group == g), "no group {g}");
+    }
+    // Paper values attached where the paper has them.
+    let f = find_fit(&fits, "mu_s_of_mu_p", "shared_mu0").unwrap();
+    assert_eq!(
+        f.params.iter().find(|p| p.name == "mu_c").unwrap().paper,
+        Some(0.13)
+    );
+    // The viscosity verdict exists and names a form.
+    let v = find_fit(&fits, "viscosity", "verdict").unwrap();
+    assert!(v.equation.contains("form"), "{}", v.equation);
+    // Same input, same output (bit for bit; Debug prints every f64 in round-trip form, and
+    // NaN == NaN there, unlike PartialEq).
+    let again = campaign_fits(&rows, &CampaignFitSettings::default());
+    assert_eq!(format!("{fits:?}"), format!("{again:?}"));
+}
+
+#[test]
+fn too_few_points_are_skipped_with_a_reason() {
+    let paper = PaperValues::default();
+    let rows: Vec<ObservedCase> = synthetic_rows(&paper).into_iter().take(3).collect();
+    let fits = campaign_fits(&rows, &CampaignFitSettings::default());
+    let f = find_fit(&fits, "mu_of_I", &mu_p_label(1e-5)).unwrap();
+    assert!(
+        matches!(&f.status, FitStatus::Skipped(r) if r.contains("3 points")),
+        "{:?}",
+        f.status
+    );
+    let f = find_fit(&fits, "mu_s_of_mu_p", "free_mu0").unwrap();
+    assert!(matches!(f.status, FitStatus::Skipped(_)));
+    // Nothing at all: still a complete, non-panicking answer.
+    let empty = campaign_fits(&[], &CampaignFitSettings::default());
+    assert!(empty
+        .fits
+        .iter()
+        .all(|f| !matches!(f.status, FitStatus::NotConverged(_))));
+}
+
+/// The constants in `PaperValues` match the repository's copy of paper.toml.
+#[test]
+fn paper_values_match_paper_toml() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../pipeline/paper_reference.toml"
+    );
+    let text = std::fs::read_to_string(path).expect("paper_reference.toml");
+    let t: toml::Table = text.parse().expect("toml");
+    // A bare key with a dot is a dotted key in TOML (`xi_at_mu_p_0.4` is xi_at_mu_p_0 → 4).
+    let get = |s: &str, k: &str| {
+        let mut v = &t[s];
+        for part in k.split('.') {
+            v = v.get(part).unwrap_or_else(|| panic!("{s}.{k}"));
+        }
+        v.as_float()
+            .unwrap_or_else(|| panic!("{s}.{k} is not a float"))
+    };
+    let p = PaperValues::default();
+    assert_eq!(p.mu_c, get("mu_s_of_mu_p", "mu_c"));
+    assert_eq!(p.delta_mu, get("mu_s_of_mu_p", "delta_mu"));
+    assert_eq!(p.mu_0, get("mu_s_of_mu_p", "mu_0"));
+    assert_eq!(p.mu_0, get("phi_m_of_mu_p", "mu_0"));
+    assert_eq!(p.phi_1, get("phi_m_of_mu_p", "phi_1"));
+    assert_eq!(p.delta_phi, get("phi_m_of_mu_p", "delta_phi"));
+    assert_eq!(p.mu_fl, get("frictional_number", "mu_fl"));
+    assert_eq!(p.beta, get("frictional_number", "beta"));
+    assert_eq!(p.delta_mu_m, get("mu_of_M", "delta_mu_m"));
+    assert_eq!(p.m0, get("mu_of_M", "M0"));
+    assert_eq!(p.phi_j, get("phi_of_M", "phi_J"));
+    assert_eq!(p.beta_phi, get("phi_of_M", "beta_phi"));
+    assert_eq!(p.alpha, get("phi_of_M", "alpha"));
+    assert_eq!(p.viscosity_prefactor, get("viscosity", "prefactor"));
+    assert_eq!(p.zeta, get("viscosity", "zeta"));
+    assert_eq!(p.alpha_phi_of_i, get("phi_of_I", "alpha_typical"));
+    assert_eq!(
+        p.xi_at_mu_p_1e_5,
+        get("granular_temperature", "xi_at_mu_p_1e-5")
+    );
+    assert_eq!(
+        p.xi_at_mu_p_0_4,
+        get("granular_temperature", "xi_at_mu_p_0.4")
+    );
+    assert_eq!(
+        p.liquid_transition_theta,
+        get("granular_temperature", "liquid_transition_theta")
+    );
+    assert_eq!(
+        p.zc_theta_vs_m_transition,
+        get("coordination", "zc_theta_vs_M_transition")
+    );
+    assert_eq!(
+        p.mu_p_04_mu_eff_at_i_to_0,
+        get("mu_of_I", "mu_p_04_mu_eff_at_I_to_0")
+    );
+}
+
+fn gaussian(rng: &mut ChaCha20Rng) -> f64 {
+    let mut u = || ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0);
+    let (u1, u2) = (u(), u());
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// With Gaussian noise at the quoted se, the constants come back within 4 reported σ.
+#[test]
+fn noisy_rows_recover_constants_within_reported_errors() {
+    let paper = PaperValues::default();
+    let mut rng = ChaCha20Rng::seed_from_u64(7);
+    let mut rows = synthetic_rows(&paper);
+    for r in rows.iter_mut() {
+        r.mu_eff.mean += r.mu_eff.se * gaussian(&mut rng);
+        r.phi_s.mean += r.phi_s.se * gaussian(&mut rng);
+    }
+    let fits = campaign_fits(&rows, &CampaignFitSettings::default());
+    let check = |group: &str, label: &str, name: &str, truth: f64| {
+        let f = find_fit(&fits, group, label).unwrap();
+        assert!(
+            matches!(f.status, FitStatus::Converged(_)),
+            "{group}/{label}: {:?}",
+            f.status
+        );
+        let p = f.params.iter().find(|p| p.name == name).unwrap();
+        let z = (p.value - truth) / p.se;
+        println!(
+            "{group}/{label} {name}: {:.5} ± {:.5} (truth {truth}, z = {z:.2})",
+            p.value, p.se
+        );
+        assert!(
+            z.abs() < 4.0,
+            "{group}/{label} {name}: {} ± {} vs {truth}",
+            p.value,
+            p.se
+        );
+    };
+    check("mu_s_of_mu_p", "free_mu0", "mu_c", paper.mu_c);
+    check("mu_s_of_mu_p", "free_mu0", "delta_mu", paper.delta_mu);
+    check("mu_s_of_mu_p", "free_mu0", "mu_0", paper.mu_0);
+    check("mu_s_of_mu_p", "shared_mu0", "mu_0", paper.mu_0);
+    check("phi_m_of_mu_p", "free_mu0", "phi_1", paper.phi_1);
+    check("phi_m_of_mu_p", "free_mu0", "delta_phi", paper.delta_phi);
+    check("frictional_number", "best_collapse", "beta", paper.beta);
+    check("mu_of_M", "paper_M", "M0", paper.m0);
+    check("mu_of_M", "paper_M", "delta_mu_m", paper.delta_mu_m);
+}
