@@ -24,7 +24,10 @@
 //!   M_0√(μ_fl + βμ_p), so only β/μ_fl is identifiable; μ_fl is held at
 //!   [`CampaignFitSettings::mu_fl`] (the paper's 0.1) and β is fitted. The collapse measure is the
 //!   reduced χ² of a single Eq. 8a curve through every case (μ_eff − μ_s against M, weights from
-//!   se(μ_eff); μ_s's own error is common to a μ_p's points and is not propagated).
+//!   se(μ_eff)). By default the per-μ_p μ_s are refitted jointly with that curve
+//!   ([`CampaignFitSettings::joint_offsets`]), so their uncertainty enters the errors of β, M_0
+//!   and Δμ_m (holding them at the Eq. 1 values, the paper's two-step way, under-states those
+//!   errors by ~1.5× on synthetic campaigns); the same holds for φ_m in Eq. 8b.
 //! - Viscosity: η* = τ/(γ̇ d̄ √(ρσ_n)) = μ_eff/I (dimensionless; η_eff = τ/γ̇ in Pa·s divided by the
 //!   inertial scale d̄√(ρσ_n)), fitted in log space (ln η* is linear in ln A and ζ for both forms),
 //!   against φ_s/φ_m with φ_m from the per-μ_p φ_s(I) fit. Both forms are fitted on the cases with
@@ -140,6 +143,10 @@ pub struct CampaignFitSettings {
     pub phi_j: f64,
     /// Transition width (in ln M) of the broken power law of Z_cΘ^0.5 against M.
     pub transition_width_ln: f64,
+    /// Eq. 8 fits (and the collapse) refit the per-μ_p offsets μ_s and φ_m jointly with the
+    /// curve (true: their uncertainty enters the errors of β, M_0, Δμ_m, …) instead of holding
+    /// them at the per-μ_p Eq. 1 / φ_s(I) fits (false: the paper's two-step procedure).
+    pub joint_offsets: bool,
     /// The paper's values attached to the parameters.
     pub paper: PaperValues,
 }
@@ -155,6 +162,7 @@ impl Default for CampaignFitSettings {
             mu_fl: 0.1,
             phi_j: 0.634,
             transition_width_ln: 0.25,
+            joint_offsets: true,
             paper: PaperValues::default(),
         }
     }
@@ -184,6 +192,39 @@ pub fn best_frictional_number(fits: &CampaignFits) -> Option<(f64, f64)> {
         return None;
     }
     Some((param_value(f, "mu_fl")?, param_value(f, "beta")?))
+}
+
+/// The μ_s of `mu_p` used downstream: the per-μ_p Eq. 1 fit's, when it converged.
+pub fn fitted_mu_s(fits: &CampaignFits, mu_p: f64) -> Option<f64> {
+    converged_param(find_fit(fits, "mu_of_I", &mu_p_label(mu_p))?, "mu_s")
+}
+
+/// A parameter of a converged fit with a finite standard error (the rule the fit stage uses for
+/// the values it passes on).
+fn converged_param(f: &EquationFit, name: &str) -> Option<f64> {
+    if !matches!(f.status, FitStatus::Converged(_)) {
+        return None;
+    }
+    let p = f.params.iter().find(|p| p.name == name)?;
+    p.se.is_finite().then_some(p.value)
+}
+
+/// The φ_m of `mu_p` used downstream: the α-free φ_s(I) fit's when it converged, else the
+/// α = 1 fit's.
+pub fn fitted_phi_m(fits: &CampaignFits, mu_p: f64) -> Option<f64> {
+    let label = mu_p_label(mu_p);
+    for l in [label.clone(), format!("{label} alpha=1")] {
+        if let Some(v) = find_fit(fits, "phi_of_I", &l).and_then(|f| converged_param(f, "phi_m")) {
+            return Some(v);
+        }
+    }
+    None
+}
+
+/// The (μ_fl, β) that the Θ fits used for M: the best collapse, or the paper's when that fit
+/// did not converge.
+pub fn frictional_number_used(fits: &CampaignFits, paper: &PaperValues) -> (f64, f64) {
+    best_frictional_number(fits).unwrap_or((paper.mu_fl, paper.beta))
 }
 
 /// One usable case, reduced to what the fits read.
@@ -258,7 +299,8 @@ fn best_of_starts(
             best = Some(f);
         }
     }
-    best.expect("at least one start")
+    // No start at all: an empty parameter list, which the fitter reports as invalid.
+    best.unwrap_or_else(|| fit_points(settings, y, sigma, model, &[]))
 }
 
 fn skipped(group: &str, label: &str, equation: &str, n: usize, reason: String) -> EquationFit {
@@ -496,11 +538,11 @@ pub fn campaign_fits(rows: &[ObservedCase], settings: &CampaignFitSettings) -> C
     };
     let excess: Vec<(Row, f64)> = data
         .iter()
-        .filter_map(|r| mu_s_of(r.mu_p).map(|(ms, _)| (*r, r.mu.mean - ms)))
+        .filter_map(|r| mu_s_of(r.mu_p).map(|(ms, _)| (*r, ms)))
         .collect();
     let deficit: Vec<(Row, f64)> = data
         .iter()
-        .filter_map(|r| phi_m_of(r.mu_p).map(|(pm, _)| (*r, pm - r.phi.mean)))
+        .filter_map(|r| phi_m_of(r.mu_p).map(|(pm, _)| (*r, pm)))
         .collect();
     let (fn_fits, best_beta) = fit_frictional_number(settings, &excess, &deficit);
     out.extend(fn_fits);
@@ -847,24 +889,73 @@ const EQ8A: &str = "mu_eff - mu_s = delta_mu_m/(1 + M0/M)   (Eq. 8a)";
 const EQ8B: &str = "phi_m - phi_s = phi_J - phi_J/(1 + beta_phi M^alpha)   (Eq. 8b)";
 const EQ_M: &str = "M = I/sqrt(mu_fl + beta mu_p)   (Eqs. 6-7)";
 
-/// Eq. 8a through all cases with μ_g = μ_fl + βμ_p; β fixed or free.
+fn offset_note(settings: &CampaignFitSettings, name: &str, source: &str) -> String {
+    if settings.joint_offsets {
+        format!("{name} per mu_p refitted jointly (started at the per-mu_p {source} fits)")
+    } else {
+        format!("{name} per mu_p held at the per-mu_p {source} fits")
+    }
+}
+
+/// Group index of each point (points are sorted by μ_p) and the number of groups.
+fn group_indices(pts: &[(Row, f64)]) -> (Vec<usize>, Vec<f64>) {
+    let mut idx = Vec::with_capacity(pts.len());
+    let mut starts: Vec<f64> = Vec::new();
+    let mut last: Option<f64> = None;
+    for (r, off) in pts {
+        if !last.is_some_and(|m| same_mu_p(m, r.mu_p)) {
+            starts.push(*off);
+            last = Some(r.mu_p);
+        }
+        idx.push(starts.len() - 1);
+    }
+    (idx, starts)
+}
+
+/// The per-μ_p offsets (μ_s or φ_m) as parameters: free (joint fit) or held at the per-μ_p fits.
+fn offset_params(
+    settings: &CampaignFitSettings,
+    name: &str,
+    starts: &[f64],
+    pts: &[(Row, f64)],
+) -> Vec<Parameter> {
+    let (idx, _) = group_indices(pts);
+    starts
+        .iter()
+        .enumerate()
+        .map(|(g, &v)| {
+            let mu_p = pts[idx.iter().position(|&i| i == g).unwrap_or(0)].0.mu_p;
+            let n = format!("{name}[{}]", mu_p_label(mu_p));
+            if settings.joint_offsets {
+                Parameter::bounded(&n, v.clamp(0.0, 2.0), 0.0, 2.0)
+            } else {
+                Parameter::fixed(&n, v)
+            }
+        })
+        .collect()
+}
+
+/// Eq. 8a through all cases, μ_eff = μ_s(μ_p) + Δμ_m/(1 + M_0/M) with μ_g = μ_fl + βμ_p; β fixed
+/// or free; the points carry their per-μ_p μ_s (start of the offsets, or their held values).
 fn eq8a_fit(
     settings: &CampaignFitSettings,
     pts: &[(Row, f64)],
     mu_fl: f64,
     beta: Option<f64>,
 ) -> (LmFit, bool) {
-    let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+    let (gi, offs) = group_indices(pts);
+    let y: Vec<f64> = pts.iter().map(|t| t.0.mu.mean).collect();
     let w = weights(&pts.iter().map(|t| t.0.mu.se).collect::<Vec<_>>());
     let model = |p: &[f64], k: usize| {
         let r = &pts[k].0;
-        models::mu_excess_of_m(
-            models::frictional_number(r.i.mean, r.mu_p, p[2], p[3]),
-            p[0],
-            p[1],
-        )
+        p[4 + gi[k]]
+            + models::mu_excess_of_m(
+                models::frictional_number(r.i.mean, r.mu_p, p[2], p[3]),
+                p[0],
+                p[1],
+            )
     };
-    let (_, ymax) = min_max(y.iter().copied());
+    let (_, ymax) = min_max(pts.iter().map(|t| t.0.mu.mean - t.1));
     let m_ref = {
         let (lo, hi) = min_max(pts.iter().map(|t| t.0.i.mean));
         (lo * hi).sqrt() / mu_fl.sqrt()
@@ -876,7 +967,7 @@ fn eq8a_fit(
     let mut starts = Vec::new();
     for b in beta_starts {
         for f in [1.0, 10.0] {
-            starts.push(vec![
+            let mut v = vec![
                 Parameter::bounded("delta_mu_m", ymax.clamp(1e-6, 5.0), 0.0, 5.0),
                 Parameter::bounded("M0", m_ref * f, 1e-9, 1e4),
                 Parameter::fixed("mu_fl", mu_fl),
@@ -884,7 +975,9 @@ fn eq8a_fit(
                     Some(_) => Parameter::fixed("beta", b),
                     None => Parameter::bounded("beta", b, 0.0, 1e4),
                 },
-            ]);
+            ];
+            v.extend(offset_params(settings, "mu_s", &offs, pts));
+            starts.push(v);
         }
     }
     (
@@ -893,23 +986,26 @@ fn eq8a_fit(
     )
 }
 
-/// Eq. 8b through all cases with φ_J held; β (of M) fixed or free.
+/// Eq. 8b through all cases, φ_s = φ_m(μ_p) − [φ_J − φ_J/(1 + β_φ M^α)] with φ_J held; β (of M)
+/// fixed or free; the points carry their per-μ_p φ_m.
 fn eq8b_fit(
     settings: &CampaignFitSettings,
     pts: &[(Row, f64)],
     mu_fl: f64,
     beta: Option<f64>,
 ) -> (LmFit, bool) {
-    let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+    let (gi, offs) = group_indices(pts);
+    let y: Vec<f64> = pts.iter().map(|t| t.0.phi.mean).collect();
     let w = weights(&pts.iter().map(|t| t.0.phi.se).collect::<Vec<_>>());
     let model = |p: &[f64], k: usize| {
         let r = &pts[k].0;
-        models::phi_deficit_of_m(
-            models::frictional_number(r.i.mean, r.mu_p, p[3], p[4]),
-            p[0],
-            p[1],
-            p[2],
-        )
+        p[5 + gi[k]]
+            - models::phi_deficit_of_m(
+                models::frictional_number(r.i.mean, r.mu_p, p[3], p[4]),
+                p[0],
+                p[1],
+                p[2],
+            )
     };
     let beta_starts: Vec<f64> = match beta {
         Some(b) => vec![b],
@@ -918,7 +1014,7 @@ fn eq8b_fit(
     let mut starts = Vec::new();
     for b in beta_starts {
         for bp in [0.1, 1.0] {
-            starts.push(vec![
+            let mut v = vec![
                 Parameter::fixed("phi_J", settings.phi_j),
                 Parameter::bounded("beta_phi", bp, 0.0, 1e4),
                 Parameter::bounded("alpha", 1.0, 0.05, 5.0),
@@ -927,7 +1023,9 @@ fn eq8b_fit(
                     Some(_) => Parameter::fixed("beta", b),
                     None => Parameter::bounded("beta", b, 0.0, 1e4),
                 },
-            ]);
+            ];
+            v.extend(offset_params(settings, "phi_m", &offs, pts));
+            starts.push(v);
         }
     }
     (
@@ -952,9 +1050,9 @@ fn fit_frictional_number(
     let mut best_beta = None;
     let eq =
         format!("{EQ_M}; collapse measure = reduced chi2 of one Eq. 8a curve through all cases");
-    if excess.len() < 5 || n_mu_p(excess) < 2 {
+    if excess.len() < n_mu_p(excess) + 5 || n_mu_p(excess) < 2 {
         let reason = format!(
-            "{} cases over {} mu_p values: need >= 5 over >= 2",
+            "{} cases over {} mu_p values: need >= 2 mu_p and >= (mu_p values + 5) cases",
             excess.len(),
             n_mu_p(excess)
         );
@@ -975,8 +1073,9 @@ fn fit_frictional_number(
         return (out, None);
     }
     let note = format!(
-        "mu_fl held at {} (only beta/mu_fl is identifiable: M0 absorbs the scale of mu_g)",
-        settings.mu_fl
+        "mu_fl held at {} (only beta/mu_fl is identifiable: M0 absorbs the scale of mu_g); {}",
+        settings.mu_fl,
+        offset_note(settings, "mu_s", "Eq. 1")
     );
     let (fit, weighted) = eq8a_fit(settings, excess, settings.mu_fl, None);
     let se = ses(&fit, weighted);
@@ -1023,13 +1122,16 @@ fn fit_frictional_number(
             &fit,
             params,
             weighted,
-            "mu_fl and beta held",
+            &format!(
+                "mu_fl and beta held; {}",
+                offset_note(settings, "mu_s", "Eq. 1")
+            ),
         ));
     }
     // The same collapse judged on φ_m − φ_s with Eq. 8b.
     let eqb =
         format!("{EQ_M}; collapse measure = reduced chi2 of one Eq. 8b curve through all cases");
-    if deficit.len() >= 5 && n_mu_p(deficit) >= 2 {
+    if deficit.len() >= n_mu_p(deficit) + 5 && n_mu_p(deficit) >= 2 {
         let (fit, weighted) = eq8b_fit(settings, deficit, settings.mu_fl, None);
         let se = ses(&fit, weighted);
         let params = vec![
@@ -1038,8 +1140,10 @@ fn fit_frictional_number(
             measure("collapse_measure", fit.reduced_chi2),
         ];
         let note = format!(
-            "phi_J held at {}; mu_fl held at {}",
-            settings.phi_j, settings.mu_fl
+            "phi_J held at {}; mu_fl held at {}; {}",
+            settings.phi_j,
+            settings.mu_fl,
+            offset_note(settings, "phi_m", "phi_s(I)")
         );
         out.push(equation_fit(
             group,
@@ -1064,7 +1168,10 @@ fn fit_frictional_number(
             &fit,
             params,
             weighted,
-            "mu_fl and beta held",
+            &format!(
+                "mu_fl and beta held; {}",
+                offset_note(settings, "phi_m", "phi_s(I)")
+            ),
         ));
     } else {
         out.push(skipped(
@@ -1072,7 +1179,7 @@ fn fit_frictional_number(
             "best_collapse_phi",
             &eqb,
             deficit.len(),
-            "fewer than 5 cases over 2 mu_p".to_string(),
+            "need >= 2 mu_p and >= (mu_p values + 5) cases".to_string(),
         ));
     }
     (out, best_beta)
@@ -1087,13 +1194,17 @@ fn fit_mu_of_m(
 ) -> EquationFit {
     let paper = &settings.paper;
     let eq = format!("{EQ8A}, M with mu_fl = {mu_fl}, beta = {beta}");
-    if excess.len() < 3 {
+    let groups = group_indices(excess).1.len();
+    if excess.len() < groups + 3 {
         return skipped(
             "mu_of_M",
             label,
             &eq,
             excess.len(),
-            format!("{} cases < 3", excess.len()),
+            format!(
+                "{} cases over {groups} mu_p values: need >= mu_p values + 3",
+                excess.len()
+            ),
         );
     }
     let (fit, weighted) = eq8a_fit(settings, excess, mu_fl, Some(beta));
@@ -1109,7 +1220,7 @@ fn fit_mu_of_m(
         &fit,
         params,
         weighted,
-        "mu_s per mu_p from Eq. 1 fits",
+        &offset_note(settings, "mu_s", "Eq. 1"),
     )
 }
 
@@ -1122,13 +1233,17 @@ fn fit_phi_of_m(
 ) -> EquationFit {
     let paper = &settings.paper;
     let eq = format!("{EQ8B}, M with mu_fl = {mu_fl}, beta = {beta}");
-    if deficit.len() < 3 {
+    let groups = group_indices(deficit).1.len();
+    if deficit.len() < groups + 3 {
         return skipped(
             "phi_of_M",
             label,
             &eq,
             deficit.len(),
-            format!("{} cases < 3", deficit.len()),
+            format!(
+                "{} cases over {groups} mu_p values: need >= mu_p values + 3",
+                deficit.len()
+            ),
         );
     }
     let (fit, weighted) = eq8b_fit(settings, deficit, mu_fl, Some(beta));
@@ -1139,8 +1254,9 @@ fn fit_phi_of_m(
         plain(&fit, &se, 2, Some(paper.alpha)),
     ];
     let note = format!(
-        "phi_J held at {}; phi_m per mu_p from phi_s(I) fits",
-        settings.phi_j
+        "phi_J held at {}; {}",
+        settings.phi_j,
+        offset_note(settings, "phi_m", "phi_s(I)")
     );
     equation_fit("phi_of_M", label, &eq, &fit, params, weighted, &note)
 }

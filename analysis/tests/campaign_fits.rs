@@ -1,8 +1,8 @@
 //! campaign_fits on synthetic rows built from the paper's own equations and constants.
 
 use granrheo_analysis::campaign::{
-    best_frictional_number, campaign_fits, find_fit, mu_p_label, param_value, CampaignFitSettings,
-    PaperValues,
+    best_frictional_number, campaign_fits, find_fit, fitted_mu_s, fitted_phi_m,
+    frictional_number_used, mu_p_label, param_value, CampaignFitSettings, PaperValues,
 };
 use granrheo_analysis::case::{Estimate, ObservedCase};
 use granrheo_analysis::fits::{CampaignFits, FitStatus};
@@ -95,6 +95,7 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         let l = mu_p_label(mu_p);
         let mu_s = models::mu_s_of_mu_p(mu_p, paper.mu_c, paper.delta_mu, paper.mu_0);
         assert_rel(value(&fits, "mu_of_I", &l, "mu_s"), mu_s, 1e-7, "mu_s");
+        assert_rel(fitted_mu_s(&fits, mu_p).unwrap(), mu_s, 1e-7, "fitted_mu_s");
         assert_rel(
             value(&fits, "mu_of_I", &l, "mu_1"),
             mu_s + paper.delta_mu_m,
@@ -105,6 +106,12 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         assert_rel(value(&fits, "mu_of_I", &l, "I0"), i0, 1e-6, "I0");
         let phi_m = models::phi_m_of_mu_p(mu_p, paper.phi_1, paper.delta_phi, paper.mu_0);
         assert_rel(value(&fits, "phi_of_I", &l, "phi_m"), phi_m, 1e-7, "phi_m");
+        assert_rel(
+            fitted_phi_m(&fits, mu_p).unwrap(),
+            phi_m,
+            1e-7,
+            "fitted_phi_m",
+        );
         assert_rel(value(&fits, "phi_of_I", &l, "alpha"), 1.0, 1e-6, "alpha");
         assert_rel(
             value(&fits, "phi_of_I", &format!("{l} alpha=1"), "phi_m"),
@@ -167,6 +174,7 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
     );
     let (mu_fl, beta) = best_frictional_number(&fits).unwrap();
     assert_eq!(mu_fl, 0.1);
+    assert_eq!(frictional_number_used(&fits, &paper), (mu_fl, beta));
     assert_rel(beta, 3.5, 1e-6, "beta");
     let at_paper = value(
         &fits,
@@ -345,4 +353,44 @@ fn noisy_rows_recover_constants_within_reported_errors() {
     check("frictional_number", "best_collapse", "beta", paper.beta);
     check("mu_of_M", "paper_M", "M0", paper.m0);
     check("mu_of_M", "paper_M", "delta_mu_m", paper.delta_mu_m);
+}
+
+/// Over 60 seeded noisy campaigns the reported errors are calibrated: the rms of
+/// (fit − truth)/se is near 1 for the collapse and Eq. 8a constants (the per-μ_p μ_s are refitted
+/// jointly; holding them fixed gave rms ≈ 1.5 for β) and for Eq. 3.
+#[test]
+fn campaign_errors_are_calibrated_over_seeds() {
+    let paper = PaperValues::default();
+    let targets = [
+        ("mu_s_of_mu_p", "free_mu0", "mu_c", paper.mu_c),
+        ("frictional_number", "best_collapse", "beta", paper.beta),
+        ("mu_of_M", "paper_M", "M0", paper.m0),
+        ("mu_of_M", "paper_M", "delta_mu_m", paper.delta_mu_m),
+    ];
+    let seeds = 60u64;
+    let mut sum_z2 = [0.0; 4];
+    for seed in 0..seeds {
+        let mut rng = ChaCha20Rng::seed_from_u64(1000 + seed);
+        let mut rows = synthetic_rows(&paper);
+        for r in rows.iter_mut() {
+            r.mu_eff.mean += r.mu_eff.se * gaussian(&mut rng);
+            r.phi_s.mean += r.phi_s.se * gaussian(&mut rng);
+        }
+        let fits = campaign_fits(&rows, &CampaignFitSettings::default());
+        for (k, (g, l, n, t)) in targets.iter().enumerate() {
+            let f = find_fit(&fits, g, l).unwrap();
+            assert!(
+                matches!(f.status, FitStatus::Converged(_)),
+                "{g}/{l}: {:?}",
+                f.status
+            );
+            let p = f.params.iter().find(|p| p.name == *n).unwrap();
+            sum_z2[k] += ((p.value - t) / p.se).powi(2);
+        }
+    }
+    for (k, (g, l, n, _)) in targets.iter().enumerate() {
+        let rms = (sum_z2[k] / seeds as f64).sqrt();
+        println!("{g}/{l} {n}: rms z = {rms:.3}");
+        assert!((0.7..1.35).contains(&rms), "{g}/{l} {n}: rms z = {rms}");
+    }
 }
