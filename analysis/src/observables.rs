@@ -14,7 +14,7 @@
 //! normal stress σ_n = σ_zz.
 
 use crate::error::AnalysisError;
-use crate::profile::{fluctuation, VelocityProfile};
+use crate::profile::{MeanFlow, VelocityProfile};
 use crate::records::{SnapshotFrame, WallSeries, KIND_MOBILE};
 use crate::slab::Slab;
 
@@ -175,10 +175,11 @@ pub fn bulk_stress(
         add_outer(&mut out.contact_pa, w, c.force_on_i(k), l);
     }
     if let Some(profile) = profile {
+        let flow = MeanFlow::new(profile);
         for i in (0..s.len()).filter(|&i| s.kind[i] == KIND_MOBILE && slab.contains(s.pos_m[i][2]))
         {
             let m = sphere_mass_kg(s.radius_m[i], density_kg_m3);
-            let u = fluctuation(frame, profile, i);
+            let u = flow.fluctuation(frame, i);
             add_outer(&mut out.kinetic_pa, m, u, u);
         }
     }

@@ -153,6 +153,83 @@ impl Default for ObserveSettings {
     }
 }
 
+impl ObserveSettings {
+    /// Checks every setting's range (called by [`observe_case`]).
+    pub fn validate(&self) -> Result<(), AnalysisError> {
+        let invalid = |name: &'static str, value: String, allowed: &'static str| {
+            Err(AnalysisError::InvalidInput {
+                name,
+                value,
+                allowed,
+            })
+        };
+        if let Some(s) = self.onset_strain_override {
+            if !(s.is_finite() && s >= 0.0) {
+                return invalid("onset_strain_override", format!("{s}"), "finite and ≥ 0");
+            }
+        }
+        if !(self.wall_band_diameters.is_finite() && self.wall_band_diameters >= 0.0) {
+            return invalid(
+                "wall_band_diameters",
+                format!("{}", self.wall_band_diameters),
+                "finite and ≥ 0",
+            );
+        }
+        require_positive("profile_bin_diameters", self.profile_bin_diameters)?;
+        if self.min_blocks < 2 || self.min_snapshot_blocks < 2 {
+            return invalid(
+                "min_blocks / min_snapshot_blocks",
+                format!("{} / {}", self.min_blocks, self.min_snapshot_blocks),
+                "≥ 2",
+            );
+        }
+        if self.histogram_bins_linear == 0 || self.histogram_bins_log == 0 {
+            return invalid(
+                "histogram_bins_linear / histogram_bins_log",
+                format!(
+                    "{} / {}",
+                    self.histogram_bins_linear, self.histogram_bins_log
+                ),
+                "≥ 1",
+            );
+        }
+        if !(self.tail_from_mean.is_finite() && self.tail_from_mean >= 0.0) {
+            return invalid(
+                "tail_from_mean",
+                format!("{}", self.tail_from_mean),
+                "finite and ≥ 0",
+            );
+        }
+        if !(self.mu_fl.is_finite()
+            && self.beta.is_finite()
+            && self.mu_fl > 0.0
+            && self.beta >= 0.0)
+        {
+            return invalid(
+                "mu_fl / beta",
+                format!("{} / {}", self.mu_fl, self.beta),
+                "μ_fl > 0 and β ≥ 0",
+            );
+        }
+        require_positive("drift_threshold", self.drift_threshold)?;
+        let r = &self.regime;
+        for (name, v) in [
+            ("regime.frictionless_prefactor", r.frictionless_prefactor),
+            ("regime.rolling_prefactor", r.rolling_prefactor),
+        ] {
+            require_positive(name, v)?;
+        }
+        if !(r.frictionless_exponent.is_finite() && r.rolling_exponent.is_finite()) {
+            return invalid(
+                "regime exponents",
+                format!("{} / {}", r.frictionless_exponent, r.rolling_exponent),
+                "finite",
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Blocking diagnostics of one wall series.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SeriesDiagnostics {
@@ -387,8 +464,9 @@ pub fn observe_case(
     settings: &ObserveSettings,
 ) -> Result<CaseObservation, AnalysisError> {
     check_meta(meta)?;
+    settings.validate()?;
     series.validate()?;
-    let min_blocks = settings.min_blocks.max(2);
+    let min_blocks = settings.min_blocks;
     let walls = wall_stresses(series, meta.lx_m, meta.ly_m)?;
     let steady = steady_state(
         &[&walls.tau_pa, &walls.sigma_n_pa, &series.height_m],
@@ -473,7 +551,7 @@ pub fn observe_case(
         Vec::new()
     };
     let snaps = collect_snapshots(&steady_frames, meta, settings)?;
-    let sb = settings.min_snapshot_blocks.max(2);
+    let sb = settings.min_snapshot_blocks;
     let t_g = snapshot_estimate(&snaps.t_g, sb);
     let sigma_est = sigma_b.estimate();
     let theta = if t_g.mean.is_finite() {
@@ -668,6 +746,30 @@ mod tests {
         let obs = observe_case(&s, &[], &meta(), &ObserveSettings::default()).unwrap();
         assert!(!obs.row.trusted);
         assert!(!obs.untrusted_reasons.is_empty());
+    }
+
+    #[test]
+    fn bad_settings_are_typed_errors() {
+        let s = series(600, 6);
+        let settings = ObserveSettings {
+            profile_bin_diameters: 0.0,
+            ..ObserveSettings::default()
+        };
+        assert!(matches!(
+            observe_case(&s, &[], &meta(), &settings),
+            Err(AnalysisError::InvalidInput {
+                name: "profile_bin_diameters",
+                ..
+            })
+        ));
+        // A wall band wider than half the gap leaves no bulk slab.
+        let settings = ObserveSettings {
+            wall_band_diameters: 6.0,
+            ..ObserveSettings::default()
+        };
+        let frames = vec![lattice_frame(3.0)];
+        let err = observe_case(&s, &frames, &meta(), &settings).unwrap_err();
+        assert!(err.to_string().contains("wall_band_diameters"), "{err}");
     }
 
     #[test]

@@ -37,7 +37,15 @@ impl VelocityProfile {
     /// ū(ζ) by linear interpolation between occupied bins (linear extension beyond the end
     /// bins; constant when only one bin is occupied). None when no bin is occupied.
     pub fn mean_velocity_at(&self, height_m: f64) -> Option<[f64; 3]> {
-        let occupied: Vec<usize> = (0..self.len()).filter(|&k| self.count[k] > 0.0).collect();
+        self.interpolate(&self.occupied_bins(), height_m)
+    }
+
+    /// Indices of the bins holding at least one sphere.
+    fn occupied_bins(&self) -> Vec<usize> {
+        (0..self.len()).filter(|&k| self.count[k] > 0.0).collect()
+    }
+
+    fn interpolate(&self, occupied: &[usize], height_m: f64) -> Option<[f64; 3]> {
         match occupied.len() {
             0 => None,
             1 => Some(self.velocity_m_s[occupied[0]]),
@@ -60,6 +68,36 @@ impl VelocityProfile {
                 ])
             }
         }
+    }
+}
+
+/// ū(z) of a profile, ready for repeated evaluation (the occupied bins found once).
+#[derive(Clone, Debug)]
+pub struct MeanFlow<'a> {
+    profile: &'a VelocityProfile,
+    occupied: Vec<usize>,
+}
+
+impl<'a> MeanFlow<'a> {
+    /// Prepares `profile` for evaluation.
+    pub fn new(profile: &'a VelocityProfile) -> Self {
+        MeanFlow {
+            profile,
+            occupied: profile.occupied_bins(),
+        }
+    }
+
+    /// Fluctuating velocity u′ = u − ū(z) of sphere row `i` of `frame`, m/s (u itself when
+    /// the profile is empty).
+    pub fn fluctuation(&self, frame: &SnapshotFrame, i: usize) -> [f64; 3] {
+        let s = &frame.spheres;
+        let zeta = s.pos_m[i][2] - frame.z_bottom_m;
+        let mean = self
+            .profile
+            .interpolate(&self.occupied, zeta)
+            .unwrap_or([0.0; 3]);
+        let u = s.vel_m_s[i];
+        [u[0] - mean[0], u[1] - mean[1], u[2] - mean[2]]
     }
 }
 
@@ -150,13 +188,10 @@ pub fn mean_profile(profiles: &[VelocityProfile]) -> VelocityProfile {
     out
 }
 
-/// Fluctuating velocity u′ = u − ū(z) of mobile sphere row `i`, m/s.
+/// Fluctuating velocity u′ = u − ū(z) of sphere row `i`, m/s (for many spheres use
+/// [`MeanFlow`], which finds the occupied bins once).
 pub fn fluctuation(frame: &SnapshotFrame, profile: &VelocityProfile, i: usize) -> [f64; 3] {
-    let s = &frame.spheres;
-    let zeta = s.pos_m[i][2] - frame.z_bottom_m;
-    let mean = profile.mean_velocity_at(zeta).unwrap_or([0.0; 3]);
-    let u = s.vel_m_s[i];
-    [u[0] - mean[0], u[1] - mean[1], u[2] - mean[2]]
+    MeanFlow::new(profile).fluctuation(frame, i)
 }
 
 /// Granular temperature T_g = ⟨u′_i u′_i⟩/3 of the mobile spheres whose centres lie in
@@ -169,8 +204,9 @@ pub fn granular_temperature(frame: &SnapshotFrame, profile: &VelocityProfile, sl
     let mut sum = 0.0;
     let mut n = 0usize;
     let mut occupied = vec![false; n_bins];
+    let flow = MeanFlow::new(profile);
     for i in (0..s.len()).filter(|&i| s.kind[i] == KIND_MOBILE && slab.contains(s.pos_m[i][2])) {
-        let u = fluctuation(frame, profile, i);
+        let u = flow.fluctuation(frame, i);
         sum += u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
         n += 1;
         occupied[bin_of(s.pos_m[i][2] - frame.z_bottom_m, gap, n_bins)] = true;

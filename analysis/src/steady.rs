@@ -144,18 +144,31 @@ mod tests {
 
     #[test]
     fn onset_of_ramp_plus_noise_within_tolerance() {
-        // The ramp ends at strain 1 (sample 1000 of 5000); MSER must cut between strain 0.75
-        // (the transient left is then ≤ 2.5σ at its start and biases the mean by < 0.01σ…
-        // stated tolerance: onset ∈ [0.75, 1.25]) and never keep less than the flat part.
+        // The ramp (10σ at strain 0) ends at strain 1, sample 1000 of 5000. Stated tolerance:
+        // the onset lies within [0.85, 1.10] in strain (observed 0.945–1.01 over these seeds);
+        // keeping the last 15 % of the ramp biases the mean by < 0.01σ.
         for seed in 0..10 {
             let (x, strain) = ramp_plus_noise(10.0, seed);
             let st = steady_state(&[&x], &strain, None).unwrap();
             assert!(
-                (0.75..=1.25).contains(&st.onset_strain),
+                (0.85..=1.10).contains(&st.onset_strain),
                 "seed {seed}: onset strain {}",
                 st.onset_strain
             );
             assert!(!st.at_search_limit);
+        }
+    }
+
+    #[test]
+    fn stationary_series_keeps_most_of_the_run() {
+        for seed in 0..10 {
+            let (x, strain) = ramp_plus_noise(0.0, 100 + seed);
+            let st = steady_state(&[&x], &strain, None).unwrap();
+            assert!(
+                st.onset_strain < 0.5,
+                "seed {seed}: onset {}",
+                st.onset_strain
+            );
         }
     }
 
