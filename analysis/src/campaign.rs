@@ -14,7 +14,11 @@
 //!   otherwise the fit is unweighted (said in its status). Standard errors are
 //!   [`LmFit::se_conservative`] for weighted fits (absolute, inflated by √χ²_ν when the model
 //!   misfits beyond the quoted errors) and [`LmFit::se_scaled`] for unweighted ones.
-//! - R² is the ordinary (unweighted) coefficient of determination, comparable to the paper's.
+//! - R² is the ordinary (unweighted) coefficient of determination, comparable to the paper's (for
+//!   a fit done in log space it is the R² of ln y).
+//! - Group `theta` gathers the fits of the paper's granular-temperature and coordination sections
+//!   (paper.toml `granular_temperature`, `coordination`), whose paper values it attaches.
+//! - Output order: `input`, then the groups in the order above, per-μ_p fits by ascending μ_p.
 //! - Bounds keep parameters physical: transition scales (I_0, μ_0, M_0, Θ_t) > 0, amplitudes
 //!   (Δμ, Δφ, Δμ_m, β_φ, β) ≥ 0, solid fractions in [0, 1], exponents within ±20. A parameter
 //!   that ends on a bound is named in the status.

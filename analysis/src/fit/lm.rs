@@ -14,8 +14,15 @@
 //!   there for that iteration (an active set). Which parameters carry bounds, and why, is decided
 //!   by the caller (see `campaign.rs`); a parameter that ends on a bound is flagged in
 //!   [`LmFit::at_bound`], because its standard error then describes the unconstrained curvature only.
+//! - Step bound (MINPACK's trust region): λ is raised until ‖D^{1/2}δ‖ ≤ Δ, with
+//!   Δ₀ = 10‖D^{1/2}p₀‖; Δ grows to 3‖D^{1/2}δ‖ after a good step (ρ > 0.75) and halves after a
+//!   poor or rejected one. Without it, far starts (NIST BoxBOD start 1) jump onto an asymptote.
 //! - A step is accepted when the gain ratio ρ = (actual χ² reduction)/(predicted reduction) > 0;
 //!   λ shrinks by max(1/3, 1 − (2ρ − 1)³) on success and grows by ν (doubling) on failure.
+//! - Stops: accepted step below xtol (relative), accepted χ² reduction below ftol, gradient
+//!   cosine below gtol, χ² = 0; otherwise the iteration limit, or a stall (damping above 1e20, or
+//!   steps below xtol that no longer reduce χ² while the gradient is not small) — both reported
+//!   as not converged.
 //! - Jacobian: analytic when the problem supplies one and the options ask for it, otherwise
 //!   central differences with step h_j = ε^{1/3}·max(|p_j|, 10⁻³|p_j⁰|, 10⁻³⁰⁰) — a one-sided
 //!   second-order stencil is used where the central one would leave the box.
@@ -522,9 +529,7 @@ pub fn levenberg_marquardt(
     let mut r = vec![0.0; n];
     let mut evals = 1usize;
     if !work.residuals(&p, &mut r) {
-        let mut f = invalid(params, n, String::new());
-        f.outcome = LmOutcome::Invalid("model is not finite at the start".to_string());
-        return f;
+        return invalid(params, n, "model is not finite at the start".to_string());
     }
     let mut chi2 = Work::chi2(&r);
     let mut g = vec![0.0; n * nf];
