@@ -1573,6 +1573,74 @@ fn fit_theta(
         }
     }
 
+    // 1/φ_s = y0(μ_p) (1 + Θ/Θ_t)^k: one plateau per μ_p, a shared transition.
+    {
+        let eq = "1/phi_s = y0(mu_p) (1 + Theta/Theta_t)^k, one plateau y0 per mu_p, shared Theta_t and k";
+        let pts: Vec<(Row, f64)> = all
+            .iter()
+            .filter(|r| ok_theta(r) && r.phi.mean > 0.0)
+            .map(|r| (**r, 1.0 / r.phi.mean))
+            .collect();
+        let (gi, _) = group_indices(&pts);
+        let n_groups = gi.last().map_or(0, |g| g + 1);
+        if pts.len() < n_groups + 4 {
+            out.push(skipped(
+                group,
+                "inv_phi_s_transition",
+                eq,
+                pts.len(),
+                format!(
+                    "{} points over {n_groups} mu_p (need >= mu_p values + 4)",
+                    pts.len()
+                ),
+            ));
+        } else {
+            let x: Vec<f64> = pts.iter().map(|t| t.0.theta.mean).collect();
+            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+            let w = weights(
+                &pts.iter()
+                    .map(|t| t.0.phi.se * t.1 * t.1)
+                    .collect::<Vec<_>>(),
+            );
+            let model = |p: &[f64], k: usize| {
+                models::plateau_transition(x[k], p[2 + gi[k]], p[0].exp(), p[1])
+            };
+            let (xlo, xhi) = min_max(x.iter().copied());
+            let mut y0 = vec![f64::INFINITY; n_groups];
+            for (k, v) in y.iter().enumerate() {
+                y0[gi[k]] = y0[gi[k]].min(*v);
+            }
+            let starts: Vec<Vec<Parameter>> = (1..6)
+                .map(|q| {
+                    let lt = xlo.ln() + (xhi.ln() - xlo.ln()) * q as f64 / 6.0;
+                    let mut v = vec![
+                        Parameter::bounded("ln_theta_t", lt, xlo.ln() - 5.0, xhi.ln() + 5.0),
+                        Parameter::bounded("k", 0.2, -20.0, 20.0),
+                    ];
+                    for (g, y0g) in y0.iter().enumerate() {
+                        v.push(Parameter::bounded(&format!("y0[{g}]"), *y0g, 0.0, 1e3));
+                    }
+                    v
+                })
+                .collect();
+            let fit = best_of_starts(settings, &y, w.as_deref(), &model, &starts);
+            let se = ses(&fit, w.is_some());
+            let params = vec![
+                exp_param("theta_t", &fit, &se, 0, Some(paper.liquid_transition_theta)),
+                plain(&fit, &se, 1, None),
+            ];
+            out.push(equation_fit(
+                group,
+                "inv_phi_s_transition",
+                eq,
+                &fit,
+                params,
+                w.is_some(),
+                "plateaus y0 per mu_p fitted, not reported",
+            ));
+        }
+    }
+
     // 1/(φ_J + φ_s − φ_m) = y0 (1 + Θ/Θ_t)^k.
     {
         let eq = format!(

@@ -220,6 +220,22 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         f.params.iter().find(|p| p.name == "mu_c").unwrap().paper,
         Some(0.13)
     );
+    // Every Θ fit ran (none skipped on a full campaign).
+    for label in [
+        "mu_ratio_theta_vs_M",
+        "zc_theta_vs_M",
+        "inv_phi_transition",
+        "inv_phi_s_transition",
+        "zc_vs_phi_nr",
+        "zc_vs_phi_s",
+    ] {
+        let f = find_fit(&fits, "theta", label).unwrap_or_else(|| panic!("no theta/{label}"));
+        assert!(
+            !matches!(f.status, FitStatus::Skipped(_)),
+            "theta/{label}: {:?}",
+            f.status
+        );
+    }
     // The viscosity verdict exists and names a form.
     let v = find_fit(&fits, "viscosity", "verdict").unwrap();
     assert!(v.equation.contains("form"), "{}", v.equation);
@@ -393,4 +409,61 @@ fn campaign_errors_are_calibrated_over_seeds() {
         println!("{g}/{l} {n}: rms z = {rms:.3}");
         assert!((0.7..1.35).contains(&rms), "{g}/{l} {n}: rms z = {rms}");
     }
+}
+
+/// The two transition fits of the Θ group recover a transition built into the rows: 1/φ_s with
+/// per-μ_p plateaus and a shared Θ_t = 1e-2, and Z_cΘ^0.5 broken at M_t = 0.1.
+#[test]
+fn theta_transitions_are_recovered() {
+    let paper = PaperValues::default();
+    let settings = CampaignFitSettings::default();
+    let mut rows = synthetic_rows(&paper);
+    rows.retain(|r| r.trusted && r.mu_eff.mean.is_finite());
+    for r in rows.iter_mut() {
+        let theta = r.theta.mean;
+        let y0 = 1.55 + 0.2 * r.mu_p;
+        r.phi_s.mean = 1.0 / models::plateau_transition(theta, y0, 1e-2, 0.25);
+        let m = models::frictional_number(r.inertial_number.mean, r.mu_p, paper.mu_fl, paper.beta);
+        let ln_y = models::broken_power_law_ln(
+            m,
+            0.0,
+            0.2,
+            1.0,
+            0.1f64.ln(),
+            settings.transition_width_ln,
+        );
+        r.z_c.mean = ln_y.exp() / theta.sqrt();
+    }
+    let fits = campaign_fits(&rows, &settings);
+    assert_rel(
+        value(&fits, "theta", "inv_phi_s_transition", "theta_t"),
+        1e-2,
+        1e-6,
+        "theta_t",
+    );
+    assert_rel(
+        value(&fits, "theta", "inv_phi_s_transition", "k"),
+        0.25,
+        1e-6,
+        "k",
+    );
+    // M in the Θ fits is the best-collapse M, which is the paper's here (β = 3.5 recovered).
+    assert_rel(
+        value(&fits, "theta", "zc_theta_vs_M", "M_t"),
+        0.1,
+        1e-6,
+        "M_t",
+    );
+    assert_rel(
+        value(&fits, "theta", "zc_theta_vs_M", "k1"),
+        0.2,
+        1e-6,
+        "k1",
+    );
+    assert_rel(
+        value(&fits, "theta", "zc_theta_vs_M", "k2"),
+        1.0,
+        1e-6,
+        "k2",
+    );
 }
