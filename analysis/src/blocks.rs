@@ -9,8 +9,8 @@
 //! s(b′) of any larger block size by more than 2δ(b′); the standard error is read one doubling
 //! later, at 2b (where the residual bias of a block size near the correlation time has halved;
 //! on AR(1) series this reads 2–4 % low, against 7–10 % at b itself). When only the largest
-//! block size satisfies the criterion the plateau was not reached and
-//! [`BlockAverage::plateau_found`] is false.
+//! block size satisfies the criterion (including a series so short that there is only one
+//! block size) the plateau was not reached and [`BlockAverage::plateau_found`] is false.
 //!
 //! Drift: a least-squares line through the block means at the chosen size; its slope divided by
 //! the slope's standard error is `drift_t`. |drift_t| above the threshold means the block means
@@ -169,9 +169,8 @@ fn block_average_with(
             .iter()
             .all(|&(_, s, d, _)| s - sigmas * d <= s_i)
         {
-            // A plateau needs at least one larger size confirming it, unless the series is
-            // white at b = 1 already (then all larger sizes agree with it).
-            plateau_found = i + 1 < levels.len() || levels.len() == 1;
+            // A plateau needs at least one larger block size confirming it.
+            plateau_found = i + 1 < levels.len();
             chosen = (i + offset).min(levels.len() - 1);
             break;
         }
@@ -325,6 +324,15 @@ mod tests {
         let x: Vec<f64> = (0..4096).map(|i| g.next() + 2e-3 * i as f64).collect();
         let avg = block_average(&x, 16).unwrap();
         assert!(avg.drifting(3.0), "drift_t = {}", avg.drift_t);
+    }
+
+    #[test]
+    fn single_block_size_is_no_plateau() {
+        let mut g = GaussianStream::new(3);
+        let x: Vec<f64> = (0..20).map(|_| g.next()).collect();
+        let avg = block_average(&x, 16).unwrap();
+        assert_eq!(avg.block_size, 1);
+        assert!(!avg.plateau_found);
     }
 
     #[test]

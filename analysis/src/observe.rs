@@ -735,6 +735,28 @@ mod tests {
     }
 
     #[test]
+    fn reported_errors_match_the_scatter_over_replicas() {
+        // 40 replicas of the same synthetic run: the spread of the means must agree with the
+        // reported standard errors (the sd of a 40-sample sd is ≈ 11 %, bounds are ±2.5σ).
+        let settings = ObserveSettings::default();
+        let (mut mu, mut mu_se, mut i, mut i_se) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for seed in 0..40 {
+            let obs = observe_case(&series(4000, 100 + seed), &[], &meta(), &settings).unwrap();
+            mu.push(obs.row.mu_eff.mean);
+            mu_se.push(obs.row.mu_eff.se);
+            i.push(obs.row.inertial_number.mean);
+            i_se.push(obs.row.inertial_number.se);
+        }
+        for (name, m, se) in [("mu_eff", &mu, &mu_se), ("I", &i, &i_se)] {
+            let ratio = crate::blocks::sample_variance(m).sqrt() / mean(se);
+            assert!(
+                (0.72..=1.28).contains(&ratio),
+                "{name}: scatter/se = {ratio}"
+            );
+        }
+    }
+
+    #[test]
     fn transient_only_run_is_not_trusted() {
         // The ramp never ends: onset at the search limit and/or drifting block means.
         let mut s = series(3000, 2);
