@@ -258,12 +258,14 @@ impl LmFit {
         self.se_absolute().into_iter().map(|e| e * s).collect()
     }
 
-    /// Standard errors scaled by √max(1, χ²/ν): absolute unless the model misfits beyond σ.
+    /// Standard errors scaled by √max(1, χ²/ν): absolute unless the model misfits beyond σ
+    /// (absolute when ν = 0).
     pub fn se_conservative(&self) -> Vec<f64> {
+        // With no degrees of freedom χ²/ν is undefined: keep the absolute errors.
         let s = if self.reduced_chi2.is_finite() {
             self.reduced_chi2.max(1.0).sqrt()
         } else {
-            f64::NAN
+            1.0
         };
         self.se_absolute().into_iter().map(|e| e * s).collect()
     }
@@ -806,6 +808,45 @@ mod tests {
         );
         assert!(fit.converged(), "{:?}", fit.outcome);
         assert!((fit.params[0] - 2.0).abs() < 1e-12 && (fit.params[1] - 0.5).abs() < 1e-12);
+    }
+
+    /// Straight line with constant σ: C = σ²(XᵀX)⁻¹ in closed form, and the three conventions.
+    #[test]
+    fn standard_errors_match_the_closed_form() {
+        let x = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let y = [1.1, 2.9, 5.2, 6.8, 9.1, 11.0];
+        let sigma = [0.2; 6];
+        let model = |p: &[f64], i: usize| p[0] + p[1] * x[i];
+        let prob = LeastSquares {
+            y: &y,
+            sigma: Some(&sigma),
+            model: &model,
+            gradient: None,
+        };
+        let fit = levenberg_marquardt(
+            &prob,
+            &[Parameter::free("a", 0.0), Parameter::free("b", 0.0)],
+            &LmOptions::default(),
+        );
+        assert!(fit.converged(), "{:?}", fit.outcome);
+        let n = x.len() as f64;
+        let (sx, sxx) = (x.iter().sum::<f64>(), x.iter().map(|v| v * v).sum::<f64>());
+        let det = n * sxx - sx * sx;
+        let var_a = 0.04 * sxx / det;
+        let var_b = 0.04 * n / det;
+        let se = fit.se_absolute();
+        assert!(
+            (se[0] - var_a.sqrt()).abs() < 1e-9 * var_a.sqrt(),
+            "{} vs {}",
+            se[0],
+            var_a.sqrt()
+        );
+        assert!((se[1] - var_b.sqrt()).abs() < 1e-9 * var_b.sqrt());
+        assert!((fit.covariance_at(0, 1) - (-0.04 * sx / det)).abs() < 1e-9 * 0.04 * sx / det);
+        assert_eq!(fit.dof, 4);
+        let s = fit.reduced_chi2.sqrt();
+        assert!((fit.se_scaled()[1] - se[1] * s).abs() < 1e-15);
+        assert!((fit.se_conservative()[1] - se[1] * s.max(1.0)).abs() < 1e-15);
     }
 
     #[test]
