@@ -2,8 +2,10 @@
 //! (<https://www.itl.nist.gov/div898/strd/nls/nls_main.shtml>), typed in by hand and verified
 //! against the certified residual sum of squares.
 //!
-//! Tolerances (relative): parameters 1e-6 against the certified 11-digit values, standard errors
-//! 1e-5 (NIST's standard deviations scale √C_jj by √(RSS/ν): our `se_scaled`), RSS 1e-9.
+//! Tolerances (relative): parameters 1e-7 against the certified 11-digit values, standard errors
+//! 1e-6 (NIST's standard deviations scale √C_jj by √(RSS/ν): our `se_scaled`), RSS 1e-9. Measured
+//! worst cases: 1.6e-8 (parameters, MGH09 start 1) and 1.4e-8 (standard errors).
+//! Datasets: Misra1a and DanWood (lower difficulty), BoxBOD and MGH09 (higher difficulty).
 //! Each dataset is fitted from both NIST start points, with central-difference and with analytic
 //! Jacobians.
 
@@ -176,8 +178,15 @@ fn check(d: &Dataset, start: usize, method: JacobianMethod) {
     };
     let fit = levenberg_marquardt(&problem, &params, &options);
     let tag = format!("{} start {} {:?}", d.name, start + 1, method);
+    let se_report = fit.se_scaled();
+    let worst_p = (0..d.certified.len())
+        .map(|k| rel(fit.params[k], d.certified[k]))
+        .fold(0.0, f64::max);
+    let worst_se = (0..d.certified.len())
+        .map(|k| rel(se_report[k], d.certified_se[k]))
+        .fold(0.0, f64::max);
     println!(
-        "{tag}: {:?} in {} iterations, rss {:.10e}",
+        "{tag}: {:?} in {} iterations, rss {:.10e}, worst rel param {worst_p:.1e}, se {worst_se:.1e}",
         fit.outcome, fit.iterations, fit.chi2
     );
     assert!(
@@ -195,14 +204,14 @@ fn check(d: &Dataset, start: usize, method: JacobianMethod) {
     #[allow(clippy::needless_range_loop)]
     for k in 0..d.certified.len() {
         assert!(
-            rel(fit.params[k], d.certified[k]) < 1e-6,
+            rel(fit.params[k], d.certified[k]) < 1e-7,
             "{tag}: b{} = {:.10e} vs {:.10e}",
             k + 1,
             fit.params[k],
             d.certified[k]
         );
         assert!(
-            rel(se[k], d.certified_se[k]) < 1e-5,
+            rel(se[k], d.certified_se[k]) < 1e-6,
             "{tag}: se b{} = {:.10e} vs {:.10e}",
             k + 1,
             se[k],
