@@ -4,7 +4,9 @@
 //! bins [e_j, e_{j+1}) has density P_j = n_j / (N (e_{j+1} − e_j)), so Σ P_j Δ_j = 1 over the
 //! values in range. Linear bins span [0, max x]; logarithmic bins span [min x, max x] over the
 //! strictly positive values (zero tangential forces of frictionless contacts are left out of
-//! the log histogram, and its N counts only the positive values).
+//! the log histogram, and its N counts only the positive values). Negative values — a slightly
+//! attractive f_n of an opening contact under the unclamped normal law — are left out of both,
+//! so N counts the values in range and the density integrates to 1 over them.
 //!
 //! The tail rate λ of P(x) ≈ A e^{−λx} is the slope of a weighted least-squares line through
 //! (x_j, ln P_j) over the linear bins with centre x_j ≥ `tail_from` and at least

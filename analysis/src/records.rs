@@ -139,6 +139,15 @@ impl SphereColumns {
                 return Err(AnalysisError::ColumnLength { column, have, need });
             }
         }
+        let mut tags = self.tag.clone();
+        tags.sort_unstable();
+        if let Some(w) = tags.windows(2).find(|w| w[0] == w[1]) {
+            return Err(AnalysisError::InvalidInput {
+                name: "sphere.tag",
+                value: format!("{} (twice)", w[0]),
+                allowed: "unique tags",
+            });
+        }
         if let Some(&k) = self.kind.iter().find(|&&k| k > KIND_TOP_WALL) {
             return Err(AnalysisError::InvalidInput {
                 name: "sphere.kind",
@@ -262,7 +271,7 @@ pub struct SnapshotFrame {
 }
 
 impl SnapshotFrame {
-    /// Checks column lengths, kind codes and the geometry.
+    /// Checks column lengths, kind codes, unique tags and the geometry.
     pub fn validate(&self) -> Result<(), AnalysisError> {
         self.spheres.validate()?;
         self.contacts.validate()?;
@@ -292,5 +301,70 @@ impl SnapshotFrame {
     /// True when the snapshot has a contact list (and the particle states it refers to).
     pub fn has_contacts(&self) -> bool {
         !self.contacts.is_empty() && !self.spheres.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_spheres(tags: [u32; 2]) -> SnapshotFrame {
+        let mut s = SphereColumns::default();
+        for t in tags {
+            s.tag.push(t);
+            s.kind.push(KIND_MOBILE);
+            s.radius_m.push(1e-3);
+            s.pos_m.push([0.0, 0.0, 1e-3]);
+            s.vel_m_s.push([0.0; 3]);
+            s.omega_rad_s.push([0.0; 3]);
+        }
+        SnapshotFrame {
+            lx_m: 0.01,
+            ly_m: 0.01,
+            z_top_m: 0.01,
+            spheres: s,
+            ..SnapshotFrame::default()
+        }
+    }
+
+    #[test]
+    fn frame_validation_catches_bad_columns() {
+        assert_eq!(two_spheres([3, 7]).validate(), Ok(()));
+        assert!(matches!(
+            two_spheres([3, 3]).validate(),
+            Err(AnalysisError::InvalidInput {
+                name: "sphere.tag",
+                ..
+            })
+        ));
+        let mut f = two_spheres([3, 7]);
+        f.spheres.radius_m.pop();
+        assert_eq!(
+            f.validate(),
+            Err(AnalysisError::ColumnLength {
+                column: "sphere.radius_m",
+                have: 1,
+                need: 2
+            })
+        );
+        let mut f = two_spheres([3, 7]);
+        f.spheres.kind[1] = 9;
+        assert!(f.validate().is_err());
+        let mut f = two_spheres([3, 7]);
+        f.z_top_m = -1.0;
+        assert!(f.validate().is_err());
+    }
+
+    #[test]
+    fn force_on_i_adds_normal_and_tangential_parts() {
+        let c = ContactColumns {
+            tag_i: vec![1],
+            tag_j: vec![2],
+            f_n_n: vec![2.0],
+            f_t_n: vec![[0.0, 0.5, 0.0]],
+            delta_m: vec![1e-6],
+            branch_m: vec![[0.0, 0.0, -2e-3]],
+        };
+        assert_eq!(c.force_on_i(0), [0.0, 0.5, -2.0]);
     }
 }
