@@ -312,6 +312,26 @@ mod tests {
     }
 
     #[test]
+    fn granular_temperature_is_unbiased_with_few_spheres_per_bin() {
+        // 2000 spheres in 40 bins (≈ 40 per bin in the slab): subtracting the bin means
+        // without the N/(N − K) correction would read ≈ 2 % low; corrected, the mean over 100
+        // seeds is within 0.8 % (its own statistical error is ≈ 0.2 %).
+        let seeds = 100;
+        let mut sum = 0.0;
+        for seed in 0..seeds {
+            let frame = sheared_gas(2000, 0.04, 5.0, 0.01, 1000 + seed);
+            let profile = velocity_profile(&frame, 40);
+            let slab = Slab {
+                z_low_m: 0.004,
+                z_high_m: 0.036,
+            };
+            sum += granular_temperature(&frame, &profile, slab) / 1e-4;
+        }
+        let ratio = sum / seeds as f64;
+        assert!((ratio - 1.0).abs() < 0.008, "T_g/expected = {ratio}");
+    }
+
+    #[test]
     fn interpolated_mean_is_exact_on_a_linear_profile() {
         let frame = sheared_gas(2_000, 0.02, 3.0, 0.0, 5);
         let profile = velocity_profile(&frame, 8);
