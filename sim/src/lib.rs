@@ -48,4 +48,4 @@ pub use record::*;
 pub use shear::shear;
 pub use spec::*;
 pub use system::{System, SystemConfig, TopWallMode};
-pub use validate::{validate_pack, validate_shear, MAX_DT_FRACTION};
+pub use validate::{max_stable_dt_fraction, validate_pack, validate_shear, MAX_DT_FRACTION};

@@ -9,13 +9,16 @@
 //!    each sphere retried up to [`INSERT_ATTEMPTS`] times. Spheres start at rest. Tags: bottom
 //!    wall spheres first, then mobile spheres, then top wall spheres; within each group sorted
 //!    spatially (z slab, y row, x) for cache locality.
-//! 3. Approach: the top wall moves down at the prescribed speed [`approach_speed_m_s`] (the
-//!    impact speed giving a Hertz overlap of [`APPROACH_OVERLAP_FRACTION`] d̄ for two mean
-//!    spheres) until its contact force has stayed ≥ σ_n L_x L_y for two binary contact times
-//!    (Hertz, two mean spheres at the approach speed) in a row, longer than any single impact.
+//! 3. Approach: the top wall is driven kinematically: it moves down at the speed
+//!    [`approach_speed_m_s`] (the impact speed giving a Hertz overlap of
+//!    [`APPROACH_OVERLAP_FRACTION`] d̄ for two mean spheres) while its contact force is below
+//!    σ_n L_x L_y and stands still while it is above, until the force has stayed ≥ σ_n L_x L_y
+//!    for two binary contact times (Hertz, two mean spheres at the approach speed) in a row,
+//!    longer than any single impact lasts.
 //! 4. Pressure control: the wall is stopped (ż = 0) and then obeys M_w z̈ = F_z − σ_n L_x L_y −
 //!    c_w ż (see [`wall_mass_and_damping`]), until, at a check every [`SETTLE_CHECK_EVERY`]
-//!    steps, the mobile kinetic energy per sphere and the wall's kinetic energy per mobile
+//!    steps, the mobile translational kinetic energy per sphere (spin is left out: a rattler
+//!    without contacts keeps its spin forever) and the wall's kinetic energy per mobile
 //!    sphere are both below `ke_per_sphere_tolerance` σ_n d̄³ and |F_z − σ_n L_x L_y| ≤
 //!    [`SETTLE_FORCE_TOLERANCE`] σ_n L_x L_y.
 
@@ -35,7 +38,7 @@ pub const INSERT_SOLID_FRACTION: f64 = 0.30;
 /// Placement attempts per sphere before insertion fails.
 pub const INSERT_ATTEMPTS: usize = 100_000;
 /// Overlap (fraction of d̄) of a binary impact at the approach speed.
-pub const APPROACH_OVERLAP_FRACTION: f64 = 0.002;
+pub const APPROACH_OVERLAP_FRACTION: f64 = 0.005;
 /// Steps between settling checks.
 pub const SETTLE_CHECK_EVERY: u64 = 100;
 /// Relative tolerance on the wall force at the settling check.
@@ -297,8 +300,10 @@ pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
         steps += 1;
         if sys.wall_force_n(SphereKind::TopWall)[2] >= load {
             hold += 1;
+            sys.set_fixed_top_wall_vz(0.0);
         } else {
             hold = 0;
+            sys.set_fixed_top_wall_vz(-v_app);
         }
     }
     // Pressure control from rest.
@@ -319,8 +324,7 @@ pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
         }
         sys.advance(chunk)?;
         steps += chunk;
-        let (et, er) = sys.kinetic_energy_j();
-        let ke_per = (et + er) / n as f64 / ke_scale;
+        let ke_per = sys.kinetic_energy_j().0 / n as f64 / ke_scale;
         let wall_ke_per = 0.5 * wall_mass * sys.top_wall_vz_m_s().powi(2) / n as f64 / ke_scale;
         let fz = sys.wall_force_n(SphereKind::TopWall)[2];
         if ke_per < spec.ke_per_sphere_tolerance
@@ -344,10 +348,11 @@ pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
 }
 
 fn not_settled(sys: &System, steps: u64, n: usize, spec: &PackSpec, d_mean: f64) -> SimError {
-    let (et, er) = sys.kinetic_energy_j();
     SimError::PackingNotSettled {
         steps,
-        kinetic_energy_per_sphere: (et + er) / n as f64 / (spec.sigma_n_pa * d_mean.powi(3)),
+        kinetic_energy_per_sphere: sys.kinetic_energy_j().0
+            / n as f64
+            / (spec.sigma_n_pa * d_mean.powi(3)),
         tolerance: spec.ke_per_sphere_tolerance,
     }
 }

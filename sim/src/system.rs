@@ -282,6 +282,14 @@ impl System {
         self.vz_top
     }
 
+    /// Sets the top wall's z velocity while it is in [`TopWallMode::Fixed`] (kinematic driving);
+    /// ignored under pressure control. Takes effect from the next step's drift.
+    pub fn set_fixed_top_wall_vz(&mut self, vz_m_s: f64) {
+        if self.cfg.top_wall == TopWallMode::Fixed {
+            self.vz_top = vz_m_s;
+        }
+    }
+
     /// Sets the mobile velocities (tag order of mobile spheres) — used to impose the initial
     /// shear profile. Forces are not recomputed (they depend on velocities only through damping
     /// and are recomputed at the next step).

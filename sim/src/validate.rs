@@ -2,16 +2,49 @@
 //! value and the allowed range.
 
 use crate::error::SimError;
-use crate::material::alpha_from_restitution;
+use crate::material::{alpha_from_restitution, resolve_alpha};
 use crate::spec::{
     ContactSpec, Dissipation, Numerics, PackSpec, ShearSpec, SizeDistribution, WallControl,
 };
 
-/// Largest accepted `numerics.dt_fraction` (time step over the Rayleigh time of the smallest
-/// sphere). Measured: a dense sheared cell at μ_p = 0.4 with the tangential springs loaded runs
-/// stably up to about 0.7 t_R and blows up above (tests/physics `stability`); the bound keeps a
-/// margin below that.
+/// Measured stability of the stuck tangential mode (the fastest one: with the paper's k_t it
+/// beats the normal mode by ≈ 2.4×): a sphere squeezed between two glued spheres at overlap
+/// δ = q d on each side, friction large enough to stick, nudged tangentially, diverges above
+/// dt/t_R = C(α) q^{−1/4}. The table holds C at the α listed (the smallest over q = 0.001…0.2;
+/// `sim/examples` holds the scan and tests/physics `stability` re-measures it).
+pub const TANGENTIAL_STABILITY_TABLE: [(f64, f64); 7] = [
+    (0.0, 0.431),
+    (0.3, 0.3965),
+    (0.6, 0.3355),
+    (0.9, 0.2831),
+    (1.2, 0.2445),
+    (1.6, 0.2055),
+    (2.2, 0.1639),
+];
+
+/// Absolute cap on `numerics.dt_fraction`, whatever α and the overlap guard; the bound that
+/// applies is the smaller of this and [`max_stable_dt_fraction`].
 pub const MAX_DT_FRACTION: f64 = 0.5;
+
+/// Safety factor applied to the measured bound.
+pub const STABILITY_SAFETY: f64 = 0.8;
+
+/// Largest accepted `numerics.dt_fraction` for damping α when the guard allows overlaps up to
+/// `max_overlap_fraction` of the smaller diameter: STABILITY_SAFETY × C(α) × q^{−1/4}, C
+/// interpolated linearly in [`TANGENTIAL_STABILITY_TABLE`], capped at [`MAX_DT_FRACTION`].
+/// At α = 0.9, q = 0.1 it is ≈ 0.40.
+pub fn max_stable_dt_fraction(alpha: f64, max_overlap_fraction: f64) -> f64 {
+    let t = &TANGENTIAL_STABILITY_TABLE;
+    let mut c = t[t.len() - 1].1;
+    for w in t.windows(2) {
+        if alpha <= w[1].0 {
+            let s = ((alpha - w[0].0) / (w[1].0 - w[0].0)).clamp(0.0, 1.0);
+            c = w[0].1 + s * (w[1].1 - w[0].1);
+            break;
+        }
+    }
+    (STABILITY_SAFETY * c / max_overlap_fraction.sqrt().sqrt()).min(MAX_DT_FRACTION)
+}
 
 fn check(parameter: &'static str, value: f64, ok: bool, allowed: &str) -> Result<(), SimError> {
     if ok && value.is_finite() {
@@ -78,12 +111,27 @@ fn validate_contact(c: &ContactSpec) -> Result<(), SimError> {
     Ok(())
 }
 
-fn validate_numerics(n: &Numerics, sizes_d_min: Option<f64>) -> Result<(), SimError> {
+fn validate_numerics(
+    n: &Numerics,
+    contact: &ContactSpec,
+    sizes_d_min: Option<f64>,
+) -> Result<(), SimError> {
+    check(
+        "numerics.max_overlap_fraction",
+        n.max_overlap_fraction,
+        n.max_overlap_fraction > 0.0 && n.max_overlap_fraction <= 0.5,
+        "in (0, 0.5]",
+    )?;
+    let alpha = resolve_alpha(contact.dissipation, contact.normal_floor).unwrap_or(f64::NAN);
+    let bound = max_stable_dt_fraction(alpha, n.max_overlap_fraction);
     check(
         "numerics.dt_fraction",
         n.dt_fraction,
-        n.dt_fraction > 0.0 && n.dt_fraction <= MAX_DT_FRACTION,
-        &format!("in (0, {MAX_DT_FRACTION}] (measured stability bound, in Rayleigh times)"),
+        n.dt_fraction > 0.0 && n.dt_fraction <= bound,
+        &format!(
+            "in (0, {bound:.4}] (measured stability bound of the tangential mode, in Rayleigh times, for α = {alpha} and max_overlap_fraction = {})",
+            n.max_overlap_fraction
+        ),
     )?;
     check("numerics.skin_m", n.skin_m, n.skin_m > 0.0, "> 0")?;
     if let Some(d) = sizes_d_min {
@@ -132,7 +180,7 @@ fn validate_sizes(s: &SizeDistribution) -> Result<(), SimError> {
 pub fn validate_pack(spec: &PackSpec) -> Result<(), SimError> {
     validate_contact(&spec.contact)?;
     validate_sizes(&spec.sizes)?;
-    validate_numerics(&spec.numerics, Some(spec.sizes.d_min_m))?;
+    validate_numerics(&spec.numerics, &spec.contact, Some(spec.sizes.d_min_m))?;
     validate_wall(&spec.wall)?;
     let reach = 2.0 * (spec.sizes.d_max_m + spec.numerics.skin_m);
     check(
@@ -171,7 +219,7 @@ pub fn validate_pack(spec: &PackSpec) -> Result<(), SimError> {
 /// Checks a shear spec completely (no work is done).
 pub fn validate_shear(spec: &ShearSpec) -> Result<(), SimError> {
     validate_contact(&spec.contact)?;
-    validate_numerics(&spec.numerics, None)?;
+    validate_numerics(&spec.numerics, &spec.contact, None)?;
     validate_wall(&spec.wall)?;
     check("sigma_n_pa", spec.sigma_n_pa, spec.sigma_n_pa > 0.0, "> 0")?;
     check(

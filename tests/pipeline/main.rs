@@ -1,1 +1,2 @@
 //! pipeline integration tests (one binary; modules added per concern).
+mod manifests;

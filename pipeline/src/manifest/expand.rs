@@ -1,7 +1,7 @@
 //! The sweep of a validated manifest turned into fully resolved cases.
 //!
 //! Order: μ_p outer, state point (target I at σ_n, or an explicit (σ_n, U_w) pair) next,
-//! replica innermost. Every (σ_n, replica) shares one packing across the whole μ_p and I
+//! then the swept κ and dt fraction of convergence studies, replica innermost. Every (σ_n, replica) shares one packing across the whole μ_p and I
 //! sweep: the pack spec depends on neither.
 
 use std::path::Path;
@@ -18,12 +18,32 @@ use super::{
 /// The stable id of a case: `mu<μ_p>_I<I>_r<replica>` or `mu<μ_p>_s<σ_n>_U<U_w>_r<replica>`,
 /// numbers in shortest round-trip form (so distinct values give distinct ids).
 pub fn case_id(mu_p: f64, sigma_n_pa: f64, target: &ShearTarget, replica: u32) -> String {
+    case_id_with(mu_p, sigma_n_pa, target, None, None, replica)
+}
+
+/// [`case_id`] with the swept κ (`_k<κ>`) and dt fraction (`_dt<f>`) inserted before the
+/// replica, for campaigns that sweep them.
+pub fn case_id_with(
+    mu_p: f64,
+    sigma_n_pa: f64,
+    target: &ShearTarget,
+    kappa: Option<f64>,
+    dt_fraction: Option<f64>,
+    replica: u32,
+) -> String {
+    let mut swept = String::new();
+    if let Some(k) = kappa {
+        swept.push_str(&format!("_k{}", fmt_num(k)));
+    }
+    if let Some(dt) = dt_fraction {
+        swept.push_str(&format!("_dt{}", fmt_num(dt)));
+    }
     match target {
         ShearTarget::InertialNumber(i) => {
-            format!("mu{}_I{}_r{replica}", fmt_num(mu_p), fmt_num(*i))
+            format!("mu{}_I{}{swept}_r{replica}", fmt_num(mu_p), fmt_num(*i))
         }
         ShearTarget::WallSpeed { wall_speed_m_s } => format!(
-            "mu{}_s{}_U{}_r{replica}",
+            "mu{}_s{}_U{}{swept}_r{replica}",
             fmt_num(mu_p),
             fmt_num(sigma_n_pa),
             fmt_num(*wall_speed_m_s)
@@ -36,7 +56,7 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
     let raw = &checked.raw;
     let m = &raw.material;
     let numerics = Numerics {
-        dt_fraction: raw.numerics.dt_fraction,
+        dt_fraction: checked.dt_fractions[0],
         skin_m: raw.numerics.skin_m,
         threads: usize::try_from(raw.numerics.threads).unwrap_or(1),
         max_overlap_fraction: raw.numerics.max_overlap_fraction,
@@ -66,42 +86,58 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
     let mut cases = Vec::new();
     for &mu_p in &raw.sweep.mu_p {
         for &(sigma_n_pa, target) in &checked.targets {
-            let (youngs_pa, kappa) = match checked.stiffness {
-                Stiffness::Youngs(e) => (e, kappa_from_youngs(e, m.poisson, sigma_n_pa)),
-                Stiffness::Kappa(k) => (youngs_from_kappa(k, m.poisson, sigma_n_pa), k),
-            };
-            let contact = ContactSpec {
-                material: Material {
-                    youngs_pa,
-                    poisson: m.poisson,
-                    density_kg_m3: m.density_kg_m3,
-                },
-                dissipation: checked.dissipation,
-                normal_floor: checked.normal_floor,
-                mu_p: raw.protocol.pack_mu_p,
-            };
-            for (replica, &seed) in checked.seeds.iter().enumerate() {
-                // Validation caps replicas at 10 000.
-                let replica = u32::try_from(replica).unwrap_or(u32::MAX);
-                cases.push(Case {
-                    id: case_id(mu_p, sigma_n_pa, &target, replica),
-                    mu_p,
-                    target,
-                    replica,
-                    kappa,
-                    pack: PackSpec {
-                        contact,
-                        sizes,
-                        cell,
-                        sigma_n_pa,
-                        seed,
-                        numerics,
-                        wall,
-                        ke_per_sphere_tolerance: raw.protocol.pack_ke_tolerance,
-                        max_steps: raw.protocol.pack_max_steps,
+            for &stiffness in &checked.stiffness {
+                let (youngs_pa, kappa) = match stiffness {
+                    Stiffness::Youngs(e) => (e, kappa_from_youngs(e, m.poisson, sigma_n_pa)),
+                    Stiffness::Kappa(k) => (youngs_from_kappa(k, m.poisson, sigma_n_pa), k),
+                };
+                let contact = ContactSpec {
+                    material: Material {
+                        youngs_pa,
+                        poisson: m.poisson,
+                        density_kg_m3: m.density_kg_m3,
                     },
-                    protocol,
-                });
+                    dissipation: checked.dissipation,
+                    normal_floor: checked.normal_floor,
+                    mu_p: raw.protocol.pack_mu_p,
+                };
+                for &dt_fraction in &checked.dt_fractions {
+                    let numerics = Numerics {
+                        dt_fraction,
+                        ..numerics
+                    };
+                    for (replica, &seed) in checked.seeds.iter().enumerate() {
+                        // Validation caps replicas at 10 000.
+                        let replica = u32::try_from(replica).unwrap_or(u32::MAX);
+                        let id = case_id_with(
+                            mu_p,
+                            sigma_n_pa,
+                            &target,
+                            checked.stiffness_swept.then_some(kappa),
+                            checked.dt_swept.then_some(dt_fraction),
+                            replica,
+                        );
+                        cases.push(Case {
+                            id,
+                            mu_p,
+                            target,
+                            replica,
+                            kappa,
+                            pack: PackSpec {
+                                contact,
+                                sizes,
+                                cell,
+                                sigma_n_pa,
+                                seed,
+                                numerics,
+                                wall,
+                                ke_per_sphere_tolerance: raw.protocol.pack_ke_tolerance,
+                                max_steps: raw.protocol.pack_max_steps,
+                            },
+                            protocol,
+                        });
+                    }
+                }
             }
         }
     }

@@ -16,7 +16,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use granrheo_sim::record::Packing;
+use granrheo_sim::record::{Packing, SphereKind};
 use granrheo_sim::spec::{PackSpec, RecordRequest, ShearSpec};
 
 pub mod expand;
@@ -128,46 +128,58 @@ impl Case {
 
     /// Shear modulus G = E / (2(1+ν)), Pa.
     pub fn shear_modulus_pa(&self) -> f64 {
-        let m = &self.pack.contact.material;
-        m.youngs_pa / (2.0 * (1.0 + m.poisson))
+        granrheo_sim::shear_modulus_pa(&self.pack.contact.material)
     }
 
-    /// Rayleigh time of the smallest sphere, t_R = π (d_min/2) √(ρ/G) / (0.1631 ν + 0.8766), s.
+    /// Rayleigh time of a d_min sphere, t_R = π (d_min/2) √(ρ/G) / (0.1631 ν + 0.8766), s.
     pub fn rayleigh_time_s(&self) -> f64 {
-        let m = &self.pack.contact.material;
-        let radius = 0.5 * self.pack.sizes.d_min_m;
-        std::f64::consts::PI * radius * (m.density_kg_m3 / self.shear_modulus_pa()).sqrt()
-            / (0.1631 * m.poisson + 0.8766)
+        granrheo_sim::rayleigh_time_s(&self.pack.contact.material, self.pack.sizes.d_min_m)
     }
 
-    /// Time step the engine will use, dt = dt_fraction · t_R, s.
+    /// Time step dt = dt_fraction · t_R(d_min), s. The engine uses the smallest mobile sphere
+    /// of the actual packing, at most a fraction of a per cent larger.
     pub fn time_step_s(&self) -> f64 {
         self.pack.numerics.dt_fraction * self.rayleigh_time_s()
     }
 
-    /// Nominal shear rate γ̇ = U_w / H for a gap of `height_m`, 1/s.
-    pub fn shear_rate_per_s(&self, height_m: f64) -> f64 {
+    fn shear_rate_with(&self, height_m: f64, mean_diameter_m: f64) -> f64 {
         match self.target {
             ShearTarget::InertialNumber(i) => {
                 let rho = self.pack.contact.material.density_kg_m3;
-                i * (self.pack.sigma_n_pa / rho).sqrt() / self.mean_diameter_m()
+                i * (self.pack.sigma_n_pa / rho).sqrt() / mean_diameter_m
             }
             ShearTarget::WallSpeed { wall_speed_m_s } => wall_speed_m_s / height_m,
         }
     }
 
-    /// Relative wall speed U_w for a gap of `height_m`, m/s.
-    pub fn wall_speed_m_s(&self, height_m: f64) -> f64 {
-        match self.target {
-            ShearTarget::InertialNumber(_) => self.shear_rate_per_s(height_m) * height_m,
-            ShearTarget::WallSpeed { wall_speed_m_s } => wall_speed_m_s,
-        }
+    /// Nominal shear rate γ̇ = U_w / H for a gap of `height_m`, 1/s (with the distribution's
+    /// d̄ for an inertial-number target).
+    pub fn shear_rate_per_s(&self, height_m: f64) -> f64 {
+        self.shear_rate_with(height_m, self.mean_diameter_m())
     }
 
-    /// What the shear run records, for a gap of `height_m` (sample and snapshot intervals in
-    /// steps follow from γ̇ and dt).
-    pub fn record_request(&self, height_m: f64) -> RecordRequest {
-        let steps_per_strain = 1.0 / (self.shear_rate_per_s(height_m) * self.time_step_s());
+    /// Relative wall speed U_w for a gap of `height_m`, m/s (distribution's d̄).
+    pub fn wall_speed_m_s(&self, height_m: f64) -> f64 {
+        self.shear_rate_per_s(height_m) * height_m
+    }
+
+    /// A rough gap H before packing: the mobile spheres at solid fraction 0.58 plus one d̄
+    /// for the walls' centre planes, m. For plans and time estimates only.
+    pub fn estimated_height_m(&self) -> f64 {
+        let s = &self.pack.sizes;
+        let c = &self.pack.cell;
+        let volume = validate::mean_sphere_volume_m3(s.d_min_m, s.d_max_m);
+        c.n_mobile as f64 * volume / (0.58 * c.lx_m * c.ly_m) + self.mean_diameter_m()
+    }
+
+    /// A rough number of shear steps, strain_total / (γ̇ dt), at the estimated height.
+    pub fn estimated_shear_steps(&self) -> f64 {
+        let h = self.estimated_height_m();
+        self.strain_total() / (self.shear_rate_per_s(h) * self.time_step_s())
+    }
+
+    fn record_with(&self, shear_rate_per_s: f64, dt_s: f64) -> RecordRequest {
+        let steps_per_strain = 1.0 / (shear_rate_per_s * dt_s);
         let steps_for = |strain: f64| -> u64 {
             let steps = (strain * steps_per_strain).floor();
             if steps.is_finite() && steps >= 1.0 {
@@ -195,24 +207,56 @@ impl Case {
         }
     }
 
-    /// The engine's shear spec for this case, from the gap of a finished packing.
-    pub fn shear_spec_for_height(&self, height_m: f64) -> ShearSpec {
+    /// What the shear run records for a gap of `height_m` (intervals in steps follow from
+    /// γ̇ and dt of the size distribution; [`Case::shear_spec`] uses the packing's spheres).
+    pub fn record_request(&self, height_m: f64) -> RecordRequest {
+        self.record_with(self.shear_rate_per_s(height_m), self.time_step_s())
+    }
+
+    fn spec_with(&self, height_m: f64, mean_diameter_m: f64, dt_s: f64) -> ShearSpec {
         let mut contact = self.pack.contact;
         contact.mu_p = self.mu_p;
+        let shear_rate = self.shear_rate_with(height_m, mean_diameter_m);
         ShearSpec {
             contact,
             sigma_n_pa: self.pack.sigma_n_pa,
-            wall_speed_m_s: self.wall_speed_m_s(height_m),
+            wall_speed_m_s: shear_rate * height_m,
             numerics: self.pack.numerics,
             wall: self.pack.wall,
             strain_total: self.strain_total(),
-            record: self.record_request(height_m),
+            record: self.record_with(shear_rate, dt_s),
         }
     }
 
-    /// The engine's shear spec for this case from its packing (H = z_top − z_bottom).
+    /// The shear spec for a gap of `height_m`, with the size distribution's d̄ and d_min
+    /// (an estimate before the packing exists; the stage uses [`Case::shear_spec`]).
+    pub fn shear_spec_for_height(&self, height_m: f64) -> ShearSpec {
+        self.spec_with(height_m, self.mean_diameter_m(), self.time_step_s())
+    }
+
+    /// The engine's shear spec for this case from its packing: H = z_top − z_bottom, and for
+    /// an inertial-number target γ̇ = I √(σ_n/ρ) / d̄ with d̄ the packing's mean mobile
+    /// diameter (the d̄ the observe stage measures I with), U_w = γ̇ H. Sample and snapshot
+    /// intervals in steps use the engine's dt (Rayleigh time of the smallest mobile sphere).
     pub fn shear_spec(&self, packing: &Packing) -> ShearSpec {
-        self.shear_spec_for_height(packing.z_top_m - packing.z_bottom_m)
+        let (mut d_sum, mut d_min, mut n) = (0.0, f64::INFINITY, 0usize);
+        for s in packing
+            .spheres
+            .iter()
+            .filter(|s| s.kind == SphereKind::Mobile)
+        {
+            d_sum += 2.0 * s.radius_m;
+            d_min = d_min.min(2.0 * s.radius_m);
+            n += 1;
+        }
+        let (d_mean, d_min) = if n > 0 && d_min.is_finite() {
+            (d_sum / n as f64, d_min)
+        } else {
+            (self.mean_diameter_m(), self.pack.sizes.d_min_m)
+        };
+        let dt = self.pack.numerics.dt_fraction
+            * granrheo_sim::rayleigh_time_s(&self.pack.contact.material, d_min);
+        self.spec_with(packing.z_top_m - packing.z_bottom_m, d_mean, dt)
     }
 }
 
@@ -349,7 +393,10 @@ pub fn parse_campaign(text: &str, source: &Path) -> Result<Campaign, ManifestErr
     let index = span::SpanIndex::parse(text, source)?;
     let raw: raw::RawManifest = toml::from_str(text).map_err(|e| index.serde_error(&e))?;
     let checked = validate::validate(&raw).map_err(|e| index.locate(e))?;
-    Ok(expand::expand(checked, source))
+    let resolved_alpha = checked.resolved_alpha;
+    let campaign = expand::expand(checked, source);
+    validate::engine_backstop(&campaign, resolved_alpha).map_err(|e| index.locate(e))?;
+    Ok(campaign)
 }
 
 #[cfg(test)]
@@ -433,7 +480,7 @@ mod tests {
             + 1;
         assert_eq!(
             err.to_string(),
-            format!("m.toml:{line}:1: key `numerics.dt_fraction`: value 0.9 is out of range; allowed: (0, 0.35]")
+            format!("m.toml:{line}:1: key `numerics.dt_fraction`: value 0.9 is out of range; allowed: (0, 0.5]")
         );
     }
 }

@@ -114,8 +114,10 @@ pub struct RawNumerics {
     /// Permit κ below the rigid-limit threshold 1e4 (never below 1e2). Default false.
     #[serde(default)]
     pub allow_soft: bool,
-    /// dt as a fraction of the smallest sphere's Rayleigh time.
-    pub dt_fraction: f64,
+    /// dt as a fraction of the smallest sphere's Rayleigh time; exactly one of this and
+    /// `sweep.dt_fraction`.
+    #[serde(default)]
+    pub dt_fraction: Option<f64>,
     /// Verlet skin, m.
     pub skin_m: f64,
     /// Engine worker threads (never changes a result; never in a key). Default 1.
@@ -203,6 +205,13 @@ pub struct RawSweep {
     /// Explicit seeds, one replica each.
     #[serde(default)]
     pub seeds: Option<Vec<u64>>,
+    /// Stiffness numbers to sweep (convergence studies); replaces `numerics.kappa` and
+    /// `material.youngs_modulus_pa`.
+    #[serde(default)]
+    pub kappa: Option<Vec<f64>>,
+    /// Time-step fractions to sweep (convergence studies); replaces `numerics.dt_fraction`.
+    #[serde(default)]
+    pub dt_fraction: Option<Vec<f64>>,
 }
 
 /// `[analysis]`; defaults as in [`super::AnalysisSettings::default`].

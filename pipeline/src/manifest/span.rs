@@ -82,15 +82,19 @@ impl<'a> SpanIndex<'a> {
         }
     }
 
-    /// Byte offset of `key`, or of its nearest written ancestor.
+    /// Byte offset of `key`, or of its nearest written ancestor (where its value starts: the
+    /// `[` of a table header).
     fn find_key(&self, key: &str) -> Option<usize> {
+        if let Some(e) = self.entries.iter().find(|e| e.path == key) {
+            return Some(e.key_span.start);
+        }
         let mut key = key;
         loop {
-            if let Some(e) = self.entries.iter().find(|e| e.path == key) {
-                return Some(e.key_span.start);
-            }
             let cut = key.rfind(['.', '['])?;
             key = &key[..cut];
+            if let Some(e) = self.entries.iter().find(|e| e.path == key) {
+                return Some(e.value_span.start);
+            }
         }
     }
 
@@ -111,10 +115,15 @@ impl<'a> SpanIndex<'a> {
         let span = e.span();
         let entry = span.as_ref().and_then(|s| self.entry_at(s));
         let at_path = entry.map_or(String::new(), |e| e.path.clone());
-        let position = span.as_ref().map(|s| match entry {
-            Some(en) if en.key_span == *s => line_col(self.text, en.key_span.start),
-            _ => line_col(self.text, s.start),
-        });
+        // Without an entry (a missing top-level section) the span is the whole document and
+        // no position is better than 1:1.
+        let position = match (span.as_ref(), entry) {
+            (Some(s), Some(en)) if en.key_span == *s => {
+                Some(line_col(self.text, en.key_span.start))
+            }
+            (Some(s), Some(_)) => Some(line_col(self.text, s.start)),
+            _ => None,
+        };
         let join = |parent: &str, child: &str| {
             if parent.is_empty() {
                 child.to_owned()
@@ -143,20 +152,32 @@ impl<'a> SpanIndex<'a> {
                 None,
             )
         } else if let Some((what, expected)) = raw.split_once(", expected ") {
-            (at_path, what.to_owned(), Some(expected.to_owned()))
+            (
+                at_path,
+                what.to_owned(),
+                Some(plain_type(expected).to_owned()),
+            )
         } else {
             (at_path, raw, None)
         };
         let mut err = self.error(key, message, allowed);
-        if position.is_some() {
-            err.line_col = position;
-        }
+        err.line_col = position;
         err
     }
 
     /// A validation error located in the text.
     pub fn locate(&self, e: ValidationError) -> ManifestError {
         self.error(e.key, e.message, e.allowed)
+    }
+}
+
+/// serde's Rust type names in words.
+fn plain_type(expected: &str) -> &str {
+    match expected {
+        "u64" | "usize" => "a non-negative integer",
+        "u32" => "a non-negative integer below 2^32",
+        "f64" => "a number",
+        other => other,
     }
 }
 
@@ -219,7 +240,7 @@ mod tests {
         assert_eq!(line_col(text, at), (4, 1));
         // A key that is not written falls back to its table.
         let at = idx.find_key("sweep.inertial_number").unwrap();
-        assert_eq!(line_col(text, at), (1, 2));
+        assert_eq!(line_col(text, at), (1, 1));
     }
 
     #[test]

@@ -4,19 +4,24 @@
 //! (TOML allows `nan` and `inf`) fail every range check. The first failing check is reported,
 //! in the order of the manifest's sections.
 //!
-//! Bounds owned here (the engine exposes no validator of its own yet, so the pipeline states
-//! its bounds and the engine rejects again at construction time):
-//! - [`MAX_DT_FRACTION`]: dt ≤ 0.35 t_R (the Rayleigh time of the smallest sphere). With the
-//!   paper's k_t the tangential mode limits dt; 0.35 t_R is the conventional upper limit for
-//!   Hertz–Mindlin with Rayleigh-time stepping.
+//! The engine's own bounds ([`granrheo_sim::validate_pack`], [`granrheo_sim::validate_shear`])
+//! are repeated here with manifest key names, and the engine's validators run afterwards on
+//! every expanded case as a backstop ([`super::parse_campaign`]). Bounds of the pipeline's own:
 //! - [`KAPPA_RIGID`] and [`KAPPA_FLOOR`]: κ ≥ 1e4 (rigid limit) unless `numerics.allow_soft`,
 //!   and never below 1e2 (overlaps of several per cent of d, beyond the contact law's range).
+//! - a mobile layer at least [`MIN_LAYER_D`] d̄ deep, and a bulk slab left between the walls'
+//!   bands.
 
 use super::raw::{RawManifest, RawNormalFloor};
 use super::{SampleInterval, ShearTarget};
 
-/// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time).
-pub const MAX_DT_FRACTION: f64 = 0.35;
+/// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
+/// engine's measured stability bound with its margin.
+pub const MAX_DT_FRACTION: f64 = granrheo_sim::MAX_DT_FRACTION;
+/// Largest Tsuji α the engine accepts.
+pub const MAX_ALPHA: f64 = 2.2;
+/// Largest d_max / d_min the engine accepts.
+pub const MAX_SIZE_RATIO: f64 = 4.0;
 /// κ at and above which a run counts as being in the rigid limit.
 pub const KAPPA_RIGID: f64 = 1e4;
 /// κ below which no run is allowed, even with `numerics.allow_soft`.
@@ -51,14 +56,27 @@ fn fail<T>(
     })
 }
 
-/// A number as shown in messages: plain for 1e-3 ≤ |v| < 1e5, else scientific; shortest
-/// round-trip digits either way.
+/// A number as shown in messages: plain for 1e-3 ≤ |v| < 1e4, else scientific; shortest
+/// round-trip digits either way; non-finite values spelled as TOML spells them.
 pub fn fmt_num(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() || (1e-3..1e5).contains(&v.abs()) {
+    if v.is_nan() {
+        "nan".to_owned()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.to_owned()
+    } else if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
         format!("{v}")
     } else {
         format!("{v:e}")
     }
+}
+
+/// A derived number as shown in messages: three significant digits.
+pub fn fmt_approx(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return fmt_num(v);
+    }
+    let rounded: f64 = format!("{v:.2e}").parse().unwrap_or(v);
+    fmt_num(rounded)
 }
 
 /// An interval of allowed values with open or closed ends (infinite ends are open).
@@ -157,7 +175,7 @@ fn check_range(key: &str, value: f64, allowed: Interval) -> Check {
     let what = if value.is_finite() {
         format!("value {} is out of range", fmt_num(value))
     } else {
-        format!("value {value} is not a finite number")
+        format!("value {} is not a finite number", fmt_num(value))
     };
     fail(key, what, Some(allowed.to_string()))
 }
@@ -209,10 +227,18 @@ pub enum Stiffness {
 pub struct Checked {
     /// The manifest as written.
     pub raw: RawManifest,
-    /// E or κ.
-    pub stiffness: Stiffness,
-    /// Tsuji α or restitution e.
+    /// E or κ (several when `sweep.kappa` is given).
+    pub stiffness: Vec<Stiffness>,
+    /// Whether the stiffness is swept (case ids then carry κ).
+    pub stiffness_swept: bool,
+    /// dt fractions (several when `sweep.dt_fraction` is given).
+    pub dt_fractions: Vec<f64>,
+    /// Whether dt is swept (case ids then carry the dt fraction).
+    pub dt_swept: bool,
+    /// Tsuji α or restitution e, as given.
     pub dissipation: granrheo_sim::spec::Dissipation,
+    /// α itself (solved for when e is given).
+    pub resolved_alpha: f64,
     /// Normal-force floor.
     pub normal_floor: granrheo_sim::spec::NormalFloor,
     /// State points: (σ_n in Pa, target), in manifest order.
@@ -223,16 +249,19 @@ pub struct Checked {
     pub sample_every: SampleInterval,
 }
 
-/// κ = (E/((1−ν²)σ_n))^(2/3).
+/// κ = (E/((1−ν²)σ_n))^(2/3) (the engine's definition).
 pub fn kappa_from_youngs(youngs_pa: f64, poisson: f64, sigma_n_pa: f64) -> f64 {
-    (youngs_pa / ((1.0 - poisson * poisson) * sigma_n_pa))
-        .cbrt()
-        .powi(2)
+    let material = granrheo_sim::spec::Material {
+        youngs_pa,
+        poisson,
+        density_kg_m3: 1.0,
+    };
+    granrheo_sim::kappa_from_youngs(&material, sigma_n_pa)
 }
 
-/// E = (1−ν²) σ_n κ^(3/2).
+/// E = (1−ν²) σ_n κ^(3/2) (the engine's definition).
 pub fn youngs_from_kappa(kappa: f64, poisson: f64, sigma_n_pa: f64) -> f64 {
-    (1.0 - poisson * poisson) * sigma_n_pa * kappa * kappa.sqrt()
+    granrheo_sim::youngs_from_kappa(kappa, poisson, sigma_n_pa)
 }
 
 /// Mean sphere volume of diameters uniform in [d_min, d_max], m³ (π/6 ⟨d³⟩).
@@ -243,6 +272,123 @@ pub fn mean_sphere_volume_m3(d_min: f64, d_max: f64) -> f64 {
         d_min.powi(3)
     };
     std::f64::consts::PI / 6.0 * mean_d3
+}
+
+/// The manifest key an engine parameter comes from.
+fn manifest_key(parameter: &str, shear: bool) -> &'static str {
+    match parameter {
+        "contact.material.youngs_pa" => "material.youngs_modulus_pa",
+        "contact.material.poisson" => "material.poisson",
+        "contact.material.density_kg_m3" => "material.density_kg_m3",
+        "contact.mu_p" if shear => "sweep.mu_p",
+        "contact.mu_p" => "protocol.pack_mu_p",
+        "contact.dissipation.alpha" => "material.alpha",
+        "contact.dissipation.restitution" | "contact.dissipation" => "material.restitution",
+        "numerics.dt_fraction" => "numerics.dt_fraction",
+        "numerics.skin_m" => "numerics.skin_m",
+        "numerics.threads" => "numerics.threads",
+        "numerics.max_overlap_fraction" => "numerics.max_overlap_fraction",
+        "wall.mass_factor" => "geometry.wall_mass_factor",
+        "wall.damping_ratio" => "geometry.wall_damping_ratio",
+        "sizes.d_min_m" => "sizes.d_min_m",
+        "sizes.d_max_m" => "sizes.d_max_m",
+        "cell.lx_m" => "geometry.lx_m",
+        "cell.ly_m" => "geometry.ly_m",
+        "cell.n_mobile" => "geometry.n_mobile",
+        "sigma_n_pa" => "sweep.sigma_n_pa",
+        "ke_per_sphere_tolerance" => "protocol.pack_ke_tolerance",
+        "max_steps" => "protocol.pack_max_steps",
+        "wall_speed_m_s" => "sweep.pairs",
+        "strain_total" => "protocol.strain_sample",
+        "record.bulk_stress" => "protocol.bulk_stress",
+        "record.snapshot_every_steps" => "protocol.snapshots",
+        _ => "",
+    }
+}
+
+fn from_engine(e: granrheo_sim::SimError, shear: bool) -> ValidationError {
+    match e {
+        granrheo_sim::SimError::InvalidParameter {
+            parameter,
+            value,
+            allowed,
+        } => ValidationError {
+            key: manifest_key(parameter, shear).to_owned(),
+            message: format!(
+                "the engine refuses {parameter} = {} for this case",
+                fmt_num(value)
+            ),
+            allowed: Some(allowed),
+        },
+        other => ValidationError {
+            key: String::new(),
+            message: format!("the engine refuses this case: {other}"),
+            allowed: None,
+        },
+    }
+}
+
+/// Runs the engine's own validators on every expanded case (a backstop: the checks above
+/// should already have refused anything the engine would). The shear spec is checked at the
+/// estimated gap, as the real one only exists after packing.
+///
+/// The engine validators solve for α again when e is given; they are handed the already
+/// resolved α instead (`resolved_alpha`), so that a restitution manifest costs one solve.
+pub fn engine_backstop(campaign: &super::Campaign, resolved_alpha: f64) -> Check {
+    let alpha = granrheo_sim::spec::Dissipation::Alpha(resolved_alpha);
+    let mut checked_packs: Vec<&granrheo_sim::spec::PackSpec> = Vec::new();
+    for case in &campaign.cases {
+        if !checked_packs.contains(&&case.pack) {
+            let mut pack = case.pack;
+            pack.contact.dissipation = alpha;
+            granrheo_sim::validate_pack(&pack).map_err(|e| from_engine(e, false))?;
+            checked_packs.push(&case.pack);
+        }
+        let mut spec = case.shear_spec_for_height(case.estimated_height_m());
+        spec.contact.dissipation = alpha;
+        granrheo_sim::validate_shear(&spec).map_err(|e| from_engine(e, true))?;
+    }
+    Ok(())
+}
+
+/// κ ≥ 1e4, or ≥ 1e2 with `allow_soft`, at σ_n.
+fn check_kappa(
+    stiffness: Stiffness,
+    key: &str,
+    poisson: f64,
+    sigma_n: f64,
+    allow_soft: bool,
+) -> Check {
+    let kappa = match stiffness {
+        Stiffness::Youngs(e) => kappa_from_youngs(e, poisson, sigma_n),
+        Stiffness::Kappa(k) => k,
+    };
+    let lowest = if allow_soft { KAPPA_FLOOR } else { KAPPA_RIGID };
+    if kappa >= lowest && kappa.is_finite() {
+        return Ok(());
+    }
+    let given = match stiffness {
+        Stiffness::Youngs(e) => format!(
+            "value {} gives κ = {} at σ_n = {} Pa, which is",
+            fmt_num(e),
+            fmt_approx(kappa),
+            fmt_num(sigma_n)
+        ),
+        Stiffness::Kappa(k) => format!("value {} is", fmt_num(k)),
+    };
+    let message = if allow_soft {
+        format!(
+            "{given} below the floor κ = {} (even with numerics.allow_soft)",
+            fmt_num(KAPPA_FLOOR)
+        )
+    } else {
+        format!(
+            "{given} below the rigid-limit threshold κ = {} (numerics.allow_soft = true allows down to {})",
+            fmt_num(KAPPA_RIGID),
+            fmt_num(KAPPA_FLOOR)
+        )
+    };
+    fail(key, message, Some(format!("κ ≥ {}", fmt_num(lowest))))
 }
 
 /// Checks everything; returns the resolved manifest or the first failure.
@@ -277,6 +423,11 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
     if let Some(e) = m.youngs_modulus_pa {
         check_range("material.youngs_modulus_pa", e, Interval::positive())?;
     }
+    let normal_floor = match m.normal_floor.unwrap_or(RawNormalFloor::Unclamped) {
+        RawNormalFloor::Unclamped => granrheo_sim::spec::NormalFloor::Unclamped,
+        RawNormalFloor::Clamped => granrheo_sim::spec::NormalFloor::ClampedAtZero,
+    };
+    let mut resolved_alpha = 0.9;
     let dissipation = match (m.alpha, m.restitution) {
         (Some(_), Some(_)) => {
             return fail(
@@ -286,29 +437,36 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             )
         }
         (Some(alpha), None) => {
-            let allowed = Interval::closed_open(0.0, 5f64.sqrt());
-            if !allowed.contains(alpha) {
-                return fail(
-                    "material.alpha",
-                    if alpha.is_finite() {
-                        format!("value {} is out of range", fmt_num(alpha))
-                    } else {
-                        format!("value {alpha} is not a finite number")
-                    },
-                    Some("[0, √5 ≈ 2.236)".to_owned()),
-                );
-            }
+            check_range(
+                "material.alpha",
+                alpha,
+                Interval::closed_open(0.0, MAX_ALPHA),
+            )?;
+            resolved_alpha = alpha;
             granrheo_sim::spec::Dissipation::Alpha(alpha)
         }
         (None, Some(e)) => {
             check_range("material.restitution", e, Interval::open_closed(0.0, 1.0))?;
+            // Solving for α with the clamped floor integrates the collision ~40 times
+            // (about 0.5 s); it is done once here and reused by the engine backstop.
+            let Some(alpha) = granrheo_sim::material::alpha_from_restitution(e, normal_floor)
+            else {
+                let lowest = granrheo_sim::restitution_from_alpha_ode(MAX_ALPHA, normal_floor);
+                return fail(
+                    "material.restitution",
+                    format!(
+                        "value {} cannot be reached with normal_floor = \"clamped\" (the lowest reachable, at α = {}, is {})",
+                        fmt_num(e),
+                        fmt_num(MAX_ALPHA),
+                        fmt_approx(lowest)
+                    ),
+                    Some(format!("(0, 1] unclamped; [{}, 1] clamped", fmt_approx(lowest))),
+                );
+            };
+            resolved_alpha = alpha;
             granrheo_sim::spec::Dissipation::Restitution(e)
         }
         (None, None) => granrheo_sim::spec::Dissipation::Alpha(0.9),
-    };
-    let normal_floor = match m.normal_floor.unwrap_or(RawNormalFloor::Unclamped) {
-        RawNormalFloor::Unclamped => granrheo_sim::spec::NormalFloor::Unclamped,
-        RawNormalFloor::Clamped => granrheo_sim::spec::NormalFloor::ClampedAtZero,
     };
 
     // [sizes]
@@ -333,36 +491,95 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         s.d_min_m,
         Interval::open_closed(0.0, s.d_max_m),
     )?;
+    if s.d_max_m > MAX_SIZE_RATIO * s.d_min_m {
+        return fail(
+            "sizes.d_max_m",
+            format!(
+                "value {} is more than {} · sizes.d_min_m",
+                fmt_num(s.d_max_m),
+                fmt_num(MAX_SIZE_RATIO)
+            ),
+            Some(format!(
+                "[{}, {}] (d_min to {} d_min)",
+                fmt_num(s.d_min_m),
+                fmt_num(MAX_SIZE_RATIO * s.d_min_m),
+                fmt_num(MAX_SIZE_RATIO)
+            )),
+        );
+    }
     let d_mean = 0.5 * (s.d_min_m + s.d_max_m);
 
     // [numerics] (κ itself is checked per σ_n below)
     let n = &raw.numerics;
-    let stiffness = match (m.youngs_modulus_pa, n.kappa) {
-        (Some(_), Some(_)) => {
+    let w = &raw.sweep;
+    let stiffness: Vec<(Stiffness, String)> = match (m.youngs_modulus_pa, n.kappa, &w.kappa) {
+        (Some(_), Some(_), _) => {
             return fail(
                 "numerics.kappa",
                 "both material.youngs_modulus_pa and numerics.kappa are given",
                 Some("exactly one of them".to_owned()),
             )
         }
-        (None, None) => {
+        (Some(_), None, Some(_)) | (None, Some(_), Some(_)) => return fail(
+            "sweep.kappa",
+            "a κ sweep replaces material.youngs_modulus_pa and numerics.kappa, but one is given",
+            Some("sweep.kappa alone, or one of the other two".to_owned()),
+        ),
+        (None, None, None) => {
             return fail(
                 "numerics.kappa",
                 "no stiffness given",
                 Some("exactly one of material.youngs_modulus_pa and numerics.kappa".to_owned()),
             )
         }
-        (Some(e), None) => Stiffness::Youngs(e),
-        (None, Some(k)) => {
+        (Some(e), None, None) => vec![(
+            Stiffness::Youngs(e),
+            "material.youngs_modulus_pa".to_owned(),
+        )],
+        (None, Some(k), None) => {
             check_range("numerics.kappa", k, Interval::positive())?;
-            Stiffness::Kappa(k)
+            vec![(Stiffness::Kappa(k), "numerics.kappa".to_owned())]
+        }
+        (None, None, Some(list)) => {
+            check_list("sweep.kappa", list, Interval::positive())?;
+            list.iter()
+                .enumerate()
+                .map(|(i, &k)| (Stiffness::Kappa(k), format!("sweep.kappa[{i}]")))
+                .collect()
         }
     };
-    check_range(
-        "numerics.dt_fraction",
-        n.dt_fraction,
-        Interval::open_closed(0.0, MAX_DT_FRACTION),
-    )?;
+    let dt_fractions: Vec<f64> = match (n.dt_fraction, &w.dt_fraction) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "sweep.dt_fraction",
+                "a dt sweep replaces numerics.dt_fraction, but that is given too",
+                Some("one of them".to_owned()),
+            )
+        }
+        (None, None) => {
+            return fail(
+                "numerics.dt_fraction",
+                "required key is missing",
+                Some(Interval::open_closed(0.0, MAX_DT_FRACTION).to_string()),
+            )
+        }
+        (Some(dt), None) => {
+            check_range(
+                "numerics.dt_fraction",
+                dt,
+                Interval::open_closed(0.0, MAX_DT_FRACTION),
+            )?;
+            vec![dt]
+        }
+        (None, Some(list)) => {
+            check_list(
+                "sweep.dt_fraction",
+                list,
+                Interval::open_closed(0.0, MAX_DT_FRACTION),
+            )?;
+            list.clone()
+        }
+    };
     if !Interval::open_closed(0.0, s.d_min_m).contains(n.skin_m) {
         return fail(
             "numerics.skin_m",
@@ -373,7 +590,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             )),
         );
     }
-    check_int("numerics.threads", n.threads, 1, 1024)?;
+    check_int("numerics.threads", n.threads, 1, 256)?;
     check_range(
         "numerics.max_overlap_fraction",
         n.max_overlap_fraction,
@@ -382,21 +599,21 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     // [geometry]
     let g = &raw.geometry;
-    let min_length = 2.0 * s.d_max_m + n.skin_m;
+    let min_length = 2.0 * (s.d_max_m + n.skin_m);
     for (key, value) in [("geometry.lx_m", g.lx_m), ("geometry.ly_m", g.ly_m)] {
-        if !value.is_finite() || value < min_length {
+        if !(value.is_finite() && value > min_length) {
             return fail(
                 key,
                 format!(
-                    "value {} is below 2·d_max + skin = {} (a sphere would meet its own periodic image)",
+                    "value {} is not above 2·(d_max + skin) = {} (a sphere would meet its own periodic image)",
                     fmt_num(value),
                     fmt_num(min_length)
                 ),
-                Some(format!("[{}, ∞)", fmt_num(min_length))),
+                Some(format!("({}, ∞)", fmt_num(min_length))),
             );
         }
     }
-    check_int("geometry.n_mobile", g.n_mobile, 1, 100_000_000)?;
+    check_int("geometry.n_mobile", g.n_mobile, 1, 10_000_000)?;
     check_range(
         "geometry.wall_mass_factor",
         g.wall_mass_factor,
@@ -420,7 +637,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
                 layer_d,
                 fmt_num(MIN_LAYER_D)
             ),
-            Some(format!("[{needed}, 100000000] for this box")),
+            Some(format!("[{needed}, 10000000] for this box")),
         );
     }
 
@@ -485,7 +702,6 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
     check_int("protocol.snapshots", u64::from(p.snapshots), 1, 1_000_000)?;
 
     // [sweep]
-    let w = &raw.sweep;
     check_list("sweep.mu_p", &w.mu_p, Interval::closed(0.0, 10.0))?;
     let targets: Vec<(f64, ShearTarget)> = match (&w.inertial_number, &w.pairs) {
         (Some(_), Some(_)) => {
@@ -626,43 +842,8 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     // κ at every σ_n of the sweep.
     for &(sigma_n, _) in &targets {
-        let (kappa, key) = match stiffness {
-            Stiffness::Youngs(e) => (
-                kappa_from_youngs(e, m.poisson, sigma_n),
-                "material.youngs_modulus_pa",
-            ),
-            Stiffness::Kappa(k) => (k, "numerics.kappa"),
-        };
-        let lowest = if n.allow_soft {
-            KAPPA_FLOOR
-        } else {
-            KAPPA_RIGID
-        };
-        if !(kappa >= lowest && kappa.is_finite()) {
-            let given = match stiffness {
-                Stiffness::Youngs(e) => {
-                    format!(
-                        "value {} gives κ = {} at σ_n = {} Pa",
-                        fmt_num(e),
-                        fmt_num(kappa),
-                        fmt_num(sigma_n)
-                    )
-                }
-                Stiffness::Kappa(k) => format!("value {}", fmt_num(k)),
-            };
-            let message = if n.allow_soft {
-                format!(
-                    "{given}, below the floor {} even with numerics.allow_soft",
-                    fmt_num(KAPPA_FLOOR)
-                )
-            } else {
-                format!(
-                    "{given}, below the rigid-limit threshold {} (set numerics.allow_soft = true to go down to {})",
-                    fmt_num(KAPPA_RIGID),
-                    fmt_num(KAPPA_FLOOR)
-                )
-            };
-            return fail(key, message, Some(format!("κ ≥ {}", fmt_num(lowest))));
+        for (stiff, key) in &stiffness {
+            check_kappa(*stiff, key, m.poisson, sigma_n, n.allow_soft)?;
         }
     }
 
@@ -687,7 +868,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         return fail(
             "analysis.wall_band_d",
             format!(
-                "value {} leaves no bulk slab: the gap is at most about {:.2} d̄ at random close packing",
+                "value {} leaves no bulk slab in a gap of about {:.2} d̄ (geometry.n_mobile at random close packing)",
                 fmt_num(a.wall_band_d),
                 gap_d
             ),
@@ -764,7 +945,11 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     Ok(Checked {
         raw: raw.clone(),
-        stiffness,
+        stiffness: stiffness.into_iter().map(|(s, _)| s).collect(),
+        stiffness_swept: w.kappa.is_some(),
+        dt_fractions,
+        dt_swept: w.dt_fraction.is_some(),
+        resolved_alpha,
         dissipation,
         normal_floor,
         targets,
@@ -776,6 +961,24 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn engine_errors_map_to_manifest_keys() {
+        let e = granrheo_sim::SimError::InvalidParameter {
+            parameter: "numerics.dt_fraction",
+            value: 0.7,
+            allowed: "in (0, 0.5]".into(),
+        };
+        let v = from_engine(e, true);
+        assert_eq!(v.key, "numerics.dt_fraction");
+        assert_eq!(
+            v.message,
+            "the engine refuses numerics.dt_fraction = 0.7 for this case"
+        );
+        assert_eq!(manifest_key("contact.mu_p", true), "sweep.mu_p");
+        assert_eq!(manifest_key("contact.mu_p", false), "protocol.pack_mu_p");
+        assert_eq!(manifest_key("cell.lx_m", false), "geometry.lx_m");
+    }
 
     #[test]
     fn intervals_print_and_contain() {
@@ -791,6 +994,11 @@ mod tests {
     fn numbers_print_short() {
         assert_eq!(fmt_num(0.1), "0.1");
         assert_eq!(fmt_num(2650.0), "2650");
+        assert_eq!(fmt_num(1e4), "1e4");
+        assert_eq!(fmt_num(f64::NAN), "nan");
+        assert_eq!(fmt_num(f64::NEG_INFINITY), "-inf");
+        assert_eq!(fmt_approx(476.9642677305549), "477");
+        assert_eq!(fmt_approx(45123.9), "4.51e4");
         assert_eq!(fmt_num(29e9), "2.9e10");
         assert_eq!(fmt_num(1e-5), "1e-5");
         assert_eq!(fmt_num(0.0), "0");

@@ -1,0 +1,73 @@
+//! The pack stage: structure, settling criterion and reproducibility.
+
+use granrheo_sim::{pack, SphereKind};
+use granrheo_tests::{small_pack_spec, SIGMA_N_PA};
+
+#[test]
+fn packing_is_compressed_at_sigma_n_and_well_formed() {
+    let spec = small_pack_spec(150, 12e-3, 11e-3, 0.4, 5, 1);
+    let p = pack(&spec).unwrap();
+    assert!(
+        p.spheres.windows(2).all(|w| w[0].tag < w[1].tag),
+        "sorted by tag"
+    );
+    let kinds: Vec<SphereKind> = p.spheres.iter().map(|s| s.kind).collect();
+    let first_mobile = kinds.iter().position(|k| *k == SphereKind::Mobile).unwrap();
+    let first_top = kinds
+        .iter()
+        .position(|k| *k == SphereKind::TopWall)
+        .unwrap();
+    assert!(kinds[..first_mobile]
+        .iter()
+        .all(|k| *k == SphereKind::BottomWall));
+    assert!(kinds[first_mobile..first_top]
+        .iter()
+        .all(|k| *k == SphereKind::Mobile));
+    assert!(kinds[first_top..].iter().all(|k| *k == SphereKind::TopWall));
+    assert_eq!(first_top - first_mobile, 150);
+    let h = p.z_top_m - p.z_bottom_m;
+    let v_solid: f64 = p
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius_m.powi(3))
+        .sum();
+    let phi = v_solid / (p.lx_m * p.ly_m * h);
+    eprintln!(
+        "packing: H = {:.3} mm, φ between wall planes = {phi:.3}, {} steps",
+        h * 1e3,
+        p.steps
+    );
+    assert!(phi > 0.5 && phi < 0.72, "φ = {phi}");
+    for s in &p.spheres {
+        assert!(
+            s.pos_m[0] >= 0.0 && s.pos_m[0] < p.lx_m && s.pos_m[1] >= 0.0 && s.pos_m[1] < p.ly_m
+        );
+        if s.kind == SphereKind::Mobile {
+            assert!(s.pos_m[2] > p.z_bottom_m && s.pos_m[2] < p.z_top_m);
+        }
+    }
+    // Settled: translational kinetic energy per sphere below tolerance × σ_n d̄³.
+    let d = 2.25e-3;
+    let ke_t: f64 = p
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .map(|s| {
+            0.5 * 2650.0 * 4.0 / 3.0
+                * std::f64::consts::PI
+                * s.radius_m.powi(3)
+                * (s.vel_m_s[0].powi(2) + s.vel_m_s[1].powi(2) + s.vel_m_s[2].powi(2))
+        })
+        .sum();
+    assert!(ke_t / 150.0 < spec.ke_per_sphere_tolerance * SIGMA_N_PA * d * d * d);
+}
+
+#[test]
+fn packing_is_reproducible_and_seed_dependent() {
+    let a = pack(&small_pack_spec(60, 9e-3, 8e-3, 0.0, 9, 1)).unwrap();
+    let b = pack(&small_pack_spec(60, 9e-3, 8e-3, 0.0, 9, 2)).unwrap();
+    let c = pack(&small_pack_spec(60, 9e-3, 8e-3, 0.0, 10, 1)).unwrap();
+    assert_eq!(a, b, "same seed, 1 vs 2 threads");
+    assert_ne!(a.spheres, c.spheres, "different seeds");
+}

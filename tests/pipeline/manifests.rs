@@ -1,0 +1,474 @@
+//! Manifests and stage keys: every bad fixture fails with its stated message, every good
+//! manifest loads, golden keys are pinned, and keys react to exactly the inputs of their stage.
+
+use std::path::{Path, PathBuf};
+
+use granrheo_pipeline::key::{self, campaign_keys, CampaignKeys, StageKey};
+use granrheo_pipeline::manifest::{load_campaign, parse_campaign, Campaign, ShearTarget};
+
+fn tests_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn fixtures(kind: &str) -> Vec<PathBuf> {
+    let dir = tests_dir().join("fixtures/manifests").join(kind);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|entry| entry.expect("directory entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn parse(text: &str) -> Campaign {
+    parse_campaign(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn minimal() -> String {
+    read(&tests_dir().join("fixtures/manifests/good/minimal.toml"))
+}
+
+/// `text` with `old` replaced once; fails if `old` is absent, so no edit silently does nothing.
+fn edit(text: &str, old: &str, new: &str) -> String {
+    assert!(text.contains(old), "`{old}` not in the manifest");
+    text.replacen(old, new, 1)
+}
+
+#[test]
+fn bad_fixtures_fail_with_their_stated_messages() {
+    let files = fixtures("bad");
+    assert!(files.len() >= 10, "only {} bad fixtures", files.len());
+    let mut problems = Vec::new();
+    for path in &files {
+        let text = read(path);
+        let expected: Vec<&str> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("#^ "))
+            .map(str::trim_end)
+            .collect();
+        if expected.is_empty() {
+            problems.push(format!("{}: no `#^` expectation line", path.display()));
+            continue;
+        }
+        match load_campaign(path) {
+            Ok(c) => problems.push(format!(
+                "{}: accepted ({} cases) but must fail",
+                path.display(),
+                c.cases.len()
+            )),
+            Err(err) => {
+                let shown = err.to_string();
+                if !shown.starts_with(&path.display().to_string()) {
+                    problems.push(format!(
+                        "{}: message does not start with the file: {shown}",
+                        path.display()
+                    ));
+                }
+                for fragment in &expected {
+                    if !shown.contains(fragment) {
+                        problems.push(format!(
+                            "{}:\n    expected fragment: {fragment}\n    actual message:    {shown}",
+                            path.display()
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{} problem(s):\n{}",
+        problems.len(),
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn every_good_fixture_and_shipped_manifest_loads() {
+    let mut files = fixtures("good");
+    let shipped = tests_dir().join("../manifests");
+    for name in ["smoke", "quick", "standard", "paper", "convergence"] {
+        files.push(shipped.join(format!("{name}.toml")));
+    }
+    for path in &files {
+        let campaign = load_campaign(path).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!campaign.cases.is_empty(), "{}", path.display());
+        let mut ids: Vec<&str> = campaign.cases.iter().map(|c| c.id.as_str()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(
+            ids.len(),
+            campaign.cases.len(),
+            "{}: case ids not unique",
+            path.display()
+        );
+        // Keys are computable for every shipped campaign and distinct per case.
+        let keys = campaign_keys(&campaign);
+        let mut shear: Vec<StageKey> = keys.cases.iter().map(|k| k.shear).collect();
+        shear.sort_unstable();
+        shear.dedup();
+        assert_eq!(shear.len(), campaign.cases.len(), "{}", path.display());
+    }
+}
+
+#[test]
+fn shipped_manifests_promise_what_the_issue_asks() {
+    let load = |name: &str| {
+        load_campaign(&tests_dir().join(format!("../manifests/{name}.toml")))
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let distinct = |c: &Campaign| {
+        let mut mu: Vec<f64> = c.cases.iter().map(|k| k.mu_p).collect();
+        mu.sort_by(f64::total_cmp);
+        mu.dedup();
+        let mut i: Vec<f64> = c
+            .cases
+            .iter()
+            .filter_map(|k| match k.target {
+                ShearTarget::InertialNumber(i) => Some(i),
+                ShearTarget::WallSpeed { .. } => None,
+            })
+            .collect();
+        i.sort_by(f64::total_cmp);
+        i.dedup();
+        (mu, i)
+    };
+    let smoke = load("smoke");
+    let (mu, i) = distinct(&smoke);
+    assert!(mu.len() >= 3 && i.len() >= 3, "smoke: {mu:?} × {i:?}");
+    assert!(smoke.cases.iter().all(|c| c.pack.cell.n_mobile <= 250));
+
+    let standard = load("standard");
+    let (mu, i) = distinct(&standard);
+    assert!(mu.len() >= 6 && i.len() >= 6, "standard: {mu:?} × {i:?}");
+    assert!(
+        mu[0] <= 1e-5 * (1.0 + 1e-12) && *mu.last().unwrap() >= 0.4,
+        "{mu:?}"
+    );
+    assert!(
+        i[0] <= 3e-3 * (1.0 + 1e-12) && *i.last().unwrap() >= 1.0 - 1e-12,
+        "{i:?}"
+    );
+    assert!(
+        standard.cases.iter().all(|c| c.kappa >= 1e4),
+        "standard runs in the rigid limit"
+    );
+    let c = &standard.cases[0];
+    assert_eq!(
+        (c.pack.cell.lx_m, c.pack.cell.ly_m),
+        (0.0583, 0.030),
+        "the paper's box"
+    );
+
+    let paper = load("paper");
+    let (mu, i) = distinct(&paper);
+    assert!(mu.len() >= 6 && i.len() >= 6);
+    assert!(paper
+        .cases
+        .iter()
+        .all(|c| c.pack.contact.material.youngs_pa == 29e9));
+    let quick = load("quick");
+    let (mu, i) = distinct(&quick);
+    assert!(mu.len() >= 4 && i.len() >= 4, "quick: {mu:?} × {i:?}");
+}
+
+// ---- golden keys -------------------------------------------------------------------------
+
+fn golden_text(name: &str, campaign: &Campaign, keys: &CampaignKeys) -> String {
+    let mut out = format!(
+        "[{name}]\nfit = \"{}\"\nreport = \"{}\"\n",
+        keys.fit, keys.report
+    );
+    for (case, k) in campaign.cases.iter().zip(&keys.cases) {
+        out.push_str(&format!(
+            "\n[{name}.cases.\"{}\"]\npack = \"{}\"\nshear = \"{}\"\nobserve = \"{}\"\n",
+            case.id, k.pack, k.shear, k.observe
+        ));
+    }
+    out
+}
+
+/// Keys of two fixed fixtures, pinned in tests/golden/manifest_keys.toml. A change means that
+/// every cached result of every user would be recomputed: bump a physics revision on purpose,
+/// or fix the accidental change. After an intended change, regenerate the file with
+/// `GRANRHEO_BLESS_KEYS=1 cargo test --release -p granrheo-tests --test pipeline golden`.
+#[test]
+fn golden_keys_are_pinned() {
+    let mut actual = String::from(
+        "# Golden stage keys of tests/fixtures/manifests/good/{minimal,pairs}.toml.\n\
+         # Regenerate only for an intended key change (see tests/pipeline/manifests.rs).\n",
+    );
+    for name in ["minimal", "pairs"] {
+        let path = tests_dir().join(format!("fixtures/manifests/good/{name}.toml"));
+        let campaign = load_campaign(&path).unwrap_or_else(|e| panic!("{e}"));
+        actual.push('\n');
+        actual.push_str(&golden_text(name, &campaign, &campaign_keys(&campaign)));
+    }
+    let golden = tests_dir().join("golden/manifest_keys.toml");
+    if std::env::var_os("GRANRHEO_BLESS_KEYS").is_some() {
+        std::fs::write(&golden, &actual).expect("write golden keys");
+        return;
+    }
+    let expected = read(&golden);
+    if expected != actual {
+        let diff: Vec<String> = expected
+            .lines()
+            .zip(actual.lines())
+            .filter(|(e, a)| e != a)
+            .take(6)
+            .map(|(e, a)| format!("  golden: {e}\n  now:    {a}"))
+            .collect();
+        panic!(
+            "stage keys changed (first differences):\n{}",
+            diff.join("\n")
+        );
+    }
+}
+
+// ---- keys react to exactly their stage's inputs ------------------------------------------
+
+fn keys_of(text: &str) -> (Campaign, CampaignKeys) {
+    let c = parse(text);
+    let k = campaign_keys(&c);
+    (c, k)
+}
+
+#[test]
+fn analysis_settings_change_observe_fit_report_but_no_simulation() {
+    let base = minimal();
+    let (_, k0) = keys_of(&base);
+    let (_, k1) = keys_of(&format!("{base}\n[analysis]\nprofile_bin_d = 0.25\n"));
+    for (a, b) in k0.cases.iter().zip(&k1.cases) {
+        assert_eq!(a.pack, b.pack);
+        assert_eq!(a.shear, b.shear);
+        assert_ne!(a.observe, b.observe);
+    }
+    assert_ne!(k0.fit, k1.fit);
+    assert_ne!(k0.report, k1.report);
+    // Writing a default explicitly is no change at all.
+    let (_, k2) = keys_of(&format!(
+        "{base}\n[analysis]\nprofile_bin_d = 0.5\nmu_fl = 0.1\n"
+    ));
+    assert_eq!(k0, k2);
+}
+
+#[test]
+fn fit_settings_change_only_fit_and_report() {
+    let base = minimal();
+    let (_, k0) = keys_of(&base);
+    let (_, k1) = keys_of(&format!("{base}\n[fit]\nverdict_tolerance_sigma = 3.0\n"));
+    assert_eq!(k0.cases, k1.cases);
+    assert_ne!(k0.fit, k1.fit);
+    assert_ne!(k0.report, k1.report);
+}
+
+#[test]
+fn changing_mu_p_rebuilds_no_packing() {
+    let base = minimal();
+    let (c0, k0) = keys_of(&base);
+    let (c1, k1) = keys_of(&edit(&base, "mu_p = [0.1, 0.4]", "mu_p = [0.2, 0.4]"));
+    // All cases share one packing (one σ_n, one replica), before and after.
+    assert!(k0
+        .cases
+        .iter()
+        .chain(&k1.cases)
+        .all(|k| k.pack == k0.cases[0].pack));
+    // The cases with μ_p = 0.1 → 0.2 get new shear keys; those with 0.4 keep theirs.
+    for ((a, b), (ca, cb)) in k0
+        .cases
+        .iter()
+        .zip(&k1.cases)
+        .zip(c0.cases.iter().zip(&c1.cases))
+    {
+        if ca.mu_p == cb.mu_p {
+            assert_eq!(a.shear, b.shear, "{}", ca.id);
+            assert_eq!(a.observe, b.observe, "{}", ca.id);
+        } else {
+            assert_ne!(a.shear, b.shear, "{}", ca.id);
+        }
+    }
+    // The pack stage's own μ_p is a pack input.
+    let (_, k2) = keys_of(&edit(&base, "pack_mu_p = 0.0", "pack_mu_p = 0.1"));
+    assert_ne!(k0.cases[0].pack, k2.cases[0].pack);
+}
+
+#[test]
+fn adding_a_case_leaves_every_other_case_alone() {
+    let base = minimal();
+    let (c0, k0) = keys_of(&base);
+    let (c1, k1) = keys_of(&edit(
+        &base,
+        "inertial_number = [0.01, 0.1]",
+        "inertial_number = [0.01, 0.03, 0.1]",
+    ));
+    assert_eq!(c1.cases.len(), c0.cases.len() + 2);
+    for (case, k) in c0.cases.iter().zip(&k0.cases) {
+        let j = c1
+            .cases
+            .iter()
+            .position(|c| c.id == case.id)
+            .expect("case kept");
+        assert_eq!(k1.cases[j], *k, "{}", case.id);
+    }
+    assert_ne!(k0.fit, k1.fit, "the aggregate stages rerun");
+    // Adding a μ_p, or a replica, is the same story.
+    let (c2, k2) = keys_of(&edit(
+        &base,
+        "mu_p = [0.1, 0.4]",
+        "mu_p = [0.1, 0.4, 1.0e-5]",
+    ));
+    let (c3, k3) = keys_of(&edit(
+        &base,
+        "sigma_n_pa = 100.0",
+        "sigma_n_pa = 100.0\nreplicas = 2",
+    ));
+    for (c, k) in [(&c2, &k2), (&c3, &k3)] {
+        for (case, key) in c0.cases.iter().zip(&k0.cases) {
+            let j = c
+                .cases
+                .iter()
+                .position(|x| x.id == case.id)
+                .expect("case kept");
+            assert_eq!(k.cases[j], *key, "{}", case.id);
+        }
+    }
+}
+
+#[test]
+fn threads_paths_formatting_and_outputs_never_enter_keys() {
+    let base = minimal();
+    let (_, k0) = keys_of(&base);
+    let threads = edit(&base, "skin_m = 2.5e-4", "skin_m = 2.5e-4\nthreads = 8");
+    let (c1, k1) = keys_of(&threads);
+    assert_eq!(c1.threads, 8);
+    assert_eq!(k0, k1);
+    // Same numbers spelled differently, comments, a description, output switches, another
+    // file name.
+    let respelled = edit(&base, "sigma_n_pa = 100.0", "sigma_n_pa = 1e2 # Pa");
+    let respelled = edit(&respelled, "n_mobile = 1000", "n_mobile = 1_000");
+    let respelled = edit(
+        &respelled,
+        "name = \"minimal\"",
+        "name = \"minimal\"\ndescription = \"x\"",
+    );
+    let respelled = format!("{respelled}\n[outputs]\nkeep_snapshots = true\n");
+    let c2 = parse_campaign(&respelled, Path::new("/elsewhere/other.toml")).unwrap();
+    assert_eq!(campaign_keys(&c2), k0);
+}
+
+#[test]
+fn every_pack_input_enters_the_pack_key() {
+    let base = minimal();
+    let (_, k0) = keys_of(&base);
+    let edits = [
+        ("sigma_n_pa = 100.0", "sigma_n_pa = 200.0"),
+        ("sigma_n_pa = 100.0", "sigma_n_pa = 100.0\nbase_seed = 2"),
+        ("n_mobile = 1000", "n_mobile = 1001"),
+        ("lx_m = 0.03", "lx_m = 0.031"),
+        ("d_max_m = 2.5e-3", "d_max_m = 2.4e-3"),
+        ("poisson = 0.2", "poisson = 0.25"),
+        ("poisson = 0.2", "poisson = 0.2\nalpha = 0.8"),
+        ("poisson = 0.2", "poisson = 0.2\nnormal_floor = \"clamped\""),
+        ("kappa = 1.0e4", "kappa = 2.0e4"),
+        ("dt_fraction = 0.2", "dt_fraction = 0.1"),
+        ("skin_m = 2.5e-4", "skin_m = 2.0e-4"),
+        ("wall_damping_ratio = 0.5", "wall_damping_ratio = 0.4"),
+        ("pack_ke_tolerance = 1.0e-6", "pack_ke_tolerance = 1.0e-7"),
+        ("pack_max_steps = 1000000", "pack_max_steps = 1000001"),
+    ];
+    for (old, new) in edits {
+        let (_, k) = keys_of(&edit(&base, old, new));
+        assert_ne!(k.cases[0].pack, k0.cases[0].pack, "{new}");
+        assert_ne!(
+            k.cases[0].shear, k0.cases[0].shear,
+            "{new} (shear follows its pack)"
+        );
+    }
+    // Protocol keys of the shear stage only.
+    for (old, new) in [
+        ("strain_sample = 5.0", "strain_sample = 6.0"),
+        ("sample_every_strain = 0.01", "sample_every_strain = 0.02"),
+        ("snapshots = 20", "snapshots = 21"),
+    ] {
+        let (_, k) = keys_of(&edit(&base, old, new));
+        assert_eq!(k.cases[0].pack, k0.cases[0].pack, "{new}");
+        assert_ne!(k.cases[0].shear, k0.cases[0].shear, "{new}");
+    }
+}
+
+#[test]
+fn stage_key_functions_chain_upstream_keys() {
+    let c = parse(&minimal());
+    let case = &c.cases[0];
+    let pack = key::pack_key(case);
+    let shear = key::shear_key(case, &pack);
+    let other = StageKey([7; 32]);
+    assert_ne!(key::shear_key(case, &other), shear);
+    let observe = key::observe_key(&c, case, &shear);
+    assert_ne!(key::observe_key(&c, case, &other), observe);
+    let fit = key::fit_key(&c, &[observe]);
+    assert_ne!(key::fit_key(&c, &[observe, observe]), fit);
+    assert_ne!(key::fit_key(&c, &[]), fit);
+    assert_ne!(key::report_key(&c, &other), key::report_key(&c, &fit));
+    // The canonical text is readable and carries no thread count.
+    let text = key::pack_inputs(case).as_str().to_owned();
+    assert!(
+        text.starts_with("stage=s:4:pack\nphysics_revision=u:1\n"),
+        "{text}"
+    );
+    assert!(text.contains("pack.sigma_n_pa=f:1e2\n"), "{text}");
+    assert!(!text.contains("thread"), "{text}");
+}
+
+// ---- no input makes the loader panic -----------------------------------------------------
+
+#[test]
+fn no_edit_of_a_manifest_panics_the_loader() {
+    // pairs.toml with α instead of a clamped-floor restitution: solving for α integrates the
+    // collision ~40 times, too slow to repeat for every edit (the good fixture covers it).
+    let base = edit(
+        &read(&tests_dir().join("fixtures/manifests/good/pairs.toml")),
+        "restitution = 0.4",
+        "alpha = 0.5",
+    );
+    let junk = [
+        "-1",
+        "0",
+        "nan",
+        "-inf",
+        "1e308",
+        "\"x\"",
+        "[]",
+        "{}",
+        "true",
+        "18446744073709551616",
+    ];
+    let mut refused = 0;
+    let lines: Vec<&str> = base.lines().collect();
+    for (n, line) in lines.iter().enumerate() {
+        let Some((key, _)) = line.split_once(" = ") else {
+            continue;
+        };
+        for value in junk {
+            let mut edited = lines.clone();
+            let replaced = format!("{key} = {value}");
+            edited[n] = &replaced;
+            if parse_campaign(&edited.join("\n"), Path::new("fuzz.toml")).is_err() {
+                refused += 1;
+            }
+        }
+        let mut dropped = lines.clone();
+        dropped.remove(n);
+        let _ = parse_campaign(&dropped.join("\n"), Path::new("fuzz.toml"));
+    }
+    assert!(refused > 300, "only {refused} junk edits refused");
+    // Every prefix of the file (cut at character boundaries).
+    for (cut, _) in base.char_indices().step_by(7) {
+        let _ = parse_campaign(&base[..cut], Path::new("fuzz.toml"));
+    }
+}
