@@ -1,1 +1,743 @@
-//! report (being written).
+//! The campaign report: `results/<campaign>/report/` with the ten paper figures (SVG, plus the
+//! CSV of the data behind each), `index.html` (self-contained, figures inline), `report.md`, and
+//! `fits.toml` (every equation group, paper vs ours, with verdicts).
+//!
+//! Verdict rule (stated in every output): the paper's value carries the rounding uncertainty of
+//! how it is printed, h = half a unit in its last printed digit (0.13 → 0.005); with our standard
+//! error se, σ = √(se² + h²) and d = (ours − paper)/σ. |d| ≤ 2 agrees, 2 < |d| ≤ 3 is tension,
+//! |d| > 3 disagrees. A fit that did not converge, or that has no paper value, gets no verdict.
+//!
+//! All files are written atomically (temporary name in the same directory, then rename).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use granrheo_analysis::case::ObservedCase;
+use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
+
+use crate::figures::{paper_figures, FigureOutput};
+pub use crate::figures::{
+    CaseHistograms, CaseProfile, Pdf, ShearStressSeries, SideView, SideViewSphere,
+};
+use crate::reference::{quoted_half_unit, PaperReference};
+
+/// The equation groups fits.toml always has (the section names of paper.toml; `theta` holds
+/// the granular-temperature fits).
+pub const REQUIRED_GROUPS: [&str; 9] = [
+    "mu_of_I",
+    "phi_of_I",
+    "mu_s_of_mu_p",
+    "phi_m_of_mu_p",
+    "frictional_number",
+    "mu_of_M",
+    "phi_of_M",
+    "viscosity",
+    "theta",
+];
+
+/// What a reader needs to know to judge the numbers.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Fidelity {
+    /// Manifest name or path.
+    pub manifest: String,
+    /// Stiffness number κ = (E/((1−ν²)σ_n))^(2/3) (the smallest over the campaign).
+    pub kappa: f64,
+    /// Mobile spheres per cell.
+    pub n_mobile: usize,
+    /// Glued wall spheres per cell.
+    pub n_wall: usize,
+    /// Periodic length in x, m.
+    pub box_x_m: f64,
+    /// Periodic length in y, m.
+    pub box_y_m: f64,
+    /// Mean gap H between the walls, m, if known.
+    pub cell_height_m: Option<f64>,
+    /// Mean mobile diameter d̄, m.
+    pub mean_diameter_m: f64,
+    /// Time step as a fraction of `dt_reference`.
+    pub dt_fraction: f64,
+    /// The time scale the time step is a fraction of (e.g. "Rayleigh time").
+    pub dt_reference: String,
+    /// Strain discarded before sampling.
+    pub strain_discarded: f64,
+    /// Strain sampled.
+    pub strain_sampled: f64,
+    /// Restitution coefficient measured from a binary collision at the production dt, if run.
+    pub restitution_measured: Option<f64>,
+    /// Number of cases.
+    pub n_cases: usize,
+    /// Total CPU time of the simulations, s, if known.
+    pub total_cpu_s: Option<f64>,
+    /// Further lines (e.g. "normal force unclamped").
+    pub notes: Vec<String>,
+}
+
+/// Everything the report reads.
+#[derive(Clone, Copy, Debug)]
+pub struct ReportInputs<'a> {
+    /// Campaign name (the report directory's parent name).
+    pub campaign: &'a str,
+    /// One steady-state row per case.
+    pub rows: &'a [ObservedCase],
+    /// Every fit of the campaign.
+    pub fits: &'a CampaignFits,
+    /// Contact-force histograms per case (Fig. 10); may be empty.
+    pub histograms: &'a [CaseHistograms],
+    /// Mean velocity profiles per case (Fig. 1a); may be empty.
+    pub profiles: &'a [CaseProfile],
+    /// A snapshot slice for the side view (Fig. 1a).
+    pub side_view: Option<&'a SideView>,
+    /// τ(t) of one case (Fig. 1b).
+    pub tau_series: Option<&'a ShearStressSeries>,
+    /// Fidelity block.
+    pub fidelity: &'a Fidelity,
+}
+
+/// What `write_report` wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportSummary {
+    /// The report directory.
+    pub dir: PathBuf,
+    /// index.html.
+    pub index_html: PathBuf,
+    /// report.md.
+    pub report_md: PathBuf,
+    /// fits.toml.
+    pub fits_toml: PathBuf,
+    /// The figure SVGs, fig01… fig10.
+    pub figures: Vec<PathBuf>,
+    /// The CSV beside each figure.
+    pub figure_data: Vec<PathBuf>,
+    /// A short paper-vs-ours table for the terminal.
+    pub table: String,
+}
+
+/// Verdict of one parameter against the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// |d| ≤ 2.
+    Agrees,
+    /// 2 < |d| ≤ 3.
+    Tension,
+    /// |d| > 3.
+    Disagrees,
+    /// The paper gives no value for this parameter.
+    NoPaperValue,
+    /// No usable estimate (fit skipped, not converged, or non-finite).
+    NoEstimate,
+}
+
+impl Verdict {
+    /// The word used in the outputs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Agrees => "agrees",
+            Verdict::Tension => "tension",
+            Verdict::Disagrees => "disagrees",
+            Verdict::NoPaperValue => "no paper value",
+            Verdict::NoEstimate => "no estimate",
+        }
+    }
+}
+
+/// One parameter compared with the paper.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// Equation group.
+    pub group: String,
+    /// Fit label.
+    pub label: String,
+    /// Parameter name.
+    pub param: String,
+    /// Our value.
+    pub value: f64,
+    /// Our standard error (NaN when unavailable).
+    pub se: f64,
+    /// The paper's value.
+    pub paper: Option<f64>,
+    /// Rounding uncertainty of the paper's printed value.
+    pub paper_rounding: Option<f64>,
+    /// (ours − paper)/σ.
+    pub diff_sigma: Option<f64>,
+    /// Verdict.
+    pub verdict: Verdict,
+}
+
+/// The stated tolerance, as printed in the outputs.
+pub const TOLERANCE_RULE: &str =
+    "sigma = sqrt(se^2 + h^2), h = half a unit in the last digit the paper prints; \
+d = (ours - paper)/sigma; |d| <= 2 agrees, 2 < |d| <= 3 tension, |d| > 3 disagrees";
+
+/// Compare one fit's parameters with the paper.
+pub fn compare(fit: &EquationFit, paper: &PaperReference) -> Vec<Comparison> {
+    fit.params
+        .iter()
+        .map(|p| {
+            let paper_value = p
+                .paper
+                .or_else(|| paper.paper_value(&fit.group, &fit.label, &p.name));
+            let rounding = paper_value.map(quoted_half_unit);
+            let converged = matches!(fit.status, FitStatus::Converged(_));
+            let (diff_sigma, verdict) = match paper_value {
+                _ if !converged || !p.value.is_finite() => (None, Verdict::NoEstimate),
+                None => (None, Verdict::NoPaperValue),
+                Some(pv) => {
+                    let se = if p.se.is_finite() { p.se } else { 0.0 };
+                    let h = rounding.unwrap_or(0.0);
+                    let sigma = (se * se + h * h).sqrt();
+                    if sigma > 0.0 {
+                        let d = (p.value - pv) / sigma;
+                        let v = if d.abs() <= 2.0 {
+                            Verdict::Agrees
+                        } else if d.abs() <= 3.0 {
+                            Verdict::Tension
+                        } else {
+                            Verdict::Disagrees
+                        };
+                        (Some(d), v)
+                    } else {
+                        (None, Verdict::NoEstimate)
+                    }
+                }
+            };
+            Comparison {
+                group: fit.group.clone(),
+                label: fit.label.clone(),
+                param: p.name.clone(),
+                value: p.value,
+                se: p.se,
+                paper: paper_value,
+                paper_rounding: rounding,
+                diff_sigma,
+                verdict,
+            }
+        })
+        .collect()
+}
+
+fn status_word(status: &FitStatus) -> (&'static str, &str) {
+    match status {
+        FitStatus::Converged(s) => ("converged", s),
+        FitStatus::NotConverged(s) => ("not_converged", s),
+        FitStatus::Skipped(s) => ("skipped", s),
+    }
+}
+
+/// A human title for an equation group.
+pub fn group_title(group: &str) -> &str {
+    match group {
+        "mu_of_I" => "Eq. (1): μ_eff = μ_s + (μ_1 − μ_s)/(1 + I_0/I), per μ_p",
+        "phi_of_I" => "φ_s = φ_m/(1 + β_φ I^α), per μ_p",
+        "mu_s_of_mu_p" => "Eq. (3): μ_s = μ_c + Δμ/(1 + μ_0/μ_p)",
+        "phi_m_of_mu_p" => "Eq. (4): φ_m = φ_1 − Δφ/(1 + μ_0/μ_p)",
+        "frictional_number" => "Eqs. (6)–(7): M = I/√(μ_fl + βμ_p), best collapse",
+        "mu_of_M" => "Eq. (8a): μ_eff − μ_s = Δμ_m/(1 + M_0/M)",
+        "phi_of_M" => "Eq. (8b): φ_m − φ_s = φ_J − φ_J/(1 + β_φ M^α)",
+        "viscosity" => "Eq. (9): η_eff = A(1 ± φ_s/φ_m)^(−ζ)",
+        "theta" => "Θ = ρT_g/σ_n scalings (Θ ∝ I^ξ, collapses against M)",
+        other => other,
+    }
+}
+
+fn finite(v: f64) -> Option<toml::Value> {
+    v.is_finite().then_some(toml::Value::Float(v))
+}
+
+/// The fits.toml document: one table per equation group (the required ones always present),
+/// one sub-table per fit label, parameters under `params`.
+pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) -> String {
+    let mut root = toml::Table::new();
+    let mut meta = toml::Table::new();
+    meta.insert("campaign".into(), campaign.into());
+    meta.insert("tolerance".into(), TOLERANCE_RULE.into());
+    meta.insert(
+        "n_fits".into(),
+        toml::Value::Integer(fits.fits.len() as i64),
+    );
+    root.insert("meta".into(), toml::Value::Table(meta));
+    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
+    for f in &fits.fits {
+        if !groups.contains(&f.group) {
+            groups.push(f.group.clone());
+        }
+    }
+    for group in groups {
+        let members: Vec<&EquationFit> = fits.fits.iter().filter(|f| f.group == group).collect();
+        let mut g = toml::Table::new();
+        g.insert("title".into(), group_title(&group).into());
+        let (status, reason) = if members.is_empty() {
+            (
+                "skipped",
+                Some("the fit stage produced no fit of this group".to_string()),
+            )
+        } else if members
+            .iter()
+            .all(|f| matches!(f.status, FitStatus::Skipped(_)))
+        {
+            let reasons: Vec<&str> = members.iter().map(|f| status_word(&f.status).1).collect();
+            ("skipped", Some(reasons.join("; ")))
+        } else if members
+            .iter()
+            .any(|f| matches!(f.status, FitStatus::Converged(_)))
+        {
+            ("fitted", None)
+        } else {
+            ("not_converged", None)
+        };
+        g.insert("status".into(), status.into());
+        if let Some(r) = reason {
+            g.insert("reason".into(), r.into());
+        }
+        g.insert("n_fits".into(), toml::Value::Integer(members.len() as i64));
+        for fit in members {
+            let mut t = toml::Table::new();
+            let (word, detail) = status_word(&fit.status);
+            t.insert("equation".into(), fit.equation.clone().into());
+            t.insert("status".into(), word.into());
+            t.insert(
+                if word == "skipped" {
+                    "reason"
+                } else {
+                    "detail"
+                }
+                .into(),
+                detail.to_string().into(),
+            );
+            if let Some(v) = finite(fit.r_squared) {
+                t.insert("r_squared".into(), v);
+            }
+            if let Some(v) = finite(fit.reduced_chi2) {
+                t.insert("reduced_chi2".into(), v);
+            }
+            t.insert("n_points".into(), toml::Value::Integer(fit.n_points as i64));
+            let mut params = toml::Table::new();
+            for c in compare(fit, paper) {
+                let mut p = toml::Table::new();
+                if let Some(v) = finite(c.value) {
+                    p.insert("value".into(), v);
+                }
+                if let Some(v) = finite(c.se) {
+                    p.insert("se".into(), v);
+                }
+                if let Some(v) = c.paper {
+                    p.insert("paper".into(), toml::Value::Float(v));
+                }
+                if let Some(v) = c.paper_rounding {
+                    p.insert("paper_rounding".into(), toml::Value::Float(v));
+                }
+                if let Some(v) = c.diff_sigma.and_then(finite) {
+                    p.insert("diff_sigma".into(), v);
+                }
+                p.insert("verdict".into(), c.verdict.as_str().into());
+                params.insert(c.param.clone(), toml::Value::Table(p));
+            }
+            t.insert("params".into(), toml::Value::Table(params));
+            let label = if fit.label.is_empty() {
+                "all".to_string()
+            } else {
+                fit.label.clone()
+            };
+            g.insert(label, toml::Value::Table(t));
+        }
+        root.insert(group, toml::Value::Table(g));
+    }
+    let mut out = String::from("# granrheo fits: paper vs ours for every equation group.\n");
+    let _ = writeln!(out, "# Verdict rule: {TOLERANCE_RULE}.");
+    out.push_str(
+        &toml::to_string(&root).unwrap_or_else(|e| format!("# serialisation failed: {e}\n")),
+    );
+    out
+}
+
+/// Format value ± se with about three significant digits of the se.
+fn value_se(value: f64, se: f64) -> String {
+    if !value.is_finite() {
+        return "n/a".into();
+    }
+    if se.is_finite() && se > 0.0 {
+        let decimals = (2 - se.log10().floor() as i32).clamp(0, 10) as usize;
+        format!("{value:.decimals$} ± {se:.decimals$}")
+    } else {
+        format!("{value:.4} ± n/a")
+    }
+}
+
+fn opt_num(v: Option<f64>, decimals: usize) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{v:.decimals$}"),
+        _ => "—".into(),
+    }
+}
+
+/// Comparisons of the campaign-wide fits that have a paper value (the terminal table's rows).
+fn headline(fits: &CampaignFits, paper: &PaperReference) -> Vec<Comparison> {
+    fits.fits
+        .iter()
+        .flat_map(|f| compare(f, paper))
+        .filter(|c| c.paper.is_some())
+        .collect()
+}
+
+/// The short paper-vs-ours table printed on the terminal.
+pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<18} {:<18} {:<11} {:>10} {:>24} {:>8}  verdict",
+        "group", "label", "param", "paper", "ours ± se", "d/σ"
+    );
+    for c in headline(fits, paper) {
+        let label: String = c.label.chars().take(18).collect();
+        let _ = writeln!(
+            out,
+            "{:<18} {:<18} {:<11} {:>10} {:>24} {:>8}  {}",
+            c.group,
+            label,
+            c.param,
+            opt_num(c.paper, 4),
+            value_se(c.value, c.se),
+            opt_num(c.diff_sigma, 2),
+            c.verdict.as_str()
+        );
+    }
+    let skipped: Vec<&str> = REQUIRED_GROUPS
+        .iter()
+        .copied()
+        .filter(|g| {
+            !fits
+                .fits
+                .iter()
+                .any(|f| f.group == *g && !matches!(f.status, FitStatus::Skipped(_)))
+        })
+        .collect();
+    if !skipped.is_empty() {
+        let _ = writeln!(out, "skipped groups: {}", skipped.join(", "));
+    }
+    out
+}
+
+fn fidelity_rows(f: &Fidelity) -> Vec<(&'static str, String)> {
+    let mm = |v: f64| format!("{:.2} mm", v * 1e3);
+    vec![
+        ("manifest", f.manifest.clone()),
+        ("stiffness number κ", format!("{:.3e}", f.kappa)),
+        ("mobile spheres N", f.n_mobile.to_string()),
+        ("wall spheres", f.n_wall.to_string()),
+        (
+            "box (x × y)",
+            format!("{} × {}", mm(f.box_x_m), mm(f.box_y_m)),
+        ),
+        (
+            "cell height H",
+            match f.cell_height_m {
+                Some(h) if f.mean_diameter_m > 0.0 => {
+                    format!("{} ({:.1} d̄)", mm(h), h / f.mean_diameter_m)
+                }
+                Some(h) => mm(h),
+                None => "—".into(),
+            },
+        ),
+        ("mean diameter d̄", mm(f.mean_diameter_m)),
+        (
+            "time step",
+            format!("{} × {}", f.dt_fraction, f.dt_reference),
+        ),
+        (
+            "strain discarded / sampled",
+            format!("{} / {}", f.strain_discarded, f.strain_sampled),
+        ),
+        ("measured restitution e", opt_num(f.restitution_measured, 4)),
+        ("cases", f.n_cases.to_string()),
+        (
+            "total CPU time",
+            f.total_cpu_s.map_or("—".into(), |s| {
+                format!("{:.1} s ({:.2} h)", s, s / 3600.0)
+            }),
+        ),
+    ]
+}
+
+fn html_escape(s: &str) -> String {
+    crate::figures::svg::escape(s)
+}
+
+/// Strip the XML declaration so the SVG can be inlined in HTML.
+fn inline_svg(svg: &str) -> &str {
+    match svg.strip_prefix("<?xml") {
+        Some(rest) => rest.find('\n').map_or(svg, |k| &rest[k + 1..]),
+        None => svg,
+    }
+}
+
+fn index_html(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperReference) -> String {
+    let mut h = String::new();
+    let campaign = html_escape(inputs.campaign);
+    let _ = writeln!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>"
+    );
+    let _ = writeln!(h, "<title>granrheo report: {campaign}</title>");
+    let _ = writeln!(
+        h,
+        "<style>body{{font-family:sans-serif;max-width:1300px;margin:1em auto;padding:0 1em;color:#222}}\
+table{{border-collapse:collapse;margin:0.5em 0 1.5em}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}\
+th{{background:#f3f3f3}}.agrees{{color:#060}}.tension{{color:#a60}}.disagrees{{color:#b00}}\
+figure{{margin:1em 0 2.5em}}figure svg{{max-width:100%;height:auto;border:1px solid #eee}}\
+.note{{color:#555;font-size:90%}}</style>\n</head>\n<body>"
+    );
+    let _ = writeln!(h, "<h1>granrheo report: {campaign}</h1>");
+    let _ = writeln!(
+        h,
+        "<p>Reproduction of <em>friction-dependent rheology of dry granular systems</em>: every equation refitted, \
+figures 1–10 redrawn from our own simulations. Our fits are solid lines, the paper's published curves dashed red.</p>"
+    );
+    let _ = writeln!(h, "<h2>Fidelity</h2>\n<table>");
+    for (k, v) in fidelity_rows(inputs.fidelity) {
+        let _ = writeln!(
+            h,
+            "<tr><th>{}</th><td>{}</td></tr>",
+            html_escape(k),
+            html_escape(&v)
+        );
+    }
+    let _ = writeln!(h, "</table>");
+    for n in &inputs.fidelity.notes {
+        let _ = writeln!(h, "<p class=\"note\">{}</p>", html_escape(n));
+    }
+    let _ = writeln!(h, "<h2>Paper vs ours, equation by equation</h2>");
+    let _ = writeln!(
+        h,
+        "<p class=\"note\">Verdict rule: {}.</p>",
+        html_escape(TOLERANCE_RULE)
+    );
+    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
+    for f in &inputs.fits.fits {
+        if !groups.contains(&f.group) {
+            groups.push(f.group.clone());
+        }
+    }
+    for group in &groups {
+        let _ = writeln!(
+            h,
+            "<h3>{} <small>[{}]</small></h3>",
+            html_escape(group_title(group)),
+            html_escape(group)
+        );
+        let members: Vec<&EquationFit> = inputs
+            .fits
+            .fits
+            .iter()
+            .filter(|f| &f.group == group)
+            .collect();
+        if members.is_empty() {
+            let _ = writeln!(
+                h,
+                "<p class=\"note\">Skipped: the fit stage produced no fit of this group.</p>"
+            );
+            continue;
+        }
+        let _ = writeln!(
+            h,
+            "<table><tr><th>label</th><th>parameter</th><th>paper</th><th>ours ± se</th><th>d/σ</th><th>verdict</th><th>R²</th><th>χ²_red</th><th>n</th><th>status</th></tr>"
+        );
+        for fit in members {
+            let (word, detail) = status_word(&fit.status);
+            let comps = compare(fit, paper);
+            if comps.is_empty() {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td colspan=\"8\">—</td><td>{} {}</td></tr>",
+                    html_escape(&fit.label),
+                    word,
+                    html_escape(detail)
+                );
+            }
+            for c in comps {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                    html_escape(&fit.label),
+                    html_escape(&c.param),
+                    opt_num(c.paper, 4),
+                    value_se(c.value, c.se),
+                    opt_num(c.diff_sigma, 2),
+                    c.verdict.as_str(),
+                    c.verdict.as_str(),
+                    opt_num(Some(fit.r_squared), 4),
+                    opt_num(Some(fit.reduced_chi2), 3),
+                    fit.n_points,
+                    html_escape(&format!("{word}: {detail}"))
+                );
+            }
+        }
+        let _ = writeln!(h, "</table>");
+    }
+    let _ = writeln!(h, "<h2>Figures</h2>");
+    for f in figures {
+        let _ = writeln!(h, "<figure id=\"{}\">", f.stem);
+        let _ = writeln!(h, "{}", inline_svg(&f.svg()));
+        let _ = writeln!(
+            h,
+            "<figcaption><p><strong>What to look for.</strong> {}</p>",
+            html_escape(&f.look_for)
+        );
+        for n in &f.notes {
+            let _ = writeln!(
+                h,
+                "<p class=\"note\">{}</p>",
+                html_escape(&crate::figures::svg::plain(n))
+            );
+        }
+        let _ = writeln!(
+            h,
+            "<p class=\"note\">Files: <a href=\"{0}.svg\">{0}.svg</a>, data: <a href=\"{0}.csv\">{0}.csv</a></p></figcaption>\n</figure>",
+            f.stem
+        );
+    }
+    let _ = writeln!(h, "</body>\n</html>");
+    h
+}
+
+fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperReference) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# granrheo report: {}\n", inputs.campaign);
+    let _ = writeln!(
+        m,
+        "Our fits are solid lines, the paper's published curves dashed red.\n"
+    );
+    let _ = writeln!(m, "## Fidelity\n\n| quantity | value |\n|---|---|");
+    for (k, v) in fidelity_rows(inputs.fidelity) {
+        let _ = writeln!(m, "| {k} | {v} |");
+    }
+    for n in &inputs.fidelity.notes {
+        let _ = writeln!(m, "\n{n}");
+    }
+    let _ = writeln!(m, "\n## Paper vs ours\n\nVerdict rule: {TOLERANCE_RULE}.\n");
+    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
+    for f in &inputs.fits.fits {
+        if !groups.contains(&f.group) {
+            groups.push(f.group.clone());
+        }
+    }
+    for group in &groups {
+        let _ = writeln!(m, "### {} (`{group}`)\n", group_title(group));
+        let members: Vec<&EquationFit> = inputs
+            .fits
+            .fits
+            .iter()
+            .filter(|f| &f.group == group)
+            .collect();
+        if members.is_empty() {
+            let _ = writeln!(m, "Skipped: the fit stage produced no fit of this group.\n");
+            continue;
+        }
+        let _ = writeln!(
+            m,
+            "| label | parameter | paper | ours ± se | d/σ | verdict | R² | χ²_red | n | status |"
+        );
+        let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|");
+        for fit in members {
+            let (word, detail) = status_word(&fit.status);
+            let comps = compare(fit, paper);
+            if comps.is_empty() {
+                let _ = writeln!(
+                    m,
+                    "| {} | — | — | — | — | — | — | — | {} | {word}: {detail} |",
+                    fit.label, fit.n_points
+                );
+            }
+            for c in comps {
+                let _ = writeln!(
+                    m,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {word}: {detail} |",
+                    fit.label,
+                    c.param,
+                    opt_num(c.paper, 4),
+                    value_se(c.value, c.se),
+                    opt_num(c.diff_sigma, 2),
+                    c.verdict.as_str(),
+                    opt_num(Some(fit.r_squared), 4),
+                    opt_num(Some(fit.reduced_chi2), 3),
+                    fit.n_points
+                );
+            }
+        }
+        m.push('\n');
+    }
+    let _ = writeln!(m, "## Figures\n");
+    for f in figures {
+        let _ = writeln!(m, "### {}\n", crate::figures::svg::plain(&f.figure.title));
+        let _ = writeln!(m, "![{0}]({0}.svg)\n", f.stem);
+        let _ = writeln!(m, "**What to look for.** {}\n", f.look_for);
+        for n in &f.notes {
+            let _ = writeln!(m, "- {}", crate::figures::svg::plain(n));
+        }
+        let _ = writeln!(m, "\nData: [{0}.csv]({0}.csv)\n", f.stem);
+    }
+    m
+}
+
+/// Write `bytes` to `dir/name` atomically: a temporary file in `dir`, then rename.
+fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<PathBuf> {
+    let target = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    {
+        use std::io::Write as _;
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, &target).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })?;
+    Ok(target)
+}
+
+/// Write the report into `dir` (created if missing): fig01…fig10 SVG + CSV, index.html,
+/// report.md, fits.toml. Returns the paths and the terminal table.
+pub fn write_report(dir: &Path, inputs: &ReportInputs) -> std::io::Result<ReportSummary> {
+    std::fs::create_dir_all(dir)?;
+    let paper = PaperReference::embedded();
+    let figures = paper_figures(inputs);
+    let mut svgs = Vec::new();
+    let mut csvs = Vec::new();
+    for f in &figures {
+        svgs.push(write_atomic(
+            dir,
+            &format!("{}.svg", f.stem),
+            f.svg().as_bytes(),
+        )?);
+        csvs.push(write_atomic(
+            dir,
+            &format!("{}.csv", f.stem),
+            f.csv().as_bytes(),
+        )?);
+    }
+    let fits_toml_path = write_atomic(
+        dir,
+        "fits.toml",
+        fits_toml(inputs.campaign, inputs.fits, &paper).as_bytes(),
+    )?;
+    let report_md_path = write_atomic(
+        dir,
+        "report.md",
+        report_md(inputs, &figures, &paper).as_bytes(),
+    )?;
+    let index_path = write_atomic(
+        dir,
+        "index.html",
+        index_html(inputs, &figures, &paper).as_bytes(),
+    )?;
+    Ok(ReportSummary {
+        dir: dir.to_path_buf(),
+        index_html: index_path,
+        report_md: report_md_path,
+        fits_toml: fits_toml_path,
+        figures: svgs,
+        figure_data: csvs,
+        table: terminal_table(inputs.fits, &paper),
+    })
+}
+
+#[cfg(test)]
+mod tests;

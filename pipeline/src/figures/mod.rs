@@ -1,1 +1,632 @@
-//! figures (being written).
+//! Figures 1–10 of the paper, drawn from a campaign's observed rows and fits as deterministic SVG
+//! (see [`svg`]), each with the data behind it as CSV.
+//!
+//! Conventions, as in the paper: one marker shape and colour per μ_p (assigned in ascending μ_p
+//! order), error bars of one standard error from the observe stage, our fitted curves solid
+//! (dotted when the fit did not converge), the paper's published curves dashed red where
+//! paper.toml gives their constants. Cases the observe stage did not trust are drawn with open
+//! markers. A panel whose data are missing is drawn with a "no data" note instead of failing.
+//!
+//! Fits are looked up in [`CampaignFits`] by group (paper.toml section names) and label; per-μ_p
+//! fits carry `mu_p=<value>` in their label. Parameter names are matched case-insensitively.
+
+mod contacts;
+mod rheology;
+mod setup;
+pub mod svg;
+mod temperature;
+
+use granrheo_analysis::case::ObservedCase;
+use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
+use granrheo_analysis::models;
+
+use crate::reference::{label_mu_p, PaperReference};
+use crate::report::ReportInputs;
+use svg::{Dash, MarkerShape, MarkerStyle, Point, Scale, Series, SeriesStyle};
+
+/// A probability density over bins: bin centres and densities (∫ density dx = 1).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Pdf {
+    /// Bin centres (dimensionless: force over its mean, or over ⟨m_p⟩g).
+    pub centres: Vec<f64>,
+    /// Probability density at each centre.
+    pub densities: Vec<f64>,
+}
+
+/// Contact-force histograms of one case (the paper's Fig. 10).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct CaseHistograms {
+    /// Case identifier.
+    pub case_id: String,
+    /// Inter-particle friction μ_p.
+    pub mu_p: f64,
+    /// Imposed normal stress, Pa.
+    pub sigma_n_pa: f64,
+    /// Nominal shear rate, 1/s.
+    pub shear_rate_per_s: f64,
+    /// P(|f|/⟨|f|⟩).
+    pub total_by_mean: Pdf,
+    /// P(f_n/⟨f_n⟩).
+    pub normal_by_mean: Pdf,
+    /// P(|f_t|/⟨|f_t|⟩).
+    pub tangential_by_mean: Pdf,
+    /// P(|f|/⟨m_p⟩g).
+    pub total_by_weight: Pdf,
+    /// P(f_n/⟨m_p⟩g).
+    pub normal_by_weight: Pdf,
+    /// P(|f_t|/⟨m_p⟩g).
+    pub tangential_by_weight: Pdf,
+}
+
+/// The mean streamwise velocity profile ū_x(z) of one case.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct CaseProfile {
+    /// Case identifier.
+    pub case_id: String,
+    /// Inter-particle friction μ_p.
+    pub mu_p: f64,
+    /// Wall speed U_w, m/s (the walls move at ±U_w/2).
+    pub wall_speed_m_s: f64,
+    /// Bin centres measured from the bottom wall's reference plane, m.
+    pub z_m: Vec<f64>,
+    /// ū_x in each bin, m/s.
+    pub u_x_m_s: Vec<f64>,
+}
+
+/// One sphere of a side view (projection on the x–z plane).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SideViewSphere {
+    /// x, m.
+    pub x_m: f64,
+    /// z, m.
+    pub z_m: f64,
+    /// Radius, m.
+    pub radius_m: f64,
+    /// Streamwise velocity, m/s.
+    pub velocity_x_m_s: f64,
+    /// Glued wall sphere (drawn grey).
+    pub wall: bool,
+}
+
+/// A snapshot slice for Fig. 1(a).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct SideView {
+    /// Case identifier.
+    pub case_id: String,
+    /// Inter-particle friction μ_p.
+    pub mu_p: f64,
+    /// Wall speed U_w, m/s (colour scale spans ±U_w/2).
+    pub wall_speed_m_s: f64,
+    /// Periodic length in x, m.
+    pub lx_m: f64,
+    /// Spheres of the slice.
+    pub spheres: Vec<SideViewSphere>,
+}
+
+/// τ(t) of one case for Fig. 1(b).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct ShearStressSeries {
+    /// Case identifier.
+    pub case_id: String,
+    /// Inter-particle friction μ_p.
+    pub mu_p: f64,
+    /// Nominal shear rate, 1/s.
+    pub shear_rate_per_s: f64,
+    /// Sample times, s.
+    pub time_s: Vec<f64>,
+    /// Wall shear stress at each sample, Pa.
+    pub tau_pa: Vec<f64>,
+    /// Time at which the steady state starts, s (drawn as a guide), if known.
+    pub onset_time_s: Option<f64>,
+}
+
+/// One rendered paper figure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FigureOutput {
+    /// Figure number in the paper (1–10).
+    pub number: u8,
+    /// File stem, e.g. `fig02_mu_phi_of_I`.
+    pub stem: String,
+    /// The figure (panels, series).
+    pub figure: svg::Figure,
+    /// What to look for, from the paper's text.
+    pub look_for: String,
+    /// Caption notes on how this figure was made from our data.
+    pub notes: Vec<String>,
+}
+
+impl FigureOutput {
+    /// The SVG document.
+    pub fn svg(&self) -> String {
+        svg::render(&self.figure)
+    }
+
+    /// The data behind the figure: one row per drawn point (markers, curves, circles).
+    pub fn csv(&self) -> String {
+        let mut out = String::from("panel,x_label,y_label,series,kind,x,y,x_se,y_se\n");
+        let opt = |v: Option<f64>| v.map(|v| format!("{v}")).unwrap_or_default();
+        for panel in self.all_panels() {
+            let (xl, yl) = (
+                csv_field(&svg::plain(&panel.x.label)),
+                csv_field(&svg::plain(&panel.y.label)),
+            );
+            let tag = csv_field(&panel.tag);
+            for s in &panel.series {
+                let kind = match s.style {
+                    SeriesStyle::Markers(_) => "points",
+                    SeriesStyle::Line { .. } => "curve",
+                };
+                let name = csv_field(&svg::plain(&s.label));
+                for p in &s.points {
+                    if !(p.x.is_finite() && p.y.is_finite()) {
+                        continue;
+                    }
+                    out.push_str(&format!(
+                        "{tag},{xl},{yl},{name},{kind},{},{},{},{}\n",
+                        p.x,
+                        p.y,
+                        opt(p.x_se),
+                        opt(p.y_se)
+                    ));
+                }
+            }
+            for c in &panel.circles {
+                out.push_str(&format!(
+                    "{tag},{xl},{yl},sphere (radius as x_se),circle,{},{},{},\n",
+                    c.x, c.y, c.r
+                ));
+            }
+        }
+        out
+    }
+
+    fn all_panels(&self) -> Vec<&svg::Panel> {
+        let mut panels = Vec::new();
+        for p in &self.figure.panels {
+            panels.push(p);
+            if let Some(inset) = &p.inset {
+                panels.push(inset);
+            }
+        }
+        panels
+    }
+}
+
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// Marker colours (Tableau 10), in μ_p order.
+const COLOURS: [&str; 10] = [
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+    "#bcbd22", "#17becf",
+];
+/// Marker shapes, in μ_p order.
+const SHAPES: [MarkerShape; 10] = [
+    MarkerShape::Circle,
+    MarkerShape::Square,
+    MarkerShape::TriangleUp,
+    MarkerShape::Diamond,
+    MarkerShape::TriangleDown,
+    MarkerShape::Pentagon,
+    MarkerShape::Star,
+    MarkerShape::Hexagon,
+    MarkerShape::Cross,
+    MarkerShape::Plus,
+];
+/// Colour of the paper's curves (the paper draws them red dashed).
+pub(crate) const PAPER_COLOUR: &str = "#d00000";
+/// Colour of our campaign-wide fitted curves.
+pub(crate) const OURS_COLOUR: &str = "#000000";
+
+/// A number for labels: `10^{k}` for powers of ten, a short decimal between 1e-3 and 1e4,
+/// `m×10^{k}` otherwise.
+pub fn sci_label(v: f64) -> String {
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    if !v.is_finite() {
+        return "n/a".to_string();
+    }
+    let k = v.abs().log10().floor() as i32;
+    let m = v / 10f64.powi(k);
+    let sign = if v < 0.0 { "\u{2212}" } else { "" };
+    if (m.abs() - 1.0).abs() < 1e-9 && !(-3..=3).contains(&k) {
+        return format!("{sign}10^{{{}}}", k.to_string().replace('-', "\u{2212}"));
+    }
+    if (1e-3..1e4).contains(&v.abs()) {
+        let s = format!("{:.4}", v.abs());
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        return format!("{sign}{s}");
+    }
+    let ms = format!("{:.2}", m.abs());
+    let ms = ms.trim_end_matches('0').trim_end_matches('.');
+    format!(
+        "{sign}{ms}×10^{{{}}}",
+        k.to_string().replace('-', "\u{2212}")
+    )
+}
+
+/// The cases of one μ_p and what the per-μ_p fits say about them.
+pub(crate) struct MuPGroup<'a> {
+    /// μ_p.
+    pub mu_p: f64,
+    /// Marker style of this μ_p.
+    pub style: MarkerStyle,
+    /// Legend label.
+    pub label: String,
+    /// The cases.
+    pub rows: Vec<&'a ObservedCase>,
+    /// μ_s ± se from this μ_p's Eq. 1 fit.
+    pub mu_s: Option<(f64, f64)>,
+    /// φ_m ± se from this μ_p's φ_s(I) fit.
+    pub phi_m: Option<(f64, f64)>,
+}
+
+/// Everything the figure functions share.
+pub(crate) struct Context<'a> {
+    pub inputs: &'a ReportInputs<'a>,
+    pub paper: PaperReference,
+    pub groups: Vec<MuPGroup<'a>>,
+    /// (μ_fl, β) used for M, and where they came from.
+    pub m_params: (f64, f64, String),
+}
+
+/// True when a fit produced parameters worth drawing.
+pub(crate) fn drawable_fit(fit: &EquationFit) -> bool {
+    matches!(
+        fit.status,
+        FitStatus::Converged(_) | FitStatus::NotConverged(_)
+    ) && fit.params.iter().all(|p| p.value.is_finite())
+}
+
+/// Solid for a converged fit, dotted for one that stopped without converging.
+pub(crate) fn fit_dash(fit: &EquationFit) -> Dash {
+    if matches!(fit.status, FitStatus::Converged(_)) {
+        Dash::Solid
+    } else {
+        Dash::Dotted
+    }
+}
+
+/// A parameter's value by any of the given names (case-insensitive).
+pub(crate) fn param(fit: &EquationFit, names: &[&str]) -> Option<f64> {
+    names.iter().find_map(|n| {
+        fit.params
+            .iter()
+            .find(|p| p.name.eq_ignore_ascii_case(n))
+            .map(|p| p.value)
+    })
+}
+
+/// A parameter's (value, se) by any of the given names.
+pub(crate) fn param_se(fit: &EquationFit, names: &[&str]) -> Option<(f64, f64)> {
+    names.iter().find_map(|n| {
+        fit.params
+            .iter()
+            .find(|p| p.name.eq_ignore_ascii_case(n))
+            .map(|p| (p.value, p.se))
+    })
+}
+
+fn same_mu_p(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()) || a == b
+}
+
+impl<'a> Context<'a> {
+    pub fn new(inputs: &'a ReportInputs<'a>) -> Self {
+        let paper = PaperReference::embedded();
+        let mut mu_ps: Vec<f64> = inputs
+            .rows
+            .iter()
+            .map(|r| r.mu_p)
+            .filter(|m| m.is_finite())
+            .collect();
+        mu_ps.sort_by(f64::total_cmp);
+        mu_ps.dedup_by(|a, b| same_mu_p(*a, *b));
+        let mut ctx = Self {
+            inputs,
+            paper,
+            groups: Vec::new(),
+            m_params: (0.0, 0.0, String::new()),
+        };
+        let groups = mu_ps
+            .iter()
+            .enumerate()
+            .map(|(k, &mu_p)| {
+                let rows: Vec<&ObservedCase> = inputs
+                    .rows
+                    .iter()
+                    .filter(|r| same_mu_p(r.mu_p, mu_p))
+                    .collect();
+                let mu_s = ctx
+                    .per_mu_p_fit("mu_of_I", mu_p)
+                    .and_then(|f| param_se(f, &["mu_s"]));
+                let phi_m = ctx
+                    .per_mu_p_fit("phi_of_I", mu_p)
+                    .and_then(|f| param_se(f, &["phi_m"]));
+                MuPGroup {
+                    mu_p,
+                    style: MarkerStyle {
+                        shape: SHAPES[k % SHAPES.len()],
+                        colour: COLOURS[k % COLOURS.len()],
+                        filled: true,
+                    },
+                    label: format!("μ_{{p}} = {}", sci_label(mu_p)),
+                    rows,
+                    mu_s,
+                    phi_m,
+                }
+            })
+            .collect();
+        ctx.groups = groups;
+        ctx.m_params = ctx.frictional_number_params();
+        ctx
+    }
+
+    pub fn fits(&self) -> &'a CampaignFits {
+        self.inputs.fits
+    }
+
+    /// The drawable fits of a group, in their stored order.
+    pub fn group_fits(&self, group: &str) -> Vec<&'a EquationFit> {
+        self.fits()
+            .fits
+            .iter()
+            .filter(|f| f.group == group && drawable_fit(f))
+            .collect()
+    }
+
+    /// The drawable per-μ_p fit of a group for this μ_p (label `mu_p=…`).
+    pub fn per_mu_p_fit(&self, group: &str, mu_p: f64) -> Option<&'a EquationFit> {
+        self.fits()
+            .fits
+            .iter()
+            .filter(|f| f.group == group && drawable_fit(f))
+            .find(|f| label_mu_p(&f.label).is_some_and(|m| same_mu_p(m, mu_p)))
+    }
+
+    /// The first drawable fit of a group whose label satisfies `pred` (labels lower-cased).
+    pub fn fit_where(&self, group: &str, pred: impl Fn(&str) -> bool) -> Option<&'a EquationFit> {
+        self.group_fits(group)
+            .into_iter()
+            .find(|f| pred(&f.label.to_ascii_lowercase()))
+    }
+
+    /// (μ_fl, β) for M: our best-collapse fit when it converged, else the paper's.
+    fn frictional_number_params(&self) -> (f64, f64, String) {
+        let ours = self
+            .group_fits("frictional_number")
+            .into_iter()
+            .filter(|f| matches!(f.status, FitStatus::Converged(_)))
+            .filter(|f| !f.label.to_ascii_lowercase().contains("paper"))
+            .find_map(|f| Some((param(f, &["mu_fl"])?, param(f, &["beta"])?)));
+        match ours {
+            Some((mu_fl, beta)) => (mu_fl, beta, "our best-collapse fit".to_string()),
+            None => {
+                let p = self.paper.curves.frictional_number;
+                (
+                    p.mu_fl,
+                    p.beta,
+                    "the paper's values (our fit unavailable)".to_string(),
+                )
+            }
+        }
+    }
+
+    /// M = I/√(μ_fl + βμ_p) with the context's (μ_fl, β), and its se from I's.
+    pub fn frictional_number(&self, row: &ObservedCase) -> (f64, f64) {
+        let g = self.m_params.0 + self.m_params.1 * row.mu_p;
+        let s = if g > 0.0 { g.sqrt() } else { f64::NAN };
+        (row.inertial_number.mean / s, row.inertial_number.se / s)
+    }
+
+    /// Note stating which (μ_fl, β) define M.
+    pub fn m_note(&self) -> String {
+        format!(
+            "M = I/√(μ_{{fl}} + βμ_{{p}}) with μ_{{fl}} = {:.4}, β = {:.4} ({})",
+            self.m_params.0, self.m_params.1, self.m_params.2
+        )
+    }
+
+    /// Marker series of one μ_p group: trusted cases (labelled) and untrusted ones (open markers).
+    pub fn markers(
+        &self,
+        g: &MuPGroup,
+        point: impl Fn(&ObservedCase) -> Option<Point>,
+    ) -> Vec<Series> {
+        let mut trusted = Vec::new();
+        let mut untrusted = Vec::new();
+        for row in &g.rows {
+            if let Some(p) = point(row) {
+                if row.trusted {
+                    trusted.push(p);
+                } else {
+                    untrusted.push(p);
+                }
+            }
+        }
+        let mut out = vec![Series {
+            label: g.label.clone(),
+            style: SeriesStyle::Markers(g.style),
+            points: trusted,
+        }];
+        if !untrusted.is_empty() {
+            let open = MarkerStyle {
+                filled: false,
+                ..g.style
+            };
+            out.push(Series {
+                label: String::new(),
+                style: SeriesStyle::Markers(open),
+                points: untrusted,
+            });
+        }
+        out
+    }
+
+    /// Marker series of every μ_p group.
+    pub fn all_markers(
+        &self,
+        point: impl Fn(&MuPGroup, &ObservedCase) -> Option<Point>,
+    ) -> Vec<Series> {
+        self.groups
+            .iter()
+            .flat_map(|g| self.markers(g, |r| point(g, r)))
+            .collect()
+    }
+
+    /// True when some case was not trusted (for the open-marker note).
+    pub fn any_untrusted(&self) -> bool {
+        self.inputs.rows.iter().any(|r| !r.trusted)
+    }
+}
+
+/// Points of `f` sampled on [lo, hi], evenly in the axis's scale.
+pub(crate) fn curve(
+    lo: f64,
+    hi: f64,
+    scale: Scale,
+    n: usize,
+    f: impl Fn(f64) -> f64,
+) -> Vec<Point> {
+    if !(lo.is_finite() && hi.is_finite() && hi > lo) || (scale == Scale::Log10 && lo <= 0.0) {
+        return Vec::new();
+    }
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / (n - 1).max(1) as f64;
+            let x = match scale {
+                Scale::Linear => lo + t * (hi - lo),
+                Scale::Log10 => 10f64.powf(lo.log10() + t * (hi.log10() - lo.log10())),
+            };
+            Point::new(x, f(x))
+        })
+        .collect()
+}
+
+/// The finite (and, for log axes, positive) extent of values, widened by a factor (log) or a
+/// fraction of the span (linear).
+pub(crate) fn extent(values: impl IntoIterator<Item = f64>, scale: Scale) -> Option<(f64, f64)> {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for v in values {
+        if v.is_finite() && (scale == Scale::Linear || v > 0.0) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        return None;
+    }
+    Some(match scale {
+        Scale::Log10 => (lo / 1.3, hi * 1.3),
+        Scale::Linear => {
+            let pad = 0.03 * (hi - lo).max(1e-12);
+            (lo - pad, hi + pad)
+        }
+    })
+}
+
+/// A line series.
+pub(crate) fn line(label: &str, colour: &'static str, dash: Dash, points: Vec<Point>) -> Series {
+    Series {
+        label: label.to_string(),
+        style: SeriesStyle::Line {
+            colour,
+            dash,
+            width: 1.6,
+        },
+        points,
+    }
+}
+
+/// A legend-only entry for a line style (no points).
+pub(crate) fn legend_line(label: &str, colour: &'static str, dash: Dash) -> Series {
+    line(label, colour, dash, Vec::new())
+}
+
+/// How many finite values a log axis cannot show.
+pub(crate) fn count_non_positive(values: impl IntoIterator<Item = f64>) -> usize {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite() && *v <= 0.0)
+        .count()
+}
+
+/// Quadrature sum of two standard errors (NaN parts count as zero; all-NaN stays NaN).
+pub(crate) fn se_sum(a: f64, b: f64) -> f64 {
+    match (a.is_finite(), b.is_finite()) {
+        (true, true) => (a * a + b * b).sqrt(),
+        (true, false) => a,
+        (false, true) => b,
+        (false, false) => f64::NAN,
+    }
+}
+
+/// A fitted curve y(x) recognised by its parameter names: (ln_y_t, k1, k2, ln_x_t, w) is the
+/// smoothly broken power law, (y0, x_t, k) the plateau transition, (c | prefactor | a,
+/// k | xi | exponent) a power law. None for any other parameter set.
+pub(crate) fn generic_curve(fit: &EquationFit) -> Option<Box<dyn Fn(f64) -> f64>> {
+    let get = |names: &[&str]| param(fit, names);
+    if let (Some(ln_y_t), Some(k1), Some(k2), Some(ln_x_t), Some(w)) = (
+        get(&["ln_y_t"]),
+        get(&["k1"]),
+        get(&["k2"]),
+        get(&["ln_x_t"]),
+        get(&["w"]),
+    ) {
+        return Some(Box::new(move |x| {
+            models::broken_power_law_ln(x, ln_y_t, k1, k2, ln_x_t, w).exp()
+        }));
+    }
+    if let (Some(y0), Some(x_t), Some(k)) = (get(&["y0"]), get(&["x_t"]), get(&["k"])) {
+        return Some(Box::new(move |x| models::plateau_transition(x, y0, x_t, k)));
+    }
+    if let (Some(c), Some(k)) = (get(&["c", "prefactor", "a"]), get(&["k", "xi", "exponent"])) {
+        return Some(Box::new(move |x| models::power_law(x, c, k)));
+    }
+    None
+}
+
+/// Every paper figure, in order.
+pub fn paper_figures(inputs: &ReportInputs) -> Vec<FigureOutput> {
+    let ctx = Context::new(inputs);
+    vec![
+        setup::figure_1(&ctx),
+        rheology::figure_2(&ctx),
+        rheology::figure_3(&ctx),
+        rheology::figure_4(&ctx),
+        rheology::figure_5(&ctx),
+        rheology::figure_6(&ctx),
+        temperature::figure_7(&ctx),
+        temperature::figure_8(&ctx),
+        contacts::figure_9(&ctx),
+        contacts::figure_10(&ctx),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sci_labels_are_short_and_exact_for_powers_of_ten() {
+        assert_eq!(sci_label(1e-5), "10^{\u{2212}5}");
+        assert_eq!(sci_label(0.4), "0.4");
+        assert_eq!(sci_label(0.1), "0.1");
+        assert_eq!(sci_label(1e-3), "0.001");
+        assert_eq!(sci_label(2.5e-4), "2.5×10^{\u{2212}4}");
+        assert_eq!(sci_label(0.0), "0");
+    }
+
+    #[test]
+    fn csv_fields_with_commas_are_quoted() {
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(csv_field("plain"), "plain");
+    }
+}
