@@ -79,6 +79,16 @@ pub fn fmt_approx(v: f64) -> String {
     fmt_num(rounded)
 }
 
+/// A derived upper bound as shown in messages: three significant digits, rounded down so
+/// that the value shown is itself allowed.
+pub fn fmt_approx_down(v: f64) -> String {
+    if !v.is_finite() || v <= 0.0 {
+        return fmt_num(v);
+    }
+    let scale = 10f64.powi(2 - v.log10().floor() as i32);
+    fmt_num((v * scale).floor() / scale)
+}
+
 /// An interval of allowed values with open or closed ends (infinite ends are open).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Interval {
@@ -596,6 +606,30 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         n.max_overlap_fraction,
         Interval::open_closed(0.0, 0.5),
     )?;
+    // The engine's measured stability bound of the stuck tangential mode depends on α and on
+    // the overlap guard (at α = 0.9: ≈ 0.40 for 0.1, ≈ 0.48 for 0.05).
+    let dt_bound =
+        granrheo_sim::validate::max_stable_dt_fraction(resolved_alpha, n.max_overlap_fraction);
+    for (i, &dt) in dt_fractions.iter().enumerate() {
+        if dt > dt_bound {
+            let key = if w.dt_fraction.is_some() {
+                format!("sweep.dt_fraction[{i}]")
+            } else {
+                "numerics.dt_fraction".to_owned()
+            };
+            return fail(
+                key,
+                format!(
+                    "value {} is above the engine's measured stability bound {} for α = {} and numerics.max_overlap_fraction = {}",
+                    fmt_num(dt),
+                    fmt_approx(dt_bound),
+                    fmt_approx(resolved_alpha),
+                    fmt_num(n.max_overlap_fraction)
+                ),
+                Some(format!("(0, {}]", fmt_approx_down(dt_bound))),
+            );
+        }
+    }
 
     // [geometry]
     let g = &raw.geometry;
@@ -999,6 +1033,8 @@ mod tests {
         assert_eq!(fmt_num(f64::NEG_INFINITY), "-inf");
         assert_eq!(fmt_approx(476.9642677305549), "477");
         assert_eq!(fmt_approx(45123.9), "4.51e4");
+        assert_eq!(fmt_approx_down(0.40279), "0.402");
+        assert_eq!(fmt_approx_down(0.5), "0.5");
         assert_eq!(fmt_num(29e9), "2.9e10");
         assert_eq!(fmt_num(1e-5), "1e-5");
         assert_eq!(fmt_num(0.0), "0");
