@@ -19,6 +19,8 @@ pub enum Error {
         /// What is wrong with it.
         message: String,
     },
+    /// A manifest failed validation (names file, line, key, value and allowed range).
+    Manifest(crate::manifest::ManifestError),
     /// An operating-system I/O failure.
     Io {
         /// Path being worked on.
@@ -115,6 +117,7 @@ impl fmt::Display for Error {
         match self {
             Error::Usage(message) => write!(f, "{message}"),
             Error::Input { path, message } => write!(f, "{}: {message}", path.display()),
+            Error::Manifest(e) => write!(f, "{e}"),
             Error::Io {
                 path,
                 action,
@@ -171,9 +174,16 @@ impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             Error::Io { source, .. } => Some(source),
+            Error::Manifest(e) => Some(e),
             Error::Stage { source, .. } => Some(source.as_ref()),
             _ => None,
         }
+    }
+}
+
+impl From<crate::manifest::ManifestError> for Error {
+    fn from(e: crate::manifest::ManifestError) -> Self {
+        Error::Manifest(e)
     }
 }
 

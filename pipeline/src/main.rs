@@ -1,1 +1,58 @@
-fn main() {}
+//! `granrheo`: the command-line front door (see `granrheo help`).
+//!
+//! Exit codes: 0 success; 1 a node failed or `verify` found an altered file; 2 usage error,
+//! invalid manifest, or any other error that stopped the command.
+
+mod cli;
+
+use cli::args::{parse, Command, USAGE};
+use cli::commands;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let command = match parse(&args) {
+        Ok(c) => c,
+        Err(message) => {
+            eprintln!("{message}");
+            std::process::exit(2);
+        }
+    };
+    let result = match &command {
+        Command::Help => {
+            commands::out(USAGE);
+            Ok(())
+        }
+        Command::Version => {
+            commands::out(format!("granrheo {}", env!("CARGO_PKG_VERSION")));
+            Ok(())
+        }
+        Command::Run(a) => commands::run(a).map(|_| ()),
+        Command::ReproducePaper(a) => commands::reproduce_paper(a),
+        Command::Plan {
+            manifest,
+            results,
+            force,
+        } => commands::plan_cmd(manifest, results, force),
+        Command::Status { manifest, results } => commands::status(manifest.as_deref(), results),
+        Command::Verify { results } => commands::verify(results),
+        Command::Gc { results, dry_run } => commands::gc_cmd(results, *dry_run),
+        Command::Bench {
+            threads,
+            steps,
+            json,
+        } => commands::bench(*threads, *steps, *json),
+    };
+    if let Err(e) = result {
+        let mut text = format!("granrheo: error: {e}");
+        let mut source = std::error::Error::source(&e);
+        while let Some(s) = source {
+            let s_text = s.to_string();
+            if !text.contains(&s_text) {
+                text.push_str(&format!("\n  caused by: {s_text}"));
+            }
+            source = s.source();
+        }
+        eprintln!("{text}");
+        std::process::exit(e.exit_code());
+    }
+}

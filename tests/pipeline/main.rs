@@ -1,2 +1,3 @@
 //! pipeline integration tests (one binary; modules added per concern).
 mod manifests;
+mod dag_cache;

@@ -7,7 +7,6 @@
 //! parallel, under per-key locks.
 
 use std::collections::BTreeMap;
-use std::fmt;
 
 pub mod exec;
 pub mod plan;
@@ -15,57 +14,11 @@ pub mod plan;
 pub use exec::{execute, ExecObserver, ExecReport, NodeOutcome, NodeRunner, RunContext};
 pub use plan::{plan, DirtyReason, Force, NodeState};
 
-/// The pipeline's stages, in data-flow order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Stage {
-    /// Insertion and compression of a packing.
-    Pack,
-    /// The sheared run of one case.
-    Shear,
-    /// Steady-state observables of one case.
-    Observe,
-    /// Every equation of the paper, over all cases of a campaign.
-    Fit,
-    /// Figures and the report of a campaign.
-    Report,
-}
+pub use crate::key::Stage;
 
-impl Stage {
-    /// Every stage in data-flow order.
-    pub const ALL: [Stage; 5] = [
-        Stage::Pack,
-        Stage::Shear,
-        Stage::Observe,
-        Stage::Fit,
-        Stage::Report,
-    ];
-
-    /// The stage's name (cache directory, key domain, command line).
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Pack => "pack",
-            Stage::Shear => "shear",
-            Stage::Observe => "observe",
-            Stage::Fit => "fit",
-            Stage::Report => "report",
-        }
-    }
-
-    /// Parses a stage name.
-    pub fn parse(name: &str) -> Option<Stage> {
-        Stage::ALL.into_iter().find(|s| s.name() == name)
-    }
-
-    /// True for the stages that run once per case (progress counts cases by them).
-    pub fn is_per_case(self) -> bool {
-        matches!(self, Stage::Pack | Stage::Shear | Stage::Observe)
-    }
-}
-
-impl fmt::Display for Stage {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
+/// True for the stages that run once per case.
+pub fn is_per_case(stage: Stage) -> bool {
+    matches!(stage, Stage::Pack | Stage::Shear | Stage::Observe)
 }
 
 /// One node: a stage applied to exactly the inputs its key covers.

@@ -1,1 +1,175 @@
-//! stages (being written).
+//! Stage glue between the engine / analysis and the cache: a campaign becomes a [`Dag`] of
+//! [`Job`]s (pack → shear → observe per case, then fit and report over the campaign), and
+//! [`CampaignRunner`] computes each node from its upstream entries.
+//!
+//! Node labels: a case id for shear and observe, `seed<seed>_sigma<σ_n>` for a packing (one
+//! packing is shared by every case with the same pack spec), the campaign name for fit and
+//! report. Keys come from [`crate::key`]; the canonical inputs behind each key are kept
+//! (flattened) on the node so that `plan` can say which input changed.
+
+use std::collections::BTreeMap;
+
+use crate::cache::Entry;
+use crate::dag::{flatten_canonical, Dag, Node, NodeRunner, RunContext, Stage};
+use crate::error::BoxedSource;
+use crate::key::{self, StageKey};
+use crate::manifest::{Campaign, Case};
+
+pub mod fit;
+pub mod observe;
+pub mod pack;
+pub mod report;
+pub mod shear;
+
+/// What computing a node means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Job {
+    /// Pack for the case at this index (any case sharing the pack spec).
+    Pack {
+        /// Case index in the campaign.
+        case: usize,
+    },
+    /// Shear the case at this index.
+    Shear {
+        /// Case index.
+        case: usize,
+    },
+    /// Observe the case at this index.
+    Observe {
+        /// Case index.
+        case: usize,
+    },
+    /// Fit the campaign (deps: every observe node, in case order).
+    Fit,
+    /// Figures and report (deps: fit, then every observe node, then every shear node).
+    Report,
+}
+
+/// The canonical inputs of a key as `name → value`, without the header and upstream keys
+/// (those are reported as revision bumps and upstream changes).
+fn inputs_of(w: &crate::canon::CanonWriter) -> BTreeMap<String, String> {
+    let mut m = flatten_canonical(w.as_str());
+    m.retain(|k, _| k != "stage" && k != "physics_revision" && !k.starts_with("upstream."));
+    m
+}
+
+fn node(
+    stage: Stage,
+    label: String,
+    k: StageKey,
+    w: &crate::canon::CanonWriter,
+    deps: Vec<usize>,
+    job: Job,
+) -> Node<Job> {
+    Node {
+        stage,
+        label,
+        key: k.hex(),
+        revision: stage.physics_revision(),
+        inputs: inputs_of(w),
+        deps,
+        job,
+    }
+}
+
+/// The label of a packing node.
+pub fn pack_label(case: &Case) -> String {
+    format!("seed{}_sigma{}pa", case.pack.seed, case.pack.sigma_n_pa)
+}
+
+/// The campaign's DAG: per case pack (shared), shear, observe; then fit and report.
+pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
+    let mut dag = Dag::new(&campaign.name);
+    let mut observe_nodes = Vec::new();
+    let mut shear_nodes = Vec::new();
+    let mut observe_keys = Vec::new();
+    for (i, case) in campaign.cases.iter().enumerate() {
+        let w = key::pack_inputs(case);
+        let pk = key::pack_key(case);
+        let p = dag.add(node(
+            Stage::Pack,
+            pack_label(case),
+            pk,
+            &w,
+            vec![],
+            Job::Pack { case: i },
+        ));
+        let w = key::shear_inputs(case, &pk);
+        let sk = key::shear_key(case, &pk);
+        let s = dag.add(node(
+            Stage::Shear,
+            case.id.clone(),
+            sk,
+            &w,
+            vec![p],
+            Job::Shear { case: i },
+        ));
+        let w = key::observe_inputs(campaign, case, &sk);
+        let ok = key::observe_key(campaign, case, &sk);
+        let o = dag.add(node(
+            Stage::Observe,
+            case.id.clone(),
+            ok,
+            &w,
+            vec![s],
+            Job::Observe { case: i },
+        ));
+        observe_nodes.push(o);
+        shear_nodes.push(s);
+        observe_keys.push(ok);
+    }
+    let w = key::fit_inputs(campaign, &observe_keys);
+    let fk = key::fit_key(campaign, &observe_keys);
+    let f = dag.add(node(
+        Stage::Fit,
+        campaign.name.clone(),
+        fk,
+        &w,
+        observe_nodes.clone(),
+        Job::Fit,
+    ));
+    let w = key::report_inputs(campaign, &fk);
+    let rk = key::report_key(campaign, &fk);
+    let mut deps = vec![f];
+    deps.extend(&observe_nodes);
+    deps.extend(&shear_nodes);
+    dag.add(node(
+        Stage::Report,
+        campaign.name.clone(),
+        rk,
+        &w,
+        deps,
+        Job::Report,
+    ));
+    dag
+}
+
+/// Computes the nodes of one campaign.
+pub struct CampaignRunner<'a> {
+    /// The campaign.
+    pub campaign: &'a Campaign,
+    /// Engine threads per run (results never depend on it).
+    pub threads: usize,
+}
+
+impl NodeRunner<Job> for CampaignRunner<'_> {
+    fn run(
+        &self,
+        node: &Node<Job>,
+        ctx: &RunContext<'_>,
+    ) -> Result<BTreeMap<String, String>, BoxedSource> {
+        let c = self.campaign;
+        match node.job {
+            Job::Pack { case } => pack::run(&c.cases[case], self.threads, ctx),
+            Job::Shear { case } => shear::run(&c.cases[case], self.threads, ctx),
+            Job::Observe { case } => observe::run(c, &c.cases[case], ctx),
+            Job::Fit => fit::run(c, ctx),
+            Job::Report => report::run(c, ctx),
+        }
+    }
+}
+
+/// The single upstream entry of a per-case node.
+pub(crate) fn single_upstream<'a>(ctx: &'a RunContext<'_>) -> &'a Entry {
+    &ctx.upstream[0]
+}

@@ -1,0 +1,412 @@
+//! The `granrheo` command line: a small hand-rolled parser (no dependency) with usage texts.
+
+use std::path::PathBuf;
+
+/// Default results directory.
+pub const DEFAULT_RESULTS: &str = "results";
+/// Default manifest of `reproduce-paper`.
+pub const DEFAULT_MANIFEST: &str = "manifests/quick.toml";
+
+/// Top-level usage.
+pub const USAGE: &str = "\
+granrheo — cached, verifiable reproduction of friction-dependent granular rheology
+
+Usage:
+  granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force STAGE|CASE]...
+  granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet]
+  granrheo plan MANIFEST [--results DIR] [--force STAGE|CASE]...
+  granrheo status [MANIFEST] [--results DIR]
+  granrheo verify [--results DIR]
+  granrheo gc [--results DIR] [--dry-run]          (alias: clean)
+  granrheo bench engine [--threads N] [--steps N] [--json]
+  granrheo help | --help | --version
+
+Options:
+  --results DIR   results directory (cache in DIR/cache-v1, reports in DIR/<campaign>/report);
+                  default ./results
+  -j, --jobs N    independent nodes computed in parallel (default 1); never changes a result
+  --threads N     engine threads per shear run (default: the manifest's numerics.threads)
+  --quiet, -q     no progress bars and no per-node lines
+  --force X       recompute every node of stage X (pack, shear, observe, fit, report), or
+                  every node of case X (a case id), or everything (all)
+
+Exit codes: 0 success; 1 a node failed or verification found an altered file;
+            2 usage error, invalid manifest or other error that stopped the command.
+";
+
+/// A parsed command.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// `run`.
+    Run(RunArgs),
+    /// `reproduce-paper`.
+    ReproducePaper(RunArgs),
+    /// `plan`.
+    Plan {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Results directory.
+        results: PathBuf,
+        /// `--force` values.
+        force: Vec<String>,
+    },
+    /// `status`.
+    Status {
+        /// Manifest, if given.
+        manifest: Option<PathBuf>,
+        /// Results directory.
+        results: PathBuf,
+    },
+    /// `verify`.
+    Verify {
+        /// Results directory.
+        results: PathBuf,
+    },
+    /// `gc` / `clean`.
+    Gc {
+        /// Results directory.
+        results: PathBuf,
+        /// Only list what would be removed.
+        dry_run: bool,
+    },
+    /// `bench engine`.
+    Bench {
+        /// Engine threads.
+        threads: Option<usize>,
+        /// Steps.
+        steps: Option<u64>,
+        /// JSON output.
+        json: bool,
+    },
+    /// `help`.
+    Help,
+    /// `--version`.
+    Version,
+}
+
+/// Arguments of `run` and `reproduce-paper`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunArgs {
+    /// Manifest.
+    pub manifest: PathBuf,
+    /// Results directory.
+    pub results: PathBuf,
+    /// Parallel nodes.
+    pub jobs: usize,
+    /// Engine threads override.
+    pub threads: Option<usize>,
+    /// No bars, no lines.
+    pub quiet: bool,
+    /// `--force` values.
+    pub force: Vec<String>,
+}
+
+/// Options seen on the command line (before checking which the command accepts).
+#[derive(Default)]
+struct Options {
+    positional: Vec<String>,
+    results: Option<PathBuf>,
+    jobs: Option<usize>,
+    threads: Option<usize>,
+    steps: Option<u64>,
+    quiet: bool,
+    json: bool,
+    dry_run: bool,
+    force: Vec<String>,
+    seen: Vec<&'static str>,
+}
+
+fn usage_error(command: &str, message: impl std::fmt::Display) -> String {
+    format!("granrheo {command}: {message}\n\nRun `granrheo help` for usage.")
+}
+
+fn number<T: std::str::FromStr>(
+    command: &str,
+    option: &str,
+    value: &str,
+    min: T,
+) -> Result<T, String>
+where
+    T: PartialOrd + std::fmt::Display,
+{
+    match value.parse::<T>() {
+        Ok(v) if v >= min => Ok(v),
+        _ => Err(usage_error(
+            command,
+            format!("{option} expects an integer ≥ {min}, got {value:?}"),
+        )),
+    }
+}
+
+fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
+    let mut o = Options::default();
+    let mut i = 0;
+    while i < args.len() {
+        let arg = args[i].as_str();
+        // `--opt=value` and `-jN` forms.
+        let (name, inline): (&str, Option<&str>) =
+            if let Some((n, v)) = arg.split_once('=').filter(|_| arg.starts_with("--")) {
+                (n, Some(v))
+            } else if arg.starts_with("-j") && arg.len() > 2 && !arg.starts_with("--") {
+                ("-j", Some(&arg[2..]))
+            } else {
+                (arg, None)
+            };
+        let mut value = |flag: &str| -> Result<String, String> {
+            if let Some(v) = inline {
+                return Ok(v.to_string());
+            }
+            i += 1;
+            args.get(i)
+                .cloned()
+                .ok_or_else(|| usage_error(command, format!("{flag} needs a value")))
+        };
+        match name {
+            "--results" => o.results = Some(PathBuf::from(value("--results")?)),
+            "-j" | "--jobs" => {
+                let v = value("-j")?;
+                o.jobs = Some(number(command, "-j", &v, 1usize)?);
+                o.seen.push("-j");
+            }
+            "--threads" => {
+                let v = value("--threads")?;
+                o.threads = Some(number(command, "--threads", &v, 1usize)?);
+                o.seen.push("--threads");
+            }
+            "--steps" => {
+                let v = value("--steps")?;
+                o.steps = Some(number(command, "--steps", &v, 1u64)?);
+                o.seen.push("--steps");
+            }
+            "--force" => {
+                o.force.push(value("--force")?);
+                o.seen.push("--force");
+            }
+            "--quiet" | "-q" => {
+                o.quiet = true;
+                o.seen.push("--quiet");
+            }
+            "--json" => {
+                o.json = true;
+                o.seen.push("--json");
+            }
+            "--dry-run" => {
+                o.dry_run = true;
+                o.seen.push("--dry-run");
+            }
+            "--" => {
+                o.positional.extend(args[i + 1..].iter().cloned());
+                break;
+            }
+            _ if name.starts_with('-') && name.len() > 1 => {
+                return Err(usage_error(command, format!("unknown option `{name}`")));
+            }
+            _ => o.positional.push(arg.to_string()),
+        }
+        i += 1;
+    }
+    if o.results.is_some() {
+        o.seen.push("--results");
+    }
+    Ok(o)
+}
+
+fn only(command: &str, o: &Options, allowed: &[&str]) -> Result<(), String> {
+    if let Some(bad) = o.seen.iter().find(|s| !allowed.contains(s)) {
+        return Err(usage_error(
+            command,
+            format!("option `{bad}` does not apply here"),
+        ));
+    }
+    Ok(())
+}
+
+fn positionals(
+    command: &str,
+    o: &Options,
+    min: usize,
+    max: usize,
+    what: &str,
+) -> Result<(), String> {
+    let n = o.positional.len();
+    if n < min {
+        return Err(usage_error(command, format!("missing {what}")));
+    }
+    if n > max {
+        return Err(usage_error(
+            command,
+            format!("unexpected argument `{}`", o.positional[max]),
+        ));
+    }
+    Ok(())
+}
+
+/// Parses `args` (without the program name).
+pub fn parse(args: &[String]) -> Result<Command, String> {
+    let Some(command) = args.first().map(String::as_str) else {
+        return Err(format!("granrheo: no command given\n\n{USAGE}"));
+    };
+    let rest = &args[1..];
+    match command {
+        "help" | "--help" | "-h" => return Ok(Command::Help),
+        "--version" | "-V" | "version" => return Ok(Command::Version),
+        _ => {}
+    }
+    let o = parse_options(command, rest)?;
+    let results = o
+        .results
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_RESULTS));
+    match command {
+        "run" | "reproduce-paper" => {
+            only(
+                command,
+                &o,
+                &["--results", "-j", "--threads", "--quiet", "--force"],
+            )?;
+            let manifest = if command == "run" {
+                positionals(
+                    command,
+                    &o,
+                    1,
+                    1,
+                    "MANIFEST (a campaign manifest, e.g. manifests/smoke.toml)",
+                )?;
+                PathBuf::from(&o.positional[0])
+            } else {
+                positionals(command, &o, 0, 1, "")?;
+                PathBuf::from(
+                    o.positional
+                        .first()
+                        .map_or(DEFAULT_MANIFEST, String::as_str),
+                )
+            };
+            let args = RunArgs {
+                manifest,
+                results,
+                jobs: o.jobs.unwrap_or(1),
+                threads: o.threads,
+                quiet: o.quiet,
+                force: o.force,
+            };
+            Ok(if command == "run" {
+                Command::Run(args)
+            } else {
+                Command::ReproducePaper(args)
+            })
+        }
+        "plan" => {
+            only(command, &o, &["--results", "--force"])?;
+            positionals(command, &o, 1, 1, "MANIFEST")?;
+            Ok(Command::Plan {
+                manifest: PathBuf::from(&o.positional[0]),
+                results,
+                force: o.force,
+            })
+        }
+        "status" => {
+            only(command, &o, &["--results"])?;
+            positionals(command, &o, 0, 1, "")?;
+            Ok(Command::Status {
+                manifest: o.positional.first().map(PathBuf::from),
+                results,
+            })
+        }
+        "verify" => {
+            only(command, &o, &["--results"])?;
+            positionals(command, &o, 0, 0, "")?;
+            Ok(Command::Verify { results })
+        }
+        "gc" | "clean" => {
+            only(command, &o, &["--results", "--dry-run"])?;
+            positionals(command, &o, 0, 0, "")?;
+            Ok(Command::Gc {
+                results,
+                dry_run: o.dry_run,
+            })
+        }
+        "bench" => {
+            only(command, &o, &["--threads", "--steps", "--json"])?;
+            positionals(command, &o, 1, 1, "what to benchmark (`engine`)")?;
+            if o.positional[0] != "engine" {
+                return Err(usage_error(
+                    command,
+                    format!("unknown benchmark `{}` (known: engine)", o.positional[0]),
+                ));
+            }
+            Ok(Command::Bench {
+                threads: o.threads,
+                steps: o.steps,
+                json: o.json,
+            })
+        }
+        other => Err(format!("granrheo: unknown command `{other}`\n\n{USAGE}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(s: &str) -> Result<Command, String> {
+        parse(&s.split_whitespace().map(String::from).collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn run_options_in_any_order_and_forms() {
+        let c =
+            p("run m.toml -j2 --results=out --threads 3 -q --force shear --force mu0.1_I0.01_r0")
+                .unwrap();
+        assert_eq!(
+            c,
+            Command::Run(RunArgs {
+                manifest: "m.toml".into(),
+                results: "out".into(),
+                jobs: 2,
+                threads: Some(3),
+                quiet: true,
+                force: vec!["shear".into(), "mu0.1_I0.01_r0".into()],
+            })
+        );
+        let c = p("reproduce-paper").unwrap();
+        let Command::ReproducePaper(a) = c else {
+            panic!()
+        };
+        assert_eq!(a.manifest, PathBuf::from(DEFAULT_MANIFEST));
+        assert_eq!(a.results, PathBuf::from(DEFAULT_RESULTS));
+        assert_eq!(a.jobs, 1);
+    }
+
+    #[test]
+    fn usage_errors_name_the_problem() {
+        assert!(p("run").unwrap_err().contains("missing MANIFEST"));
+        assert!(p("run a b")
+            .unwrap_err()
+            .contains("unexpected argument `b`"));
+        assert!(p("run a -j 0")
+            .unwrap_err()
+            .contains("-j expects an integer ≥ 1"));
+        assert!(p("run a --frobnicate")
+            .unwrap_err()
+            .contains("unknown option `--frobnicate`"));
+        assert!(p("verify --threads 2")
+            .unwrap_err()
+            .contains("`--threads` does not apply"));
+        assert!(p("bench gpu")
+            .unwrap_err()
+            .contains("unknown benchmark `gpu`"));
+        assert!(p("launch")
+            .unwrap_err()
+            .contains("unknown command `launch`"));
+        assert!(p("run a --results")
+            .unwrap_err()
+            .contains("--results needs a value"));
+        assert_eq!(
+            p("clean --dry-run").unwrap(),
+            Command::Gc {
+                results: DEFAULT_RESULTS.into(),
+                dry_run: true
+            }
+        );
+    }
+}

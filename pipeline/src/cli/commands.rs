@@ -1,0 +1,369 @@
+//! The `granrheo` commands, each a thin layer over the library: load the manifest, build the
+//! DAG, consult or fill the cache, print what happened.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use granrheo_pipeline::cache::verify::{gc, verify_all};
+use granrheo_pipeline::cache::{CacheStore, Entry};
+use granrheo_pipeline::dag::{execute, plan, DirtyReason, Force, NodeState, Stage};
+use granrheo_pipeline::error::{short_key, Error, Result};
+use granrheo_pipeline::manifest::{load_campaign, Campaign};
+use granrheo_pipeline::progress::Progress;
+use granrheo_pipeline::stages::{campaign_dag, report, CampaignRunner, Job};
+
+use super::args::RunArgs;
+
+/// Writes a line to stdout; a closed pipe (`granrheo plan … | head`) ends the process quietly.
+pub fn out(text: impl AsRef<str>) {
+    let mut stdout = std::io::stdout().lock();
+    if let Err(e) = writeln!(stdout, "{}", text.as_ref()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+    }
+}
+
+fn resolve_force(campaign: &Campaign, values: &[String]) -> Result<Force> {
+    let mut force = Force::default();
+    for v in values {
+        if v == "all" {
+            force.stages.extend(Stage::ALL);
+        } else if let Some(stage) = Stage::from_name(v) {
+            force.stages.push(stage);
+        } else if campaign.cases.iter().any(|c| &c.id == v) {
+            force.labels.push(v.clone());
+        } else {
+            let ids: Vec<&str> = campaign
+                .cases
+                .iter()
+                .map(|c| c.id.as_str())
+                .take(6)
+                .collect();
+            return Err(Error::Usage(format!(
+                "--force {v}: neither a stage (pack, shear, observe, fit, report, all) nor a case of campaign `{}` (cases: {}{})",
+                campaign.name,
+                ids.join(", "),
+                if campaign.cases.len() > ids.len() { ", …" } else { "" }
+            )));
+        }
+    }
+    Ok(force)
+}
+
+fn reason_kind(r: &DirtyReason) -> &'static str {
+    match r {
+        DirtyReason::New => "new",
+        DirtyReason::InputChanged { .. }
+        | DirtyReason::UpstreamChanged { .. }
+        | DirtyReason::KeyChanged => "input changed",
+        DirtyReason::RevisionBumped { .. } => "revision bumped",
+        DirtyReason::ArtifactMissing => "artifact missing",
+        DirtyReason::ChecksumMismatch { .. } => "checksum mismatch",
+        DirtyReason::EntryInvalid { .. } => "invalid entry",
+        DirtyReason::Forced => "forced",
+    }
+}
+
+fn count_summary(states: &[NodeState]) -> String {
+    let cached = states.iter().filter(|s| !s.is_dirty()).count();
+    let mut kinds: std::collections::BTreeMap<&str, usize> = std::collections::BTreeMap::new();
+    for s in states {
+        if let NodeState::Dirty(r) = s {
+            *kinds.entry(reason_kind(r)).or_default() += 1;
+        }
+    }
+    let dirty: usize = kinds.values().sum();
+    let detail: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    if dirty == 0 {
+        format!("{} nodes, all cached", states.len())
+    } else {
+        format!(
+            "{} nodes: {cached} cached, {dirty} to run ({})",
+            states.len(),
+            detail.join(", ")
+        )
+    }
+}
+
+/// What a finished run produced.
+pub struct RunResult {
+    /// Path of the exported index.html.
+    pub index_html: std::path::PathBuf,
+    /// The fit entry.
+    pub fit: Entry,
+}
+
+/// `granrheo run`.
+pub fn run(args: &RunArgs) -> Result<RunResult> {
+    let started = Instant::now();
+    let campaign = load_campaign(&args.manifest)?;
+    let force = resolve_force(&campaign, &args.force)?;
+    let dag = campaign_dag(&campaign);
+    let store = CacheStore::open(&args.results)?;
+    let states = plan(&dag, Some(&store), &force);
+    let threads = args.threads.unwrap_or(campaign.threads).max(1);
+    let progress = Progress::new(states.iter().filter(|s| s.is_dirty()).count(), args.quiet);
+    progress.line(&format!(
+        "campaign {} ({} cases) in {}: {}; -j {}, {} engine thread(s) per run",
+        campaign.name,
+        campaign.cases.len(),
+        args.results.display(),
+        count_summary(&states),
+        args.jobs,
+        threads
+    ));
+    for (node, state) in dag.nodes.iter().zip(&states) {
+        if let NodeState::Dirty(r) = state {
+            if *r != DirtyReason::New {
+                progress.line(&format!("{:>7} {}: {r}", node.stage.name(), node.label));
+            }
+        }
+    }
+    let forced: Vec<bool> = dag.nodes.iter().map(|n| force.forces(n)).collect();
+    let runner = CampaignRunner {
+        campaign: &campaign,
+        threads,
+    };
+    let report_exec = execute(&dag, &store, &forced, args.jobs, &runner, &progress);
+    progress.finish();
+    let (failed, skipped) = report_exec.failures();
+    let computed = report_exec.computed();
+    progress.line(&format!(
+        "{computed} computed, {} cached, {failed} failed, {skipped} skipped in {:.1} s",
+        dag.nodes.len() - computed - failed - skipped,
+        started.elapsed().as_secs_f64()
+    ));
+    report_exec.ok()?;
+    let find = |job: Job| -> &Entry {
+        let i = dag
+            .nodes
+            .iter()
+            .position(|n| n.job == job)
+            .expect("every campaign DAG has fit and report nodes");
+        report_exec.entries[i]
+            .as_ref()
+            .expect("completed nodes have entries")
+    };
+    let fit = find(Job::Fit).clone();
+    let index_html = report::export(&args.results, &campaign.name, find(Job::Report), &fit)?;
+    progress.line(&format!("report: {}", index_html.display()));
+    Ok(RunResult { index_html, fit })
+}
+
+/// `granrheo reproduce-paper`: run, then the report path and the paper-vs-ours table on stdout.
+pub fn reproduce_paper(args: &RunArgs) -> Result<()> {
+    let result = run(args)?;
+    let fits = granrheo_pipeline::stages::fit::fits_from_table(
+        &result
+            .fit
+            .read_table(granrheo_pipeline::stages::fit::FITS_FILE)?,
+    )?;
+    let paper = granrheo_pipeline::reference::PaperReference::embedded();
+    out(format!("Report: {}", result.index_html.display()));
+    out(format!(
+        "Fits:   {}",
+        result.index_html.with_file_name("fits.toml").display()
+    ));
+    out("");
+    out(granrheo_pipeline::report::terminal_table(&fits, &paper));
+    Ok(())
+}
+
+/// `granrheo plan`.
+pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String]) -> Result<()> {
+    let campaign = load_campaign(manifest)?;
+    let force = resolve_force(&campaign, force)?;
+    let dag = campaign_dag(&campaign);
+    let store = CacheStore::open_existing(results)?;
+    let states = plan(&dag, store.as_ref(), &force);
+    out(format!(
+        "campaign {} ({} cases), results {}",
+        campaign.name,
+        campaign.cases.len(),
+        results.display()
+    ));
+    for (node, state) in dag.nodes.iter().zip(&states) {
+        let what = match state {
+            NodeState::Cached => "cached".to_string(),
+            NodeState::Dirty(r) => format!("run: {r}"),
+        };
+        out(format!(
+            "{:<8} {:<28} {}  {what}",
+            node.stage.name(),
+            node.label,
+            short_key(&node.key)
+        ));
+    }
+    out(count_summary(&states));
+    Ok(())
+}
+
+/// `granrheo status`.
+pub fn status(manifest: Option<&Path>, results: &Path) -> Result<()> {
+    let store = CacheStore::open_existing(results)?;
+    if let Some(manifest) = manifest {
+        let campaign = load_campaign(manifest)?;
+        let dag = campaign_dag(&campaign);
+        let states = plan(&dag, store.as_ref(), &Force::default());
+        out(format!(
+            "campaign {} ({} cases), results {}",
+            campaign.name,
+            campaign.cases.len(),
+            results.display()
+        ));
+        for (node, state) in dag.nodes.iter().zip(&states) {
+            let detail = match (state, &store) {
+                (NodeState::Cached, Some(store)) => {
+                    let dir = store.entry_dir(node.stage.name(), &node.key);
+                    match granrheo_pipeline::cache::EntryMeta::read(&dir.join("meta.toml")) {
+                        Ok(meta) => {
+                            let facts: Vec<String> = meta
+                                .summary
+                                .iter()
+                                .map(|(k, v)| format!("{k}={v}"))
+                                .collect();
+                            format!("cached ({:.1} s) {}", meta.wall_time_s, facts.join(" "))
+                        }
+                        Err(_) => "cached".into(),
+                    }
+                }
+                (NodeState::Cached, None) => "cached".into(),
+                (NodeState::Dirty(r), _) => format!("missing: {r}"),
+            };
+            out(format!(
+                "{:<8} {:<28} {}  {detail}",
+                node.stage.name(),
+                node.label,
+                short_key(&node.key)
+            ));
+        }
+        out(count_summary(&states));
+        let report = results
+            .join(&campaign.name)
+            .join("report")
+            .join("index.html");
+        if report.is_file() {
+            out(format!("report: {}", report.display()));
+        }
+        return Ok(());
+    }
+    let Some(store) = store else {
+        out(format!(
+            "no cache in {} (run `granrheo run MANIFEST --results {}` first)",
+            results.display(),
+            results.display()
+        ));
+        return Ok(());
+    };
+    let entries = store.entries()?;
+    out(format!(
+        "cache {}: {} entries",
+        store.root().display(),
+        entries.len()
+    ));
+    for stage in Stage::ALL {
+        let keys: Vec<&(String, String)> =
+            entries.iter().filter(|(s, _)| s == stage.name()).collect();
+        if keys.is_empty() {
+            continue;
+        }
+        let mut bytes = 0u64;
+        let mut wall = 0.0;
+        for (s, k) in &keys {
+            if let Ok(meta) =
+                granrheo_pipeline::cache::EntryMeta::read(&store.entry_dir(s, k).join("meta.toml"))
+            {
+                bytes += meta.files.values().map(|d| d.bytes).sum::<u64>();
+                wall += meta.wall_time_s;
+            }
+        }
+        out(format!(
+            "{:<8} {:>4} entries  {:>10} bytes  {:>9.1} s computing",
+            stage.name(),
+            keys.len(),
+            bytes,
+            wall
+        ));
+    }
+    let mut campaigns: Vec<String> = Vec::new();
+    for name in granrheo_pipeline::cache::store::sorted_dir_names(store.results_dir())? {
+        if store
+            .results_dir()
+            .join(&name)
+            .join("report")
+            .join("index.html")
+            .is_file()
+        {
+            campaigns.push(name);
+        }
+    }
+    for c in campaigns {
+        out(format!(
+            "report: {}",
+            store
+                .results_dir()
+                .join(c)
+                .join("report")
+                .join("index.html")
+                .display()
+        ));
+    }
+    Ok(())
+}
+
+/// `granrheo verify`.
+pub fn verify(results: &Path) -> Result<()> {
+    let Some(store) = CacheStore::open_existing(results)? else {
+        return Err(Error::Input {
+            path: results.to_path_buf(),
+            message: "no cache here (expected a cache-v1 directory); nothing to verify".into(),
+        });
+    };
+    let report = verify_all(&store)?;
+    if report.is_sound() {
+        out(format!(
+            "sound: {} entries, {} files, {} bytes re-hashed in {}",
+            report.entries,
+            report.files,
+            report.bytes,
+            store.root().display()
+        ));
+    }
+    report.into_result().map(|_| ())
+}
+
+/// `granrheo gc` / `clean`.
+pub fn gc_cmd(results: &Path, dry_run: bool) -> Result<()> {
+    let Some(store) = CacheStore::open_existing(results)? else {
+        out(format!(
+            "no cache in {}; nothing to remove",
+            results.display()
+        ));
+        return Ok(());
+    };
+    let report = gc(&store, dry_run)?;
+    for p in &report.removed {
+        out(format!(
+            "{} {}",
+            if dry_run { "would remove" } else { "removed" },
+            p.display()
+        ));
+    }
+    out(format!(
+        "{} path(s) {}, {} entries kept",
+        report.removed.len(),
+        if dry_run { "to remove" } else { "removed" },
+        report.kept_entries
+    ));
+    Ok(())
+}
+
+/// `granrheo bench engine`.
+pub fn bench(threads: Option<usize>, steps: Option<u64>, json: bool) -> Result<()> {
+    let _ = (threads, steps, json);
+    Err(Error::Usage(
+        "granrheo bench: the engine benchmark is not wired yet".into(),
+    ))
+}

@@ -1,0 +1,4 @@
+//! The command-line front end of the `granrheo` binary (argument parsing and commands).
+
+pub mod args;
+pub mod commands;

@@ -1,0 +1,287 @@
+//! The report stage: the fit entry, every observe entry, every shear entry and every packing
+//! → figures 1–10 and the report (`crate::report::write_report`), written into the report's
+//! cache entry. [`export`] then copies that entry to `results/<campaign>/report/` (plus the
+//! campaign's `observed.parquet` and `fits.parquet` to `results/<campaign>/`).
+//!
+//! Choices: Fig. 1(a) is a side view of the last snapshot of the first case that has one
+//! (spheres whose centre lies within d̄ of the cell's mid-plane in y); Fig. 1(b) is τ(t) of
+//! the case whose nominal shear rate is closest (in log) to the paper's 0.56 s⁻¹. Force PDFs
+//! use the logarithmic bins when the observe stage made them, else the linear ones. The
+//! fidelity block's CPU time is the sum of the pack and shear wall times in the entries'
+//! `meta.toml` (the one measured, not reproducible, number in the report).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use granrheo_analysis::case::ObservedCase;
+use granrheo_analysis::histogram::{Binning, ForceHistogram, ForceQuantity, ForceUnit};
+use granrheo_analysis::observables::wall_stresses;
+
+use super::fit::{fits_from_table, FITS_FILE, OBSERVED_FILE};
+use super::observe::{
+    histograms_from_table, observed_from_table, profile_from_table, HISTOGRAMS_FILE, PROFILE_FILE,
+};
+use super::pack::{packing_from_table, PACKING_FILE};
+use super::shear::{snapshot_frames, wall_series, FrameParts, TIMESERIES_FILE};
+use crate::cache::Entry;
+use crate::dag::RunContext;
+use crate::error::{BoxedSource, Error, Result};
+use crate::manifest::Campaign;
+use crate::report::{
+    write_report, CaseHistograms, CaseProfile, Fidelity, Pdf, ReportInputs, ShearStressSeries,
+    SideView, SideViewSphere,
+};
+
+/// The paper's Fig. 1(b) shear rate, 1/s.
+const FIG1B_SHEAR_RATE_PER_S: f64 = 0.56;
+
+fn pdf(hists: &[ForceHistogram], quantity: ForceQuantity, unit: ForceUnit) -> Pdf {
+    let pick = |binning: Binning| {
+        hists
+            .iter()
+            .find(|h| h.quantity == quantity && h.unit == unit && h.binning == binning)
+    };
+    match pick(Binning::Logarithmic).or_else(|| pick(Binning::Linear)) {
+        Some(h) => Pdf {
+            centres: h.centres(),
+            densities: h.density.clone(),
+        },
+        None => Pdf::default(),
+    }
+}
+
+fn by_stage<'a>(upstream: &'a [Entry], stage: &str) -> Vec<&'a Entry> {
+    upstream.iter().filter(|e| e.meta.stage == stage).collect()
+}
+
+fn side_view(
+    campaign: &Campaign,
+    rows: &[ObservedCase],
+    shear: &[&Entry],
+) -> Result<Option<SideView>> {
+    for (row, entry) in rows.iter().zip(shear) {
+        let frames = snapshot_frames(
+            entry,
+            FrameParts {
+                spheres: true,
+                contacts: false,
+            },
+        )?;
+        let Some(frame) = frames.iter().rev().find(|f| !f.spheres.is_empty()) else {
+            continue;
+        };
+        let d = row.mean_diameter_m;
+        let mid = 0.5 * frame.ly_m;
+        let s = &frame.spheres;
+        let spheres = (0..s.len())
+            .filter(|&i| (s.pos_m[i][1] - mid).abs() < d)
+            .map(|i| SideViewSphere {
+                x_m: s.pos_m[i][0],
+                z_m: s.pos_m[i][2],
+                radius_m: s.radius_m[i],
+                velocity_x_m_s: s.vel_m_s[i][0],
+                wall: s.kind[i] != granrheo_analysis::records::KIND_MOBILE,
+            })
+            .collect();
+        let _ = campaign;
+        return Ok(Some(SideView {
+            case_id: row.case_id.clone(),
+            mu_p: row.mu_p,
+            wall_speed_m_s: row.wall_speed_m_s,
+            lx_m: frame.lx_m,
+            spheres,
+        }));
+    }
+    Ok(None)
+}
+
+fn tau_series(rows: &[ObservedCase], shear: &[&Entry]) -> Result<Option<ShearStressSeries>> {
+    let target = FIG1B_SHEAR_RATE_PER_S.ln();
+    let best = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.shear_rate_per_s.mean > 0.0)
+        .min_by(|(_, a), (_, b)| {
+            let da = (a.shear_rate_per_s.mean.ln() - target).abs();
+            let db = (b.shear_rate_per_s.mean.ln() - target).abs();
+            da.total_cmp(&db)
+        });
+    let Some((i, row)) = best else {
+        return Ok(None);
+    };
+    let t = shear[i].read_table(TIMESERIES_FILE)?;
+    let series = wall_series(&t)?;
+    let walls = wall_stresses(&series, t.meta_f64("lx_m")?, t.meta_f64("ly_m")?).map_err(|e| {
+        Error::Stage {
+            stage: "report".into(),
+            label: row.case_id.clone(),
+            key: String::new(),
+            source: Box::new(e),
+        }
+    })?;
+    let onset_time_s = series
+        .strain
+        .iter()
+        .position(|&s| s >= row.onset_strain)
+        .map(|k| series.time_s[k]);
+    Ok(Some(ShearStressSeries {
+        case_id: row.case_id.clone(),
+        mu_p: row.mu_p,
+        shear_rate_per_s: row.shear_rate_per_s.mean,
+        time_s: series.time_s,
+        tau_pa: walls.tau_pa,
+        onset_time_s,
+    }))
+}
+
+fn fidelity(campaign: &Campaign, packs: &[&Entry], shear: &[&Entry]) -> Result<Fidelity> {
+    let first = &campaign.cases[0];
+    let kappa = campaign
+        .cases
+        .iter()
+        .map(|c| c.kappa)
+        .fold(f64::INFINITY, f64::min);
+    let mut n_wall = 0;
+    let mut heights = Vec::new();
+    for p in packs {
+        let packing = packing_from_table(&p.read_table(PACKING_FILE)?)?;
+        n_wall = packing
+            .spheres
+            .iter()
+            .filter(|s| s.kind != granrheo_sim::record::SphereKind::Mobile)
+            .count();
+        heights.push(packing.z_top_m - packing.z_bottom_m);
+    }
+    let cpu: f64 = packs.iter().chain(shear).map(|e| e.meta.wall_time_s).sum();
+    let contact = first.pack.contact;
+    let restitution = granrheo_sim::measure_restitution(
+        &contact,
+        first.mean_diameter_m(),
+        first.pack.numerics.dt_fraction,
+    );
+    let mut notes = vec![format!("normal force floor: {:?}", contact.normal_floor)];
+    notes.push(format!("dissipation: {:?}", contact.dissipation));
+    Ok(Fidelity {
+        manifest: campaign.name.clone(),
+        kappa,
+        n_mobile: first.pack.cell.n_mobile,
+        n_wall,
+        box_x_m: first.pack.cell.lx_m,
+        box_y_m: first.pack.cell.ly_m,
+        cell_height_m: if heights.is_empty() {
+            None
+        } else {
+            Some(heights.iter().sum::<f64>() / heights.len() as f64)
+        },
+        mean_diameter_m: first.mean_diameter_m(),
+        dt_fraction: first.pack.numerics.dt_fraction,
+        dt_reference: "Rayleigh time of a d_min sphere".into(),
+        strain_discarded: first.protocol.strain_discard,
+        strain_sampled: first.protocol.strain_sample,
+        restitution_measured: if restitution.is_finite() {
+            Some(restitution)
+        } else {
+            None
+        },
+        n_cases: campaign.cases.len(),
+        total_cpu_s: Some(cpu),
+        notes,
+    })
+}
+
+/// Computes the report node.
+pub fn run(
+    campaign: &Campaign,
+    ctx: &RunContext<'_>,
+) -> Result<BTreeMap<String, String>, BoxedSource> {
+    let fit = by_stage(ctx.upstream, "fit");
+    let fit = fit.first().ok_or("report: no fit entry upstream")?;
+    let observe = by_stage(ctx.upstream, "observe");
+    let shear = by_stage(ctx.upstream, "shear");
+    let packs = by_stage(ctx.upstream, "pack");
+    let fits = fits_from_table(&fit.read_table(FITS_FILE)?)?;
+    let rows = observed_from_table(&fit.read_table(OBSERVED_FILE)?)?;
+    let mut histograms = Vec::new();
+    let mut profiles = Vec::new();
+    for (row, e) in rows.iter().zip(&observe) {
+        if e.has(HISTOGRAMS_FILE) {
+            let h = histograms_from_table(&e.read_table(HISTOGRAMS_FILE)?)?;
+            histograms.push(CaseHistograms {
+                case_id: row.case_id.clone(),
+                mu_p: row.mu_p,
+                sigma_n_pa: row.sigma_n_target_pa,
+                shear_rate_per_s: row.shear_rate_per_s.mean,
+                total_by_mean: pdf(&h, ForceQuantity::Total, ForceUnit::Mean),
+                normal_by_mean: pdf(&h, ForceQuantity::Normal, ForceUnit::Mean),
+                tangential_by_mean: pdf(&h, ForceQuantity::Tangential, ForceUnit::Mean),
+                total_by_weight: pdf(&h, ForceQuantity::Total, ForceUnit::MeanWeight),
+                normal_by_weight: pdf(&h, ForceQuantity::Normal, ForceUnit::MeanWeight),
+                tangential_by_weight: pdf(&h, ForceQuantity::Tangential, ForceUnit::MeanWeight),
+            });
+        }
+        if e.has(PROFILE_FILE) {
+            let p = profile_from_table(&e.read_table(PROFILE_FILE)?)?;
+            profiles.push(CaseProfile {
+                case_id: row.case_id.clone(),
+                mu_p: row.mu_p,
+                wall_speed_m_s: row.wall_speed_m_s,
+                z_m: p.height_m,
+                u_x_m_s: p.velocity_m_s.iter().map(|v| v[0]).collect(),
+            });
+        }
+    }
+    let side = side_view(campaign, &rows, &shear)?;
+    let tau = tau_series(&rows, &shear)?;
+    let fid = fidelity(campaign, &packs, &shear)?;
+    let inputs = ReportInputs {
+        campaign: &campaign.name,
+        rows: &rows,
+        fits: &fits,
+        histograms: &histograms,
+        profiles: &profiles,
+        side_view: side.as_ref(),
+        tau_series: tau.as_ref(),
+        fidelity: &fid,
+    };
+    let summary = write_report(ctx.out.dir(), &inputs)
+        .map_err(|e| Error::io(ctx.out.dir(), "write report", e))?;
+    let mut s = BTreeMap::new();
+    s.insert("figures".into(), summary.figures.len().to_string());
+    Ok(s)
+}
+
+fn copy_dir_files(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).map_err(|e| Error::io(to, "create directory", e))?;
+    for name in crate::cache::store::sorted_dir_names(from)? {
+        if name == crate::cache::meta::META_FILE {
+            continue;
+        }
+        let (src, dst) = (from.join(&name), to.join(&name));
+        std::fs::copy(&src, &dst).map_err(|e| Error::io(&dst, "copy", e))?;
+    }
+    Ok(())
+}
+
+/// Copies the report entry to `<results>/<campaign>/report/` (replacing an older report as a
+/// whole: written beside it, then renamed) and the campaign tables beside it. Returns the
+/// path of `index.html`.
+pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Result<PathBuf> {
+    let base = results.join(campaign);
+    std::fs::create_dir_all(&base).map_err(|e| Error::io(&base, "create directory", e))?;
+    let staging = base.join(format!(".report-tmp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&staging);
+    copy_dir_files(&report.dir, &staging)?;
+    let dest = base.join("report");
+    let old = base.join(format!(".report-old-{}", std::process::id()));
+    if dest.exists() {
+        std::fs::rename(&dest, &old).map_err(|e| Error::io(&dest, "move aside", e))?;
+    }
+    std::fs::rename(&staging, &dest).map_err(|e| Error::io(&dest, "rename into place", e))?;
+    let _ = std::fs::remove_dir_all(&old);
+    for name in [FITS_FILE, OBSERVED_FILE] {
+        let src = fit.file(name);
+        let bytes = std::fs::read(&src).map_err(|e| Error::io(&src, "read", e))?;
+        crate::cache::store::write_atomic(&base.join(name), &bytes)?;
+    }
+    Ok(dest.join("index.html"))
+}

@@ -1,0 +1,427 @@
+//! The shear stage: `granrheo_sim::shear` from the cached packing, recorded column by column.
+//!
+//! Artifacts (only what the run recorded — the record request follows from the manifest):
+//! - `timeseries.parquet`: one row per scalar sample, every `Sample` field (`step`, `time_s`,
+//!   `strain`, `height_m`, `top_force_{x,y,z}_n`, `bottom_force_{x,y,z}_n`,
+//!   `kinetic_translational_j`, `kinetic_rotational_j`, `contacts`, `max_overlap_m`), plus
+//!   `bulk_stress_{xx,xy,…,zz}_pa` only when the bulk stress was requested; the run summary
+//!   (steps, dt, H₀, rebuilds) and the box as metadata.
+//! - `frames.parquet`: one row per snapshot (`snapshot`, `step`, `time_s`, `strain`,
+//!   `z_bottom_m`, `z_top_m`, `n_spheres`, `n_contacts`), when any snapshot was taken.
+//! - `snapshots.parquet`: one row per sphere per snapshot (`snapshot` + every `SphereState`
+//!   field), when particles were recorded.
+//! - `contacts.parquet`: one row per touching pair per snapshot (`snapshot`, `tag_i`, `tag_j`,
+//!   `f_n_n`, `f_t_{x,y,z}_n`, `delta_m`, `branch_{x,y,z}_m`), when contacts were recorded.
+
+use std::collections::BTreeMap;
+
+use granrheo_analysis::records::{ContactColumns, SnapshotFrame, SphereColumns, WallSeries};
+use granrheo_sim::record::{Recorder, Sample, ShearSummary, Snapshot};
+
+use super::pack::{kind_code, push_sphere_columns};
+use crate::cache::Entry;
+use crate::error::Result;
+use crate::parquet_io::{ColumnValues, Table};
+
+/// Scalar samples.
+pub const TIMESERIES_FILE: &str = "timeseries.parquet";
+/// One row per snapshot.
+pub const FRAMES_FILE: &str = "frames.parquet";
+/// Spheres of every snapshot.
+pub const SNAPSHOTS_FILE: &str = "snapshots.parquet";
+/// Contacts of every snapshot.
+pub const CONTACTS_FILE: &str = "contacts.parquet";
+
+const STRESS_NAMES: [&str; 9] = ["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"];
+
+/// A recorder that keeps everything the engine hands it, in columns.
+pub struct ColumnRecorder<'a> {
+    strain_total: f64,
+    progress: &'a (dyn Fn(f64) + Sync),
+    samples: Vec<Sample>,
+    snapshots: Vec<Snapshot>,
+}
+
+impl<'a> ColumnRecorder<'a> {
+    /// A recorder reporting progress as strain / `strain_total`.
+    pub fn new(strain_total: f64, progress: &'a (dyn Fn(f64) + Sync)) -> Self {
+        Self {
+            strain_total,
+            progress,
+            samples: Vec::new(),
+            snapshots: Vec::new(),
+        }
+    }
+
+    /// Samples recorded so far.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Snapshots recorded so far.
+    pub fn snapshots(&self) -> &[Snapshot] {
+        &self.snapshots
+    }
+}
+
+impl Recorder for ColumnRecorder<'_> {
+    fn on_sample(&mut self, sample: &Sample) {
+        self.samples.push(*sample);
+    }
+
+    fn on_snapshot(&mut self, snapshot: &Snapshot) {
+        self.snapshots.push(snapshot.clone());
+    }
+
+    fn on_progress(&mut self, strain: f64) {
+        if self.strain_total > 0.0 {
+            (self.progress)(strain / self.strain_total);
+        }
+    }
+}
+
+/// Box and run facts written as metadata of the time series.
+#[derive(Clone, Copy, Debug)]
+pub struct ShearRunInfo {
+    /// Periodic length in x, m.
+    pub lx_m: f64,
+    /// Periodic length in y, m.
+    pub ly_m: f64,
+    /// Relative wall speed U_w, m/s.
+    pub wall_speed_m_s: f64,
+    /// The engine's summary.
+    pub summary: ShearSummary,
+}
+
+/// The scalar samples as a table (bulk stress columns only when every sample has them).
+pub fn timeseries_table(samples: &[Sample], info: &ShearRunInfo) -> Table {
+    let f = |g: &dyn Fn(&Sample) -> f64| ColumnValues::F64(samples.iter().map(g).collect());
+    let mut t = Table::new();
+    t.push(
+        "step",
+        ColumnValues::U64(samples.iter().map(|s| s.step).collect()),
+    );
+    t.push("time_s", f(&|s| s.time_s));
+    t.push("strain", f(&|s| s.strain));
+    t.push("height_m", f(&|s| s.height_m));
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        t.push(&format!("top_force_{axis}_n"), f(&|s| s.top_force_n[k]));
+    }
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        t.push(
+            &format!("bottom_force_{axis}_n"),
+            f(&|s| s.bottom_force_n[k]),
+        );
+    }
+    t.push("kinetic_translational_j", f(&|s| s.kinetic_translational_j));
+    t.push("kinetic_rotational_j", f(&|s| s.kinetic_rotational_j));
+    t.push(
+        "contacts",
+        ColumnValues::U64(samples.iter().map(|s| s.contacts).collect()),
+    );
+    t.push("max_overlap_m", f(&|s| s.max_overlap_m));
+    if !samples.is_empty() && samples.iter().all(|s| s.bulk_stress_pa.is_some()) {
+        for (k, name) in STRESS_NAMES.iter().enumerate() {
+            t.push(
+                &format!("bulk_stress_{name}_pa"),
+                f(&|s| s.bulk_stress_pa.map_or(f64::NAN, |b| b[k])),
+            );
+        }
+    }
+    t.set_meta("granrheo.table", "shear timeseries");
+    t.set_meta("lx_m", format!("{:?}", info.lx_m));
+    t.set_meta("ly_m", format!("{:?}", info.ly_m));
+    t.set_meta("wall_speed_m_s", format!("{:?}", info.wall_speed_m_s));
+    t.set_meta("steps", info.summary.steps);
+    t.set_meta("dt_s", format!("{:?}", info.summary.dt_s));
+    t.set_meta(
+        "initial_height_m",
+        format!("{:?}", info.summary.initial_height_m),
+    );
+    t.set_meta("neighbour_rebuilds", info.summary.neighbour_rebuilds);
+    t
+}
+
+/// Snapshot tables: (frames, spheres if any, contacts if any).
+pub fn snapshot_tables(snapshots: &[Snapshot]) -> (Table, Option<Table>, Option<Table>) {
+    let mut frames = Table::new();
+    frames.push(
+        "snapshot",
+        ColumnValues::U32((0..snapshots.len() as u32).collect()),
+    );
+    frames.push(
+        "step",
+        ColumnValues::U64(snapshots.iter().map(|s| s.step).collect()),
+    );
+    frames.push(
+        "time_s",
+        ColumnValues::F64(snapshots.iter().map(|s| s.time_s).collect()),
+    );
+    frames.push(
+        "strain",
+        ColumnValues::F64(snapshots.iter().map(|s| s.strain).collect()),
+    );
+    frames.push(
+        "z_bottom_m",
+        ColumnValues::F64(snapshots.iter().map(|s| s.z_bottom_m).collect()),
+    );
+    frames.push(
+        "z_top_m",
+        ColumnValues::F64(snapshots.iter().map(|s| s.z_top_m).collect()),
+    );
+    frames.push(
+        "n_spheres",
+        ColumnValues::U64(snapshots.iter().map(|s| s.spheres.len() as u64).collect()),
+    );
+    frames.push(
+        "n_contacts",
+        ColumnValues::U64(snapshots.iter().map(|s| s.contacts.len() as u64).collect()),
+    );
+    frames.set_meta("granrheo.table", "shear snapshot frames");
+
+    let spheres = if snapshots.iter().any(|s| !s.spheres.is_empty()) {
+        let mut index = Vec::new();
+        let mut all = Vec::new();
+        for (i, s) in snapshots.iter().enumerate() {
+            index.extend(std::iter::repeat_n(i as u32, s.spheres.len()));
+            all.extend_from_slice(&s.spheres);
+        }
+        let mut t = Table::new();
+        t.push("snapshot", ColumnValues::U32(index));
+        push_sphere_columns(&mut t, &all);
+        t.set_meta("granrheo.table", "shear snapshot spheres");
+        Some(t)
+    } else {
+        None
+    };
+
+    let contacts = if snapshots.iter().any(|s| !s.contacts.is_empty()) {
+        let mut index = Vec::new();
+        let mut all = Vec::new();
+        for (i, s) in snapshots.iter().enumerate() {
+            index.extend(std::iter::repeat_n(i as u32, s.contacts.len()));
+            all.extend_from_slice(&s.contacts);
+        }
+        let f = |g: &dyn Fn(&granrheo_sim::record::ContactState) -> f64| {
+            ColumnValues::F64(all.iter().map(g).collect())
+        };
+        let mut t = Table::new();
+        t.push("snapshot", ColumnValues::U32(index));
+        t.push(
+            "tag_i",
+            ColumnValues::U32(all.iter().map(|c| c.tag_i).collect()),
+        );
+        t.push(
+            "tag_j",
+            ColumnValues::U32(all.iter().map(|c| c.tag_j).collect()),
+        );
+        t.push("f_n_n", f(&|c| c.f_n_n));
+        t.push("f_t_x_n", f(&|c| c.f_t_n[0]));
+        t.push("f_t_y_n", f(&|c| c.f_t_n[1]));
+        t.push("f_t_z_n", f(&|c| c.f_t_n[2]));
+        t.push("delta_m", f(&|c| c.delta_m));
+        t.push("branch_x_m", f(&|c| c.branch_m[0]));
+        t.push("branch_y_m", f(&|c| c.branch_m[1]));
+        t.push("branch_z_m", f(&|c| c.branch_m[2]));
+        t.set_meta("granrheo.table", "shear snapshot contacts");
+        Some(t)
+    } else {
+        None
+    };
+    (frames, spheres, contacts)
+}
+
+/// Summary facts of a shear run for `meta.toml`.
+pub fn shear_summary(
+    samples: &[Sample],
+    snapshots: &[Snapshot],
+    summary: &ShearSummary,
+) -> BTreeMap<String, String> {
+    let mut s = BTreeMap::new();
+    s.insert("steps".into(), summary.steps.to_string());
+    s.insert("dt_s".into(), format!("{:.3e}", summary.dt_s));
+    s.insert("samples".into(), samples.len().to_string());
+    s.insert("snapshots".into(), snapshots.len().to_string());
+    if let Some(last) = samples.last() {
+        s.insert("strain".into(), format!("{:.3}", last.strain));
+    }
+    let _ = kind_code; // (sphere kinds are written through push_sphere_columns)
+    s
+}
+
+/// The analysis's wall series from a cached time series.
+pub fn wall_series(t: &Table) -> Result<WallSeries> {
+    let v = |n: &str| t.f64s(n).map(<[f64]>::to_vec);
+    let bulk = if t.column("bulk_stress_xx_pa").is_some() {
+        let cols: Vec<&[f64]> = STRESS_NAMES
+            .iter()
+            .map(|n| t.f64s(&format!("bulk_stress_{n}_pa")))
+            .collect::<Result<_>>()?;
+        Some(
+            (0..t.n_rows())
+                .map(|i| std::array::from_fn(|k| cols[k][i]))
+                .collect(),
+        )
+    } else {
+        None
+    };
+    Ok(WallSeries {
+        time_s: v("time_s")?,
+        strain: v("strain")?,
+        height_m: v("height_m")?,
+        top_force_x_n: v("top_force_x_n")?,
+        top_force_y_n: v("top_force_y_n")?,
+        top_force_z_n: v("top_force_z_n")?,
+        bottom_force_x_n: v("bottom_force_x_n")?,
+        bottom_force_y_n: v("bottom_force_y_n")?,
+        bottom_force_z_n: v("bottom_force_z_n")?,
+        kinetic_translational_j: v("kinetic_translational_j")?,
+        kinetic_rotational_j: v("kinetic_rotational_j")?,
+        contacts: t.u64s("contacts")?.to_vec(),
+        bulk_stress_pa: bulk,
+    })
+}
+
+/// Row ranges of each snapshot index in a table sorted by `snapshot`.
+fn ranges_by_snapshot(index: &[u32], n_frames: usize) -> Vec<std::ops::Range<usize>> {
+    let mut out = vec![0..0; n_frames];
+    let mut start = 0;
+    while start < index.len() {
+        let s = index[start];
+        let mut end = start;
+        while end < index.len() && index[end] == s {
+            end += 1;
+        }
+        if let Some(r) = out.get_mut(s as usize) {
+            *r = start..end;
+        }
+        start = end;
+    }
+    out
+}
+
+/// Which parts of the snapshots to load.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameParts {
+    /// Load sphere columns.
+    pub spheres: bool,
+    /// Load contact columns.
+    pub contacts: bool,
+}
+
+/// The analysis's snapshot frames from a cached shear entry (empty when it has none).
+pub fn snapshot_frames(entry: &Entry, parts: FrameParts) -> Result<Vec<SnapshotFrame>> {
+    if !entry.has(FRAMES_FILE) {
+        return Ok(Vec::new());
+    }
+    let series_meta = entry.read_table(TIMESERIES_FILE)?;
+    let lx_m = series_meta.meta_f64("lx_m")?;
+    let ly_m = series_meta.meta_f64("ly_m")?;
+    let wall_speed_m_s = series_meta.meta_f64("wall_speed_m_s")?;
+    let frames = entry.read_table(FRAMES_FILE)?;
+    let n = frames.n_rows();
+    let (time, strain) = (frames.f64s("time_s")?, frames.f64s("strain")?);
+    let (zb, zt) = (frames.f64s("z_bottom_m")?, frames.f64s("z_top_m")?);
+    let mut out: Vec<SnapshotFrame> = (0..n)
+        .map(|i| SnapshotFrame {
+            time_s: time[i],
+            strain: strain[i],
+            lx_m,
+            ly_m,
+            z_bottom_m: zb[i],
+            z_top_m: zt[i],
+            wall_speed_m_s,
+            ..Default::default()
+        })
+        .collect();
+    if parts.spheres && entry.has(SNAPSHOTS_FILE) {
+        let t = entry.read_table(SNAPSHOTS_FILE)?;
+        let ranges = ranges_by_snapshot(t.u32s("snapshot")?, n);
+        let (tag, kind) = (t.u32s("tag")?, t.u8s("kind")?);
+        let col = |name: &str| t.f64s(name);
+        let (r, x, y, z) = (col("radius_m")?, col("x_m")?, col("y_m")?, col("z_m")?);
+        let (vx, vy, vz) = (col("vx_m_s")?, col("vy_m_s")?, col("vz_m_s")?);
+        let (wx, wy, wz) = (
+            col("omega_x_rad_s")?,
+            col("omega_y_rad_s")?,
+            col("omega_z_rad_s")?,
+        );
+        for (frame, range) in out.iter_mut().zip(ranges) {
+            frame.spheres = SphereColumns {
+                tag: tag[range.clone()].to_vec(),
+                kind: kind[range.clone()].to_vec(),
+                radius_m: r[range.clone()].to_vec(),
+                pos_m: range.clone().map(|i| [x[i], y[i], z[i]]).collect(),
+                vel_m_s: range.clone().map(|i| [vx[i], vy[i], vz[i]]).collect(),
+                omega_rad_s: range.map(|i| [wx[i], wy[i], wz[i]]).collect(),
+            };
+        }
+    }
+    if parts.contacts && entry.has(CONTACTS_FILE) {
+        let t = entry.read_table(CONTACTS_FILE)?;
+        let ranges = ranges_by_snapshot(t.u32s("snapshot")?, n);
+        let (ti, tj) = (t.u32s("tag_i")?, t.u32s("tag_j")?);
+        let col = |name: &str| t.f64s(name);
+        let (fnn, ftx, fty, ftz) = (
+            col("f_n_n")?,
+            col("f_t_x_n")?,
+            col("f_t_y_n")?,
+            col("f_t_z_n")?,
+        );
+        let (d, bx, by, bz) = (
+            col("delta_m")?,
+            col("branch_x_m")?,
+            col("branch_y_m")?,
+            col("branch_z_m")?,
+        );
+        for (frame, range) in out.iter_mut().zip(ranges) {
+            frame.contacts = ContactColumns {
+                tag_i: ti[range.clone()].to_vec(),
+                tag_j: tj[range.clone()].to_vec(),
+                f_n_n: fnn[range.clone()].to_vec(),
+                f_t_n: range.clone().map(|i| [ftx[i], fty[i], ftz[i]]).collect(),
+                delta_m: d[range.clone()].to_vec(),
+                branch_m: range.map(|i| [bx[i], by[i], bz[i]]).collect(),
+            };
+        }
+    }
+    Ok(out)
+}
+
+/// Computes a shear node from its packing.
+pub fn run(
+    case: &crate::manifest::Case,
+    threads: usize,
+    ctx: &crate::dag::RunContext<'_>,
+) -> std::result::Result<BTreeMap<String, String>, crate::error::BoxedSource> {
+    let packing = super::pack::packing_from_table(
+        &super::single_upstream(ctx).read_table(super::pack::PACKING_FILE)?,
+    )?;
+    let mut spec = case.shear_spec(&packing);
+    spec.numerics.threads = threads;
+    let mut recorder = ColumnRecorder::new(spec.strain_total, ctx.progress);
+    let summary = granrheo_sim::shear(&packing, &spec, &mut recorder)?;
+    let info = ShearRunInfo {
+        lx_m: packing.lx_m,
+        ly_m: packing.ly_m,
+        wall_speed_m_s: spec.wall_speed_m_s,
+        summary,
+    };
+    ctx.out
+        .write_table(TIMESERIES_FILE, &timeseries_table(&recorder.samples, &info))?;
+    if !recorder.snapshots.is_empty() {
+        let (frames, spheres, contacts) = snapshot_tables(&recorder.snapshots);
+        ctx.out.write_table(FRAMES_FILE, &frames)?;
+        if let Some(t) = spheres {
+            ctx.out.write_table(SNAPSHOTS_FILE, &t)?;
+        }
+        if let Some(t) = contacts {
+            ctx.out.write_table(CONTACTS_FILE, &t)?;
+        }
+    }
+    Ok(shear_summary(
+        &recorder.samples,
+        &recorder.snapshots,
+        &summary,
+    ))
+}

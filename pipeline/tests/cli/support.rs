@@ -1,0 +1,145 @@
+//! Helpers: run the binary, temp results directories, digests of the cache's artifacts.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
+
+static DIRS: AtomicUsize = AtomicUsize::new(0);
+
+/// The binary under test.
+pub fn granrheo() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_granrheo"))
+}
+
+/// The tiny fixture manifest.
+pub fn tiny() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml")
+}
+
+/// Number of nodes of the tiny campaign: 1 pack + 4 shear + 4 observe + fit + report.
+pub const TINY_NODES: usize = 11;
+
+/// A fresh empty directory.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let n = DIRS.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("granrheo-cli-{tag}-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs the binary with `args`; panics with its output if it could not start.
+pub fn run(args: &[&str]) -> Output {
+    granrheo().args(args).output().expect("granrheo starts")
+}
+
+/// stdout + stderr as text, for assertion messages.
+pub fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\n--- stdout\n{}\n--- stderr\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// `granrheo run tiny --results DIR [extra…]`, asserted successful.
+pub fn run_tiny(results: &Path, extra: &[&str]) -> Output {
+    let manifest = tiny();
+    let mut args = vec![
+        "run",
+        manifest.to_str().unwrap(),
+        "--results",
+        results.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    o
+}
+
+/// `(stage, short key)` of every node a run's stderr says it computed.
+pub fn computed_nodes(o: &Output) -> Vec<(String, String)> {
+    String::from_utf8_lossy(&o.stderr)
+        .lines()
+        .filter(|l| l.contains(": computed in "))
+        .map(|l| {
+            let stage = l.split_whitespace().next().unwrap().to_string();
+            let key = l
+                .split("(key ")
+                .nth(1)
+                .unwrap()
+                .split(')')
+                .next()
+                .unwrap()
+                .to_string();
+            (stage, key)
+        })
+        .collect()
+}
+
+/// blake3 of every Parquet artifact of the pack, shear, observe and fit entries, by path
+/// relative to the cache root. (The report is left out: its fidelity block states measured
+/// CPU time.)
+pub fn artifact_digests(results: &Path) -> BTreeMap<String, String> {
+    let root = results.join("cache-v1");
+    let mut out = BTreeMap::new();
+    for stage in ["pack", "shear", "observe", "fit"] {
+        let Ok(keys) = std::fs::read_dir(root.join(stage)) else {
+            continue;
+        };
+        for key in keys {
+            let key = key.unwrap().path();
+            for file in std::fs::read_dir(&key).unwrap() {
+                let file = file.unwrap().path();
+                if file.extension().is_some_and(|e| e == "parquet") {
+                    let rel = file.strip_prefix(&root).unwrap().display().to_string();
+                    out.insert(
+                        rel,
+                        blake3::hash(&std::fs::read(&file).unwrap())
+                            .to_hex()
+                            .to_string(),
+                    );
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Number of complete entries (directories with meta.toml) under the cache.
+pub fn entry_count(results: &Path) -> usize {
+    let root = results.join("cache-v1");
+    ["pack", "shear", "observe", "fit", "report"]
+        .iter()
+        .map(|s| match std::fs::read_dir(root.join(s)) {
+            Ok(rd) => rd
+                .filter(|e| e.as_ref().unwrap().path().join("meta.toml").is_file())
+                .count(),
+            Err(_) => 0,
+        })
+        .sum()
+}
+
+/// Digests of one clean `-j 1` run of the tiny campaign, shared by the tests that compare
+/// against it.
+pub fn reference_digests() -> &'static BTreeMap<String, String> {
+    static REF: OnceLock<BTreeMap<String, String>> = OnceLock::new();
+    REF.get_or_init(|| {
+        let dir = temp_dir("reference");
+        run_tiny(&dir, &["-j", "1", "--threads", "1"]);
+        let d = artifact_digests(&dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+        d
+    })
+}
+
+/// A copy of the tiny manifest with `edit` applied to its text, written into `dir`.
+pub fn edited_tiny(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(tiny()).unwrap();
+    let path = dir.join("tiny-edited.toml");
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
