@@ -109,6 +109,18 @@ fn every_good_fixture_and_shipped_manifest_loads() {
         );
         // Keys are computable for every shipped campaign and distinct per case.
         let keys = campaign_keys(&campaign);
+        // Equal pack labels ⇔ equal pack keys.
+        for (a, ka) in campaign.cases.iter().zip(&keys.cases) {
+            for (b, kb) in campaign.cases.iter().zip(&keys.cases) {
+                assert_eq!(
+                    a.pack_label == b.pack_label,
+                    ka.pack == kb.pack,
+                    "{} / {}",
+                    a.id,
+                    b.id
+                );
+            }
+        }
         let mut shear: Vec<StageKey> = keys.cases.iter().map(|k| k.shear).collect();
         shear.sort_unstable();
         shear.dedup();

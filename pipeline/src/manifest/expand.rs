@@ -117,8 +117,16 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
                             checked.dt_swept.then_some(dt_fraction),
                             replica,
                         );
+                        let mut pack_label = format!("s{}_seed{seed}", fmt_num(sigma_n_pa));
+                        if checked.stiffness_swept {
+                            pack_label.push_str(&format!("_k{}", fmt_num(kappa)));
+                        }
+                        if checked.dt_swept {
+                            pack_label.push_str(&format!("_dt{}", fmt_num(dt_fraction)));
+                        }
                         cases.push(Case {
                             id,
+                            pack_label,
                             mu_p,
                             target,
                             replica,

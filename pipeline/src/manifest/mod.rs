@@ -101,6 +101,10 @@ pub struct Case {
     pub target: ShearTarget,
     /// Replica index (0-based); the pack seed is derived from it.
     pub replica: u32,
+    /// Stable human label of the packing this case shares with others (same σ_n, seed and,
+    /// in convergence studies, κ and dt): `s<σ_n>_seed<seed>[_k<κ>][_dt<f>]`. Cases with equal
+    /// labels have equal [`Case::pack`] (and so equal pack keys) within a campaign.
+    pub pack_label: String,
     /// Stiffness number κ = (E/((1−ν²)σ_n))^(2/3) this case runs at.
     pub kappa: f64,
     /// Everything the pack stage reads. `pack.contact.mu_p` is the campaign's
@@ -431,6 +435,7 @@ mod tests {
         assert!(c.cases.iter().all(|k| k.pack == c.cases[0].pack));
         assert_eq!(c.cases[0].pack.contact.mu_p, 0.0);
         assert_eq!(c.cases[4].mu_p, 0.03);
+        assert!(c.cases.iter().all(|k| k.pack_label == "s100_seed1"));
     }
 
     #[test]
