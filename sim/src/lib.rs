@@ -45,7 +45,7 @@ pub use material::{
 };
 pub use pack::pack;
 pub use record::*;
-pub use shear::shear;
+pub use shear::{shear, shear_system};
 pub use spec::*;
 pub use system::{System, SystemConfig, TopWallMode};
 pub use validate::{max_stable_dt_fraction, validate_pack, validate_shear, MAX_DT_FRACTION};

@@ -59,12 +59,10 @@ fn check_packing(p: &Packing, skin: f64) -> Result<(f64, f64), SimError> {
     Ok((d_min, n_top as f64))
 }
 
-/// Runs the shear stage (module docs).
-pub fn shear(
-    packing: &Packing,
-    spec: &ShearSpec,
-    recorder: &mut dyn Recorder,
-) -> Result<ShearSummary, SimError> {
+/// The shear stage's system at its first step, with the number of steps the run takes
+/// (validation included). `shear` runs exactly this system; tests and benchmarks use it to
+/// step the same cell by hand.
+pub fn shear_system(packing: &Packing, spec: &ShearSpec) -> Result<(System, u64), SimError> {
     validate_shear(spec)?;
     let (d_min, n_top) = check_packing(packing, spec.numerics.skin_m)?;
     let c = &spec.contact;
@@ -125,8 +123,23 @@ pub fn shear(
         z_top_m: packing.z_top_m,
         top_wall_vz_m_s: packing.top_wall_vz_m_s,
     };
-    let mut sys = System::new(cfg, &spheres)?;
+    let sys = System::new(cfg, &spheres)?;
     let total_steps = (spec.strain_total * h0 / (u_w * dt)).ceil() as u64;
+    Ok((sys, total_steps))
+}
+
+/// Runs the shear stage (module docs).
+pub fn shear(
+    packing: &Packing,
+    spec: &ShearSpec,
+    recorder: &mut dyn Recorder,
+) -> Result<ShearSummary, SimError> {
+    let (mut sys, total_steps) = shear_system(packing, spec)?;
+    let (h0, u_w, dt) = (
+        packing.z_top_m - packing.z_bottom_m,
+        spec.wall_speed_m_s,
+        sys.dt_s(),
+    );
     let rec = spec.record;
     let progress_every = (total_steps / 100).max(1);
     let next_multiple =

@@ -1,1 +1,3 @@
 //! determinism integration tests (one binary; modules added per concern).
+
+mod threads;

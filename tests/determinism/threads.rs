@@ -1,0 +1,110 @@
+//! Bitwise determinism of the engine: the full state (positions, velocities, spins, wall,
+//! tangential springs) hashed with blake3 every K steps is the same at 1 and 2 threads and on
+//! a rerun; recording (which splits the fused half kicks) does not change the trajectory; the
+//! shear stage's samples and snapshots are identical at 1 and 2 threads.
+
+use granrheo_sim::{pack, shear, shear_system, Packing, RecordRequest};
+use granrheo_tests::{small_pack_spec, small_packing, small_shear_spec, KeepAll};
+
+const K: u64 = 500;
+const STEPS: u64 = 12_000;
+
+fn hash_trace(packing: &Packing, threads: usize) -> (Vec<[u8; 32]>, u64) {
+    let spec = small_shear_spec(0.4, 0.1, 10.0, threads, RecordRequest::default());
+    let (mut sys, total) = shear_system(packing, &spec).unwrap();
+    assert!(total > STEPS);
+    let mut trace = Vec::new();
+    let mut min_contacts = u64::MAX;
+    while sys.step_index() < STEPS {
+        sys.advance(K).unwrap();
+        trace.push(*blake3::hash(&sys.state_bytes()).as_bytes());
+        min_contacts = min_contacts.min(sys.contact_stats().0);
+    }
+    assert!(
+        !sys.springs().is_empty(),
+        "tangential history must be exercised"
+    );
+    assert!(sys.neighbour_rebuilds() > 5, "rebuilds must be exercised");
+    (trace, min_contacts)
+}
+
+#[test]
+fn state_hashes_agree_for_one_and_two_threads_and_on_rerun() {
+    let packing = pack(&small_pack_spec(250, 15e-3, 12e-3, 0.4, 31, 1)).unwrap();
+    let (one, contacts) = hash_trace(&packing, 1);
+    assert!(
+        contacts >= 200,
+        "want hundreds of contacts, have {contacts}"
+    );
+    let (two, _) = hash_trace(&packing, 2);
+    let (again, _) = hash_trace(&packing, 1);
+    assert_eq!(one.len() as u64, STEPS / K);
+    for k in 0..one.len() {
+        assert_eq!(
+            one[k],
+            two[k],
+            "1 vs 2 threads differ at step {}",
+            (k as u64 + 1) * K
+        );
+        assert_eq!(
+            one[k],
+            again[k],
+            "rerun differs at step {}",
+            (k as u64 + 1) * K
+        );
+    }
+    // The trace is not trivially constant.
+    assert_ne!(one[0], one[one.len() - 1]);
+}
+
+#[test]
+fn recording_does_not_perturb_the_trajectory() {
+    let packing = small_packing(32);
+    let run = |sample_every: u64| {
+        let rec = RecordRequest {
+            sample_every_steps: sample_every,
+            bulk_stress: true,
+            snapshot_every_steps: 4000,
+            snapshot_particles: true,
+            snapshot_contacts: true,
+        };
+        let spec = small_shear_spec(0.4, 0.1, 0.3, 1, rec);
+        let mut keep = KeepAll::default();
+        shear(&packing, &spec, &mut keep).unwrap();
+        keep
+    };
+    let dense = run(1);
+    let sparse = run(4000);
+    assert_eq!(dense.snapshots, sparse.snapshots);
+    assert!(!dense.snapshots.is_empty() && !dense.snapshots[0].contacts.is_empty());
+    let every_4000: Vec<_> = dense
+        .samples
+        .iter()
+        .filter(|s| s.step % 4000 == 0)
+        .cloned()
+        .collect();
+    assert_eq!(every_4000, sparse.samples);
+}
+
+#[test]
+fn shear_records_are_identical_at_one_and_two_threads() {
+    let packing = small_packing(33);
+    let run = |threads: usize| {
+        let rec = RecordRequest {
+            sample_every_steps: 100,
+            bulk_stress: true,
+            snapshot_every_steps: 2000,
+            snapshot_particles: true,
+            snapshot_contacts: true,
+        };
+        let spec = small_shear_spec(0.0, 0.1, 0.3, threads, rec);
+        let mut keep = KeepAll::default();
+        let summary = shear(&packing, &spec, &mut keep).unwrap();
+        (summary, keep.samples, keep.snapshots)
+    };
+    let a = run(1);
+    let b = run(2);
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+    assert_eq!(a.2, b.2);
+}
