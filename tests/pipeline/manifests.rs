@@ -89,6 +89,18 @@ fn bad_fixtures_fail_with_their_stated_messages() {
 }
 
 #[test]
+fn an_unreadable_file_is_a_typed_error() {
+    let path = tests_dir().join("fixtures/manifests/does-not-exist.toml");
+    let err = load_campaign(&path).unwrap_err();
+    assert_eq!(err.file, path);
+    assert!(err.key.is_empty() && err.line_col.is_none());
+    assert!(
+        err.to_string().contains("cannot read the manifest"),
+        "{err}"
+    );
+}
+
+#[test]
 fn every_good_fixture_and_shipped_manifest_loads() {
     let mut files = fixtures("good");
     let shipped = tests_dir().join("../manifests");

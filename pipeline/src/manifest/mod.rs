@@ -464,6 +464,46 @@ mod tests {
     }
 
     #[test]
+    fn shear_spec_from_a_packing_uses_its_gap_and_mobile_spheres() {
+        use granrheo_sim::record::SphereState;
+        let c = smoke();
+        let case = &c.cases[0]; // I = 0.03
+        let sphere = |tag, kind, radius_m| SphereState {
+            tag,
+            kind,
+            radius_m,
+            pos_m: [0.0; 3],
+            vel_m_s: [0.0; 3],
+            omega_rad_s: [0.0; 3],
+        };
+        let packing = Packing {
+            lx_m: 0.01575,
+            ly_m: 0.01575,
+            z_bottom_m: 0.001,
+            z_top_m: 0.011,
+            top_wall_vz_m_s: 0.0,
+            spheres: vec![
+                sphere(0, SphereKind::BottomWall, 0.5e-3), // glued filler: ignored for d̄, d_min
+                sphere(1, SphereKind::Mobile, 1.0e-3),
+                sphere(2, SphereKind::Mobile, 1.2e-3),
+                sphere(3, SphereKind::TopWall, 1.1e-3),
+            ],
+            steps: 0,
+            final_kinetic_energy_j: 0.0,
+        };
+        let spec = case.shear_spec(&packing);
+        // d̄ = 2.2 mm from the two mobile spheres, H = 10 mm.
+        let gamma_dot = 0.03 * (100.0_f64 / 2650.0).sqrt() / 2.2e-3;
+        assert!((spec.wall_speed_m_s / (gamma_dot * 0.010) - 1.0).abs() < 1e-12);
+        // dt from the smallest mobile sphere (2.0 mm), as the engine computes it.
+        let dt = 0.2 * granrheo_sim::rayleigh_time_s(&case.pack.contact.material, 2.0e-3);
+        assert_eq!(
+            spec.record.sample_every_steps,
+            (0.01 / (gamma_dot * dt)).floor() as u64
+        );
+    }
+
+    #[test]
     fn rayleigh_time_matches_the_formula() {
         let c = smoke();
         let case = &c.cases[0];
