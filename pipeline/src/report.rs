@@ -5,7 +5,8 @@
 //! Verdict rule (stated in every output): the paper's value carries the rounding uncertainty of
 //! how it is printed, h = half a unit in its last printed digit (0.13 → 0.005); with our standard
 //! error se, σ = √(se² + h²) and d = (ours − paper)/σ. |d| ≤ 2 agrees, 2 < |d| ≤ 3 is tension,
-//! |d| > 3 disagrees. A fit that did not converge, or that has no paper value, gets no verdict.
+//! |d| > 3 disagrees. A fit that did not converge, a parameter without se (held fixed, or not
+//! determined), or one without a paper value gets no verdict.
 //!
 //! All files are written atomically (temporary name in the same directory, then rename).
 
@@ -125,6 +126,8 @@ pub enum Verdict {
     NoPaperValue,
     /// No usable estimate (fit skipped, not converged, or non-finite).
     NoEstimate,
+    /// The parameter was held at the paper's value, not fitted.
+    Held,
 }
 
 impl Verdict {
@@ -136,6 +139,7 @@ impl Verdict {
             Verdict::Disagrees => "disagrees",
             Verdict::NoPaperValue => "no paper value",
             Verdict::NoEstimate => "no estimate",
+            Verdict::Held => "held at paper value",
         }
     }
 }
@@ -173,16 +177,25 @@ pub fn compare(fit: &EquationFit, paper: &PaperReference) -> Vec<Comparison> {
     fit.params
         .iter()
         .map(|p| {
-            let paper_value = p
-                .paper
-                .or_else(|| paper.paper_value(&fit.group, &fit.label, &p.name));
+            // A parameter without se and without a paper value is a reported measure (a collapse
+            // χ², a fixed exponent): no reference lookup for it.
+            let paper_value = match p.paper {
+                Some(v) => Some(v),
+                None if p.se.is_finite() => paper.paper_value(&fit.group, &fit.label, &p.name),
+                None => None,
+            };
             let rounding = paper_value.map(quoted_half_unit);
             let converged = matches!(fit.status, FitStatus::Converged(_));
+            // A parameter without a standard error was held fixed (or is ill-determined): it
+            // confirms nothing, whatever its value.
+            let held = !p.se.is_finite() && paper_value == Some(p.value);
             let (diff_sigma, verdict) = match paper_value {
                 _ if !converged || !p.value.is_finite() => (None, Verdict::NoEstimate),
+                _ if held => (None, Verdict::Held),
+                Some(_) if !p.se.is_finite() => (None, Verdict::NoEstimate),
                 None => (None, Verdict::NoPaperValue),
                 Some(pv) => {
-                    let se = if p.se.is_finite() { p.se } else { 0.0 };
+                    let se = p.se;
                     let h = rounding.unwrap_or(0.0);
                     let sigma = (se * se + h * h).sqrt();
                     if sigma > 0.0 {
@@ -374,7 +387,7 @@ fn headline(fits: &CampaignFits, paper: &PaperReference) -> Vec<Comparison> {
     fits.fits
         .iter()
         .flat_map(|f| compare(f, paper))
-        .filter(|c| c.paper.is_some())
+        .filter(|c| c.paper.is_some() && c.verdict != Verdict::Held)
         .collect()
 }
 
@@ -383,14 +396,14 @@ pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<18} {:<18} {:<11} {:>10} {:>24} {:>8}  verdict",
+        "{:<18} {:<22} {:<16} {:>10} {:>24} {:>8}  verdict",
         "group", "label", "param", "paper", "ours ± se", "d/σ"
     );
     for c in headline(fits, paper) {
-        let label: String = c.label.chars().take(18).collect();
+        let label: String = c.label.chars().take(22).collect();
         let _ = writeln!(
             out,
-            "{:<18} {:<18} {:<11} {:>10} {:>24} {:>8}  {}",
+            "{:<18} {:<22} {:<16} {:>10} {:>24} {:>8}  {}",
             c.group,
             label,
             c.param,

@@ -5,8 +5,8 @@ use super::svg::{
     Axis, Dash, Figure, Guide, LegendPos, MarkerStyle, Panel, Point, Scale, Series, SeriesStyle,
 };
 use super::{
-    curve, extent, fit_dash, generic_curve, line, sci_label, se_sum, Context, FigureOutput, Pdf,
-    OURS_COLOUR,
+    curve, extent, fit_dash, generic_curve, line, param, sci_label, se_sum, Context, FigureOutput,
+    Pdf, OURS_COLOUR,
 };
 
 /// Fig. 9: Z_c against φ_s (inset φ_NR), φ_m − φ_s (inset φ_s/φ_m), I, and Z_cΘ^0.5 against M.
@@ -49,7 +49,6 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
         ))
     }));
     inset_a.legend = LegendPos::Hidden;
-    a.inset = Some(Box::new(inset_a));
 
     b.series.extend(ctx.all_markers(|g, r| {
         let (phi_m, se) = g.phi_m?;
@@ -125,24 +124,49 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
         ctx.inputs.rows.iter().map(|r| ctx.frictional_number(r).0),
         Scale::Log10,
     );
-    let zfit = ctx
-        .fit_where("theta", |l| l.contains("z_c") || l.contains("zc"))
-        .or_else(|| {
-            ctx.group_fits("coordination").into_iter().find(|f| {
-                let l = f.label.to_ascii_lowercase();
-                l.contains("theta") || l.contains("_m")
-            })
-        });
-    if let (Some(fit), Some((lo, hi))) = (zfit, m_range) {
-        if let Some(f) = generic_curve(fit) {
+    if let Some(fit) = ctx.fit_labelled("theta", "zc_theta_vs_M") {
+        if let (Some(f), Some((lo, hi))) = (generic_curve(fit), m_range) {
+            let pts = curve(lo, hi, Scale::Log10, 120, f);
             d.series.push(line(
                 "broken power law, ours",
                 OURS_COLOUR,
                 fit_dash(fit),
-                curve(lo, hi, Scale::Log10, 120, f),
+                pts,
             ));
         }
+        if let Some(m_t) = param(fit, &["M_t"]) {
+            d.guides.push(Guide {
+                value: m_t,
+                vertical: true,
+                label: format!("M_{{t}} = {} (ours)", sci_label(m_t)),
+            });
+        }
     }
+    // The Z_c(φ) collapse measure: one quadratic through every case, against φ_s and φ_NR.
+    let mut notes = vec![ctx.m_note()];
+    for (label, panel) in [("zc_vs_phi_s", &mut a), ("zc_vs_phi_nr", &mut inset_a)] {
+        let Some(fit) = ctx.fit_labelled("theta", label) else {
+            continue;
+        };
+        let xs = panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.x))
+            .collect::<Vec<_>>();
+        if let (Some(f), Some((lo, hi))) = (generic_curve(fit), extent(xs, Scale::Linear)) {
+            panel.series.push(line(
+                "",
+                OURS_COLOUR,
+                fit_dash(fit),
+                curve(lo, hi, Scale::Linear, 80, f),
+            ));
+        }
+        notes.push(format!(
+            "{label}: one quadratic through all cases, reduced χ² = {:.3}",
+            fit.reduced_chi2
+        ));
+    }
+    a.inset = Some(Box::new(inset_a));
     FigureOutput {
         number: 9,
         stem: "fig09_coordination".into(),
@@ -157,8 +181,38 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
                    collapses all μ_p. (c) Z_c plateaus at μ_p-dependent levels as I decreases. (d) Z_cΘ^0.5 against \
                    M collapses all data with a transition near M ≈ 0.1."
             .into(),
-        notes: vec![ctx.m_note()],
+        notes,
     }
+}
+
+/// One histogram case per μ_p: the one whose loading is closest (in log σ_n + log γ̇) to the
+/// paper's Fig. 10 loading (paper.toml `setup.fig10_pressure`, `setup.fig10_shear_rate`); ties go
+/// to the smaller case id. Ordered by μ_p.
+pub(crate) fn selected_histograms<'a>(ctx: &Context<'a>) -> Vec<&'a super::CaseHistograms> {
+    let sigma_ref = ctx.paper.number("setup", "fig10_pressure").unwrap_or(100.0);
+    let rate_ref = ctx
+        .paper
+        .number("setup", "fig10_shear_rate")
+        .unwrap_or(5.7e-3);
+    let distance = |h: &super::CaseHistograms| {
+        let d = (h.sigma_n_pa / sigma_ref).ln().abs() + (h.shear_rate_per_s / rate_ref).ln().abs();
+        if d.is_finite() {
+            d
+        } else {
+            f64::INFINITY
+        }
+    };
+    let mut cases: Vec<&super::CaseHistograms> = ctx.inputs.histograms.iter().collect();
+    cases.sort_by(|a, b| {
+        a.mu_p
+            .total_cmp(&b.mu_p)
+            .then_with(|| distance(a).total_cmp(&distance(b)))
+            .then_with(|| a.case_id.cmp(&b.case_id))
+    });
+    cases.dedup_by(|later, first| {
+        (later.mu_p - first.mu_p).abs() <= 1e-9 * later.mu_p.abs().max(first.mu_p.abs())
+    });
+    cases
 }
 
 /// One histogram panel: a line with markers per case, coloured by its μ_p.
@@ -171,12 +225,7 @@ fn histogram_panel(
 ) -> Panel {
     let mut p = Panel::new(tag, title, Axis::linear(x_label), Axis::log("PDF"));
     p.legend = LegendPos::UpperRight;
-    let mut cases: Vec<&super::CaseHistograms> = ctx.inputs.histograms.iter().collect();
-    cases.sort_by(|a, b| {
-        a.mu_p
-            .total_cmp(&b.mu_p)
-            .then_with(|| a.case_id.cmp(&b.case_id))
-    });
+    let cases = selected_histograms(ctx);
     for h in cases {
         let pdf = pick(h);
         let points: Vec<Point> = pdf
@@ -249,21 +298,22 @@ pub(crate) fn figure_10(ctx: &Context) -> FigureOutput {
         ),
     ];
     let mut notes = Vec::new();
-    let mut conditions: Vec<String> = ctx
-        .inputs
-        .histograms
+    let chosen = selected_histograms(ctx);
+    let conditions: Vec<String> = chosen
         .iter()
         .map(|h| {
             format!(
-                "σ_n = {:.4} Pa, γ̇ = {:.4e} 1/s",
-                h.sigma_n_pa, h.shear_rate_per_s
+                "{} (μ_p = {}): σ_n = {:.4} Pa, γ̇ = {:.4e} 1/s",
+                h.case_id,
+                sci_label(h.mu_p),
+                h.sigma_n_pa,
+                h.shear_rate_per_s
             )
         })
         .collect();
-    conditions.dedup();
     if !conditions.is_empty() {
         notes.push(format!(
-            "Loading: {} (paper: σ_n = 100 Pa, γ̇ ≈ 5.7e-3 1/s).",
+            "One case per μ_p, the closest to the paper's loading (σ_n = 100 Pa, γ̇ ≈ 5.7e-3 1/s): {}.",
             conditions.join("; ")
         ));
     }

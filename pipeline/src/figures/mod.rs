@@ -16,6 +16,7 @@ mod setup;
 pub mod svg;
 mod temperature;
 
+use granrheo_analysis::campaign::mu_p_label;
 use granrheo_analysis::case::ObservedCase;
 use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
 use granrheo_analysis::models;
@@ -313,6 +314,15 @@ pub(crate) fn param_se(fit: &EquationFit, names: &[&str]) -> Option<(f64, f64)> 
     })
 }
 
+/// Converged, with a finite se for `name`: the fit stage's rule for values it passes on.
+fn passes_on(fit: &EquationFit, name: &str) -> bool {
+    matches!(fit.status, FitStatus::Converged(_))
+        && fit
+            .params
+            .iter()
+            .any(|p| p.name == name && p.value.is_finite() && p.se.is_finite())
+}
+
 fn same_mu_p(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()) || a == b
 }
@@ -343,12 +353,8 @@ impl<'a> Context<'a> {
                     .iter()
                     .filter(|r| same_mu_p(r.mu_p, mu_p))
                     .collect();
-                let mu_s = ctx
-                    .per_mu_p_fit("mu_of_I", mu_p)
-                    .and_then(|f| param_se(f, &["mu_s"]));
-                let phi_m = ctx
-                    .per_mu_p_fit("phi_of_I", mu_p)
-                    .and_then(|f| param_se(f, &["phi_m"]));
+                let mu_s = ctx.mu_s_fit(mu_p).and_then(|f| param_se(f, &["mu_s"]));
+                let phi_m = ctx.phi_m_fit(mu_p).and_then(|f| param_se(f, &["phi_m"]));
                 MuPGroup {
                     mu_p,
                     style: MarkerStyle {
@@ -390,21 +396,48 @@ impl<'a> Context<'a> {
             .find(|f| label_mu_p(&f.label).is_some_and(|m| same_mu_p(m, mu_p)))
     }
 
-    /// The first drawable fit of a group whose label satisfies `pred` (labels lower-cased).
-    pub fn fit_where(&self, group: &str, pred: impl Fn(&str) -> bool) -> Option<&'a EquationFit> {
-        self.group_fits(group)
-            .into_iter()
-            .find(|f| pred(&f.label.to_ascii_lowercase()))
+    /// The Eq. 1 fit whose μ_s the fit stage passes downstream for this μ_p: label `mu_p=…`,
+    /// converged, finite se (the rule of `granrheo_analysis::campaign::fitted_mu_s`).
+    pub fn mu_s_fit(&self, mu_p: f64) -> Option<&'a EquationFit> {
+        let label = mu_p_label(mu_p);
+        self.fits()
+            .fits
+            .iter()
+            .find(|f| f.group == "mu_of_I" && f.label == label && passes_on(f, "mu_s"))
     }
 
-    /// (μ_fl, β) for M: our best-collapse fit when it converged, else the paper's.
+    /// The φ_s(I) fit whose φ_m the fit stage passes downstream: the α-free fit (`mu_p=…`) when it
+    /// converged with a finite se, else the α = 1 fit (`mu_p=… alpha=1`), as in
+    /// `granrheo_analysis::campaign::fitted_phi_m`.
+    pub fn phi_m_fit(&self, mu_p: f64) -> Option<&'a EquationFit> {
+        let label = mu_p_label(mu_p);
+        [label.clone(), format!("{label} alpha=1")]
+            .into_iter()
+            .find_map(|l| {
+                self.fits()
+                    .fits
+                    .iter()
+                    .find(|f| f.group == "phi_of_I" && f.label == l && passes_on(f, "phi_m"))
+            })
+    }
+
+    /// The drawable fit of a group with exactly this label.
+    pub fn fit_labelled(&self, group: &str, label: &str) -> Option<&'a EquationFit> {
+        self.group_fits(group)
+            .into_iter()
+            .find(|f| f.label == label)
+    }
+
+    /// (μ_fl, β) for M: our best-collapse fit when it converged, else the paper's (the rule of
+    /// `granrheo_analysis::campaign::frictional_number_used`, which the Θ fits use too).
     fn frictional_number_params(&self) -> (f64, f64, String) {
         let ours = self
-            .group_fits("frictional_number")
-            .into_iter()
+            .fits()
+            .fits
+            .iter()
+            .find(|f| f.group == "frictional_number" && f.label == "best_collapse")
             .filter(|f| matches!(f.status, FitStatus::Converged(_)))
-            .filter(|f| !f.label.to_ascii_lowercase().contains("paper"))
-            .find_map(|f| Some((param(f, &["mu_fl"])?, param(f, &["beta"])?)));
+            .and_then(|f| Some((param(f, &["mu_fl"])?, param(f, &["beta"])?)));
         match ours {
             Some((mu_fl, beta)) => (mu_fl, beta, "our best-collapse fit".to_string()),
             None => {
@@ -412,10 +445,16 @@ impl<'a> Context<'a> {
                 (
                     p.mu_fl,
                     p.beta,
-                    "the paper's values (our fit unavailable)".to_string(),
+                    "the paper's values (our best-collapse fit unavailable)".to_string(),
                 )
             }
         }
+    }
+
+    /// True when M uses our fitted β (fits labelled `best_M` then match the axis), false when it
+    /// uses the paper's (fits labelled `paper_M`).
+    pub fn m_is_ours(&self) -> bool {
+        self.m_params.2.starts_with("our")
     }
 
     /// M = I/√(μ_fl + βμ_p) with the context's (μ_fl, β), and its se from I's.
@@ -568,29 +607,47 @@ pub(crate) fn se_sum(a: f64, b: f64) -> f64 {
     }
 }
 
-/// A fitted curve y(x) recognised by its parameter names: (ln_y_t, k1, k2, ln_x_t, w) is the
-/// smoothly broken power law, (y0, x_t, k) the plateau transition, (c | prefactor | a,
-/// k | xi | exponent) a power law. None for any other parameter set.
+/// A fitted curve y(x) recognised by its parameter names (the fit stage's naming):
+/// (k1, k2, M_t, y_t) the smoothly broken power law of `models::broken_power_law_ln` with the
+/// width read from the equation text ("width W in ln"), (y0, theta_t | x_t, k) the plateau
+/// transition, (a, b, c[, x_centre]) a quadratic in x − x_centre when the label starts with
+/// `zc_vs_`, and
+/// (c | prefactor, xi | k | exponent) a power law. None for any other parameter set.
 pub(crate) fn generic_curve(fit: &EquationFit) -> Option<Box<dyn Fn(f64) -> f64>> {
     let get = |names: &[&str]| param(fit, names);
-    if let (Some(ln_y_t), Some(k1), Some(k2), Some(ln_x_t), Some(w)) = (
-        get(&["ln_y_t"]),
+    if let (Some(k1), Some(k2), Some(x_t), Some(y_t)) = (
         get(&["k1"]),
         get(&["k2"]),
-        get(&["ln_x_t"]),
-        get(&["w"]),
+        get(&["M_t", "x_t"]),
+        get(&["y_t"]),
     ) {
+        let w = transition_width(&fit.equation).unwrap_or(0.25);
+        let (ln_y_t, ln_x_t) = (y_t.ln(), x_t.ln());
         return Some(Box::new(move |x| {
             models::broken_power_law_ln(x, ln_y_t, k1, k2, ln_x_t, w).exp()
         }));
     }
-    if let (Some(y0), Some(x_t), Some(k)) = (get(&["y0"]), get(&["x_t"]), get(&["k"])) {
+    if let (Some(y0), Some(x_t), Some(k)) = (get(&["y0"]), get(&["theta_t", "x_t"]), get(&["k"])) {
         return Some(Box::new(move |x| models::plateau_transition(x, y0, x_t, k)));
     }
-    if let (Some(c), Some(k)) = (get(&["c", "prefactor", "a"]), get(&["k", "xi", "exponent"])) {
+    if fit.label.starts_with("zc_vs_") {
+        let (a, b, c) = (get(&["a"])?, get(&["b"])?, get(&["c"])?);
+        let x0 = get(&["x_centre"]).unwrap_or(0.0);
+        return Some(Box::new(move |x| {
+            a + b * (x - x0) + c * (x - x0) * (x - x0)
+        }));
+    }
+    if let (Some(c), Some(k)) = (get(&["c", "prefactor"]), get(&["xi", "k", "exponent"])) {
         return Some(Box::new(move |x| models::power_law(x, c, k)));
     }
     None
+}
+
+/// The transition width W from an equation text containing "width W in ln".
+fn transition_width(equation: &str) -> Option<f64> {
+    let rest = &equation[equation.find("width ")? + "width ".len()..];
+    let end = rest.find(' ').unwrap_or(rest.len());
+    rest[..end].parse().ok().filter(|w: &f64| *w > 0.0)
 }
 
 /// Every paper figure, in order.
@@ -622,6 +679,14 @@ mod tests {
         assert_eq!(sci_label(1e-3), "0.001");
         assert_eq!(sci_label(2.5e-4), "2.5×10^{\u{2212}4}");
         assert_eq!(sci_label(0.0), "0");
+    }
+
+    #[test]
+    fn transition_width_is_read_from_the_equation_text() {
+        let eq = "ln(Z_c Theta^0.5) = smoothly broken power law in M (slopes k1, k2, \
+                  transition M_t, width 0.25 in ln M), M with mu_fl = 0.1";
+        assert_eq!(transition_width(eq), Some(0.25));
+        assert_eq!(transition_width("no width here"), None);
     }
 
     #[test]

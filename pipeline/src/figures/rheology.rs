@@ -33,7 +33,7 @@ pub(crate) fn figure_2(ctx: &Context) -> FigureOutput {
     c.legend = LegendPos::UpperRight;
     for g in &ctx.groups {
         let i_range = extent(g.rows.iter().map(|r| r.inertial_number.mean), Scale::Log10);
-        if let (Some(fit), Some((lo, hi))) = (ctx.per_mu_p_fit("mu_of_I", g.mu_p), i_range) {
+        if let (Some(fit), Some((lo, hi))) = (ctx.mu_s_fit(g.mu_p), i_range) {
             if let (Some(mu_s), Some(mu_1), Some(i0)) = (
                 param(fit, &["mu_s"]),
                 param(fit, &["mu_1"]),
@@ -45,7 +45,7 @@ pub(crate) fn figure_2(ctx: &Context) -> FigureOutput {
                 a.series.push(line("", g.style.colour, fit_dash(fit), pts));
             }
         }
-        if let (Some(fit), Some((lo, hi))) = (ctx.per_mu_p_fit("phi_of_I", g.mu_p), i_range) {
+        if let (Some(fit), Some((lo, hi))) = (ctx.phi_m_fit(g.mu_p), i_range) {
             if let (Some(phi_m), Some(beta), Some(alpha)) = (
                 param(fit, &["phi_m"]),
                 param(fit, &["beta_phi", "beta"]),
@@ -389,7 +389,15 @@ pub(crate) fn figure_5(ctx: &Context) -> FigureOutput {
         Scale::Log10,
     );
     if let Some((lo, hi)) = m_range {
-        if let Some(fit) = ctx.group_fits("mu_of_M").into_iter().next() {
+        // Our Eq. 8 fits made with the same M as the axis: `best_M` when M uses our β, else
+        // `paper_M`.
+        let m_label = if ctx.m_is_ours() { "best_M" } else { "paper_M" };
+        let on_axis = |group: &str| {
+            ctx.group_fits(group)
+                .into_iter()
+                .find(|f| f.label == m_label || f.label.is_empty())
+        };
+        if let Some(fit) = on_axis("mu_of_M") {
             if let (Some(d), Some(m0)) = (param(fit, &["delta_mu_m"]), param(fit, &["M0", "M_0"])) {
                 let pts = curve(lo, hi, Scale::Log10, 150, |m| {
                     models::mu_excess_of_m(m, d, m0)
@@ -404,7 +412,7 @@ pub(crate) fn figure_5(ctx: &Context) -> FigureOutput {
         });
         a.series
             .push(line("Eq. (8a), paper", PAPER_COLOUR, Dash::Dashed, pts));
-        if let Some(fit) = ctx.group_fits("phi_of_M").into_iter().next() {
+        if let Some(fit) = on_axis("phi_of_M") {
             let phi_j = param(fit, &["phi_J"]).unwrap_or(ctx.paper.curves.phi_of_m.phi_J);
             if let (Some(beta), Some(alpha)) = (param(fit, &["beta_phi"]), param(fit, &["alpha"])) {
                 let pts = curve(lo, hi, Scale::Log10, 150, |m| {
@@ -446,20 +454,24 @@ pub(crate) fn figure_5(ctx: &Context) -> FigureOutput {
     }
 }
 
-/// Fig. 6: (a) η_eff vs φ_s, (b) η_eff vs φ_s/φ_m with Eq. (9).
+/// Fig. 6: (a) η_eff = τ/γ̇ vs φ_s, (b) the dimensionless η* = μ_eff/I vs φ_s/φ_m with Eq. (9).
+///
+/// Panel (b) shows η* = τ/(γ̇ d̄ √(ρσ_n)) = μ_eff/I, the quantity the fit stage fits Eq. (9) to
+/// (the paper's prefactor 0.08 has no stated unit; η_eff in Pa·s depends on σ_n and d̄).
 pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
     let mut a = Panel::new(
         "(a)",
         "η_{eff}(φ_{s})",
         Axis::linear("φ_{s}"),
-        Axis::log("η_{eff} (Pa·s)"),
+        Axis::log("η_{eff} = τ/γ̇ (Pa·s)"),
     );
     let mut b = Panel::new(
         "(b)",
-        "η_{eff}(φ_{s}/φ_{m}), Eq. (9)",
+        "η*(φ_{s}/φ_{m}), Eq. (9)",
         Axis::linear("φ_{s}/φ_{m}"),
-        Axis::log("η_{eff} (Pa·s)"),
+        Axis::log("η* = μ_{eff}/I"),
     );
+    b.legend = LegendPos::UpperLeft;
     a.series.extend(ctx.all_markers(|_, r| {
         Some(Point::with_se(
             r.phi_s.mean,
@@ -472,12 +484,12 @@ pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
         let (phi_m, phi_m_se) = g.phi_m?;
         let ratio = r.phi_s.mean / phi_m;
         let ratio_se = ratio * se_sum(r.phi_s.se / r.phi_s.mean, phi_m_se / phi_m);
-        Some(Point::with_se(
-            ratio,
-            r.eta_eff_pa_s.mean,
-            ratio_se,
-            r.eta_eff_pa_s.se,
-        ))
+        let eta = models::dimensionless_viscosity(r.mu_eff.mean, r.inertial_number.mean);
+        let rel = se_sum(
+            r.mu_eff.se / r.mu_eff.mean,
+            r.inertial_number.se / r.inertial_number.mean,
+        );
+        Some(Point::with_se(ratio, eta, ratio_se, eta * rel))
     }));
     let ratios: Vec<f64> = ctx
         .groups
@@ -485,53 +497,69 @@ pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
         .filter_map(|g| g.phi_m.map(|(m, _)| (m, g)))
         .flat_map(|(m, g)| g.rows.iter().map(move |r| r.phi_s.mean / m))
         .collect();
+    let mut notes = vec!["φ_m per μ_p from our φ_s(I) fits.".to_string()];
     if let Some((lo, hi)) = extent(ratios.iter().copied(), Scale::Linear) {
-        let palette = [(OURS_COLOUR, "printed"), ("#555555", "diverging")];
         for fit in ctx.group_fits("viscosity") {
-            let label = fit.label.to_ascii_lowercase();
-            let (Some(a0), Some(zeta)) = (param(fit, &["prefactor", "A"]), param(fit, &["zeta"]))
-            else {
+            let (Some(a0), Some(zeta)) = (param(fit, &["prefactor"]), param(fit, &["zeta"])) else {
                 continue;
             };
-            if label.contains("diverging") {
-                let pts = curve(lo, hi.min(0.999), Scale::Linear, 150, |x| {
-                    models::viscosity_diverging(x, a0, zeta)
-                });
-                b.series.push(line(
-                    "(1 − φ_{s}/φ_{m})^{−ζ}, ours",
-                    palette[1].0,
-                    fit_dash(fit),
-                    pts,
-                ));
-            } else if label.contains("printed") || label.is_empty() {
-                let pts = curve(lo, hi, Scale::Linear, 150, |x| {
-                    models::viscosity_printed(x, a0, zeta)
-                });
-                b.series.push(line(
-                    "(1 + φ_{s}/φ_{m})^{−ζ}, ours",
-                    palette[0].0,
-                    fit_dash(fit),
-                    pts,
-                ));
+            match fit.label.as_str() {
+                "diverging" => {
+                    let pts = curve(lo, hi.min(0.999), Scale::Linear, 150, |x| {
+                        models::viscosity_diverging(x, a0, zeta)
+                    });
+                    let label = format!("A(1 − φ_{{s}}/φ_{{m}})^{{−ζ}}, ours (ζ = {zeta:.3})");
+                    b.series.push(line(&label, "#555555", fit_dash(fit), pts));
+                }
+                "printed" => {
+                    let pts = curve(lo, hi, Scale::Linear, 150, |x| {
+                        models::viscosity_printed(x, a0, zeta)
+                    });
+                    let label = format!("A(1 + φ_{{s}}/φ_{{m}})^{{−ζ}}, ours (ζ = {zeta:.3})");
+                    b.series.push(line(&label, OURS_COLOUR, fit_dash(fit), pts));
+                }
+                _ => {}
             }
         }
         let p = ctx.paper.curves.viscosity;
         let pts = curve(lo, hi, Scale::Linear, 150, |x| {
             models::viscosity_printed(x, p.prefactor, p.zeta)
         });
+        // Markers set the axis range; say so when the paper's printed curve falls outside it.
+        let marker_min = b
+            .series
+            .iter()
+            .filter(|s| s.is_markers())
+            .flat_map(|s| s.points.iter().map(|p| p.y))
+            .filter(|y| y.is_finite() && *y > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let paper_max = pts.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+        if paper_max < marker_min {
+            b.notes.push(format!(
+                "paper's printed curve (η* ≤ {paper_max:.3}) lies below this range"
+            ));
+        }
         b.series.push(line(
-            "Eq. (9) as printed, paper",
+            "0.08(1 + φ_{s}/φ_{m})^{−1.25}, paper",
             PAPER_COLOUR,
             Dash::Dashed,
             pts,
         ));
+    }
+    if let Some(v) = ctx
+        .fits()
+        .fits
+        .iter()
+        .find(|f| f.group == "viscosity" && f.label == "verdict")
+    {
+        notes.push(format!("Fit stage's verdict: {}.", v.equation));
     }
     FigureOutput {
         number: 6,
         stem: "fig06_viscosity".into(),
         figure: Figure {
             id: "fig06".into(),
-            title: "Fig. 6 — effective viscosity η_{eff} = τ/γ̇".into(),
+            title: "Fig. 6 — effective viscosity".into(),
             panels: vec![a, b],
             columns: 2,
         },
@@ -539,6 +567,6 @@ pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
                    φ_s/φ_m the data collapse on one curve. The paper prints η_eff = 0.08(1 + φ_s/φ_m)^(−1.25), which \
                    cannot diverge; the diverging form (1 − φ_s/φ_m)^(−ζ) is fitted too — see which one follows the points."
             .into(),
-        notes: vec!["φ_m per μ_p from our φ_s(I) fits.".to_string()],
+        notes,
     }
 }

@@ -3,10 +3,11 @@
 //! DeGiuli et al. (2016) phase diagram (I against μ_p).
 
 use granrheo_analysis::case::FlowRegime;
+use granrheo_analysis::regime::RegimeBoundaries;
 
 use super::svg::{
     self, Axis, Dash, DataCircle, Figure, Guide, LegendPos, MarkerShape, MarkerStyle, Panel, Point,
-    Series, SeriesStyle,
+    Scale, Series, SeriesStyle,
 };
 use super::{sci_label, Context, FigureOutput};
 
@@ -93,11 +94,38 @@ fn profile_panel(ctx: &Context) -> Panel {
         Axis::linear("z (mm)"),
     );
     p.legend = LegendPos::UpperLeft;
+    // One profile per μ_p: the case whose nominal shear rate is closest (in log) to the τ(t)
+    // case's (else the paper's Fig. 1(b) rate), ties to the smaller case id.
+    let rate_ref = ctx
+        .inputs
+        .tau_series
+        .map(|t| t.shear_rate_per_s)
+        .filter(|r| *r > 0.0)
+        .or_else(|| ctx.paper.number("setup", "fig1b_shear_rate"))
+        .unwrap_or(0.56);
+    let rate_of = |case_id: &str| {
+        ctx.inputs
+            .rows
+            .iter()
+            .find(|r| r.case_id == case_id)
+            .map_or(f64::INFINITY, |r| {
+                let d = (r.shear_rate_per_s.mean / rate_ref).ln().abs();
+                if d.is_finite() {
+                    d
+                } else {
+                    f64::INFINITY
+                }
+            })
+    };
     let mut profiles: Vec<&super::CaseProfile> = ctx.inputs.profiles.iter().collect();
     profiles.sort_by(|a, b| {
         a.mu_p
             .total_cmp(&b.mu_p)
+            .then_with(|| rate_of(&a.case_id).total_cmp(&rate_of(&b.case_id)))
             .then_with(|| a.case_id.cmp(&b.case_id))
+    });
+    profiles.dedup_by(|later, first| {
+        (later.mu_p - first.mu_p).abs() <= 1e-9 * later.mu_p.abs().max(first.mu_p.abs())
     });
     for prof in profiles {
         // NaN or non-positive U_w: no normalisation possible.
@@ -244,6 +272,35 @@ fn phase_diagram_panel(ctx: &Context) -> (Panel, String) {
             points,
         });
     }
+    // Regime boundaries μ_p = A I^a (the observe stage's default criterion, analysis::regime),
+    // drawn as I = (μ_p/A)^(1/a) over the plotted μ_p range; the axes leave room for the legend.
+    let mu_range = super::extent(ctx.inputs.rows.iter().map(|r| r.mu_p), Scale::Log10);
+    let i_range = super::extent(
+        ctx.inputs.rows.iter().map(|r| r.inertial_number.mean),
+        Scale::Log10,
+    );
+    if let (Some((mlo, mhi)), Some((ilo, ihi))) = (mu_range, i_range) {
+        let (mlo, mhi) = (mlo / 3.0, mhi * 3.0);
+        p.x = p.x.clone().with_range(mlo, mhi);
+        p.y = p.y.clone().with_range(ilo / 2.0, ihi * 30.0);
+        let b = RegimeBoundaries::default();
+        for (a_pre, a_exp, label) in [
+            (
+                b.frictionless_prefactor,
+                b.frictionless_exponent,
+                "frictionless | sliding",
+            ),
+            (b.rolling_prefactor, b.rolling_exponent, "sliding | rolling"),
+        ] {
+            if a_pre > 0.0 && a_exp != 0.0 {
+                let pts = super::curve(mlo, mhi, Scale::Log10, 60, |m| {
+                    (m / a_pre).powf(1.0 / a_exp)
+                });
+                p.series
+                    .push(super::line(label, "#777777", Dash::Dotted, pts));
+            }
+        }
+    }
     let zero = ctx.inputs.rows.iter().filter(|r| r.mu_p <= 0.0).count();
     if zero > 0 {
         p.notes.push(format!(
@@ -261,7 +318,7 @@ pub(crate) fn figure_1(ctx: &Context) -> FigureOutput {
         .number("phase_diagram", "rolling_cases")
         .unwrap_or(f64::NAN);
     let mut notes = vec![format!(
-        "Regimes as classified by the observe stage: {}. The paper has {paper_rolling} cases in the rolling regime.",
+        "Regimes as classified by the observe stage: {}; dotted lines: the default boundaries μ_p = A I^a of analysis::regime (A = 1, 10; a = 1/2), an approximate reading of DeGiuli et al. (2016). The paper has {paper_rolling} cases in the rolling regime.",
         if counts.is_empty() { "none".to_string() } else { counts }
     )];
     if let Some(s) = ctx.inputs.tau_series {

@@ -377,7 +377,6 @@ pub fn markup(text: &str, font_px: f64) -> String {
     }
     let mut out = String::new();
     let mut offset = 0.0_f64;
-    let segments_len = segments.iter().filter(|s| !s.0.is_empty()).count();
     for (run, target, small) in segments {
         if run.is_empty() {
             continue;
@@ -387,13 +386,6 @@ pub fn markup(text: &str, font_px: f64) -> String {
             format!(" font-size=\"{}\"", px(0.75 * font_px))
         } else {
             String::new()
-        };
-        // NOTE: spaces next to a tspan boundary are collapsed by some renderers; no-break
-        // spaces keep "μ_eff − μ_s" spaced everywhere.
-        let run = if segments_len > 1 {
-            run.replace(' ', "\u{a0}")
-        } else {
-            run
         };
         if dy == 0.0 && !small {
             out.push_str(&escape(&run));
@@ -928,6 +920,8 @@ fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: b
             );
         }
     }
+    // Labels of vertical guides are staggered downwards so that close lines stay readable.
+    let mut vertical_labels = 0.0;
     for g in &panel.guides {
         let m = if g.vertical { mx } else { my };
         if !m.ok(g.value) {
@@ -945,7 +939,8 @@ fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: b
         );
         if !g.label.is_empty() {
             let (tx, ty) = if g.vertical {
-                (p + 3.0, y0 + font)
+                vertical_labels += 1.0;
+                (p + 3.0, y0 + font * (0.1 + 1.0 * vertical_labels))
             } else {
                 (x0 + 4.0, p - 3.0)
             };
@@ -1138,7 +1133,7 @@ pub fn render(fig: &Figure) -> String {
     let _ = writeln!(out, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
     let _ = writeln!(
         out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" xml:space=\"preserve\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
         px(width),
         px(height),
         px(width),
@@ -1274,7 +1269,7 @@ pub(crate) mod tests {
         let svg = render(&sample_figure());
         let n = check_well_formed(&svg).unwrap();
         assert!(n > 50, "only {n} elements");
-        assert!(svg.contains("&amp;\u{a0}&lt;test&gt;"));
+        assert!(svg.contains("&amp; &lt;test&gt;"));
         assert!(svg.contains(">no data<"), "empty panel must say so");
         assert!(svg.contains("stroke-dasharray=\"7 4\""));
     }

@@ -3,7 +3,7 @@
 
 use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale};
 use super::{
-    curve, extent, fit_dash, generic_curve, legend_line, line, param, se_sum, Context,
+    curve, extent, fit_dash, generic_curve, legend_line, line, param, sci_label, se_sum, Context,
     FigureOutput, OURS_COLOUR,
 };
 
@@ -81,9 +81,7 @@ pub(crate) fn figure_7(ctx: &Context) -> FigureOutput {
         ctx.inputs.rows.iter().map(|r| ctx.frictional_number(r).0),
         Scale::Log10,
     );
-    let collapse_fit = ctx.fit_where("theta", |l| {
-        l.contains("mu_theta") || l.contains("mu_eff") || l.contains("mu/mu_s")
-    });
+    let collapse_fit = ctx.fit_labelled("theta", "mu_ratio_theta_vs_M");
     if let (Some(fit), Some((lo, hi))) = (collapse_fit, m_range) {
         if let Some(f) = generic_curve(fit) {
             let k = param(fit, &["k", "exponent"]).unwrap_or(f64::NAN);
@@ -164,29 +162,32 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
             label: "Θ = 10^{−2}".into(),
         });
     }
+    // 1/φ_s: one plateau per μ_p (fitted, not reported) and a shared Θ_t: drawn as a guide.
+    if let Some(fit) = ctx.fit_labelled("theta", "inv_phi_s_transition") {
+        if let Some(t) = param(fit, &["theta_t"]) {
+            a.guides.push(Guide {
+                value: t,
+                vertical: true,
+                label: format!("Θ_{{t}} = {} (ours)", sci_label(t)),
+            });
+        }
+    }
     let theta_range = extent(ctx.inputs.rows.iter().map(|r| r.theta.mean), Scale::Log10);
-    if let Some((lo, hi)) = theta_range {
-        let fa = ctx.fit_where("theta", |l| {
-            l.contains("inv_phi_s") || l.contains("1/phi_s")
-        });
-        if let Some(f) = fa.and_then(|fit| generic_curve(fit).map(|g| (fit, g))) {
-            a.series.push(line(
-                "transition fit, ours",
+    if let Some(fit) = ctx.fit_labelled("theta", "inv_phi_transition") {
+        if let (Some(f), Some((lo, hi))) = (generic_curve(fit), theta_range) {
+            b.series.push(line(
+                "y_{0}(1 + Θ/Θ_{t})^{k}, ours",
                 OURS_COLOUR,
-                fit_dash(f.0),
-                curve(lo, hi, Scale::Log10, 100, f.1),
+                fit_dash(fit),
+                curve(lo, hi, Scale::Log10, 100, f),
             ));
         }
-        let fb = ctx.fit_where("theta", |l| {
-            l.contains("inv_phi_j") || l.contains("1/(phi_j")
-        });
-        if let Some(f) = fb.and_then(|fit| generic_curve(fit).map(|g| (fit, g))) {
-            b.series.push(line(
-                "transition fit, ours",
-                OURS_COLOUR,
-                fit_dash(f.0),
-                curve(lo, hi, Scale::Log10, 100, f.1),
-            ));
+        if let Some(t) = param(fit, &["theta_t"]) {
+            b.guides.push(Guide {
+                value: t,
+                vertical: true,
+                label: format!("Θ_{{t}} = {} (ours)", sci_label(t)),
+            });
         }
     }
     FigureOutput {

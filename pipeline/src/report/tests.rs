@@ -124,7 +124,7 @@ fn synthetic_fits() -> CampaignFits {
         ));
         fits.push(fit(
             "theta",
-            &label,
+            &format!("xi {label}"),
             vec![p("c", 0.05, 0.002), p("xi", 1.0 + 2.5 * mu_p, 0.05)],
         ));
     }
@@ -148,13 +148,13 @@ fn synthetic_fits() -> CampaignFits {
     ));
     fits.push(fit(
         "frictional_number",
-        "best collapse",
+        "best_collapse",
         vec![p("mu_fl", 0.1, 0.01), p("beta", 3.5, 0.3)],
     ));
     // Deliberately off: M0 = 0.6 ± 0.02 against the paper's 0.45 is a clear disagreement.
     fits.push(fit(
         "mu_of_M",
-        "",
+        "best_M",
         vec![p("delta_mu_m", 0.35, 0.01), p("M0", 0.6, 0.02)],
     ));
     let mut visc = fit("viscosity", "printed", vec![]);
@@ -400,7 +400,7 @@ fn fits_toml_parses_back_with_every_required_section() {
     assert_eq!(mu_c["paper"].as_float(), Some(0.13));
     assert_eq!(mu_c["verdict"].as_str(), Some("agrees"));
     assert!(mu_c["diff_sigma"].as_float().unwrap().abs() < 1e-9);
-    let m0 = &doc["mu_of_M"]["all"]["params"]["M0"];
+    let m0 = &doc["mu_of_M"]["best_M"]["params"]["M0"];
     // σ = √(0.02² + 0.005²), d = 0.15/σ ≈ 7.28.
     let d = m0["diff_sigma"].as_float().unwrap();
     assert!(
@@ -408,7 +408,7 @@ fn fits_toml_parses_back_with_every_required_section() {
         "{d}"
     );
     assert_eq!(m0["verdict"].as_str(), Some("disagrees"));
-    let xi = &doc["theta"]["mu_p=0.4"]["params"]["xi"];
+    let xi = &doc["theta"]["xi mu_p=0.4"]["params"]["xi"];
     assert_eq!(xi["paper"].as_float(), Some(2.0));
     assert_eq!(doc["mu_of_I"]["mu_p=0.1"]["n_points"].as_integer(), Some(6));
 }
@@ -429,8 +429,22 @@ fn verdicts_follow_the_stated_tolerance() {
     assert!(
         (mk(0.15, 0.005, ok()).diff_sigma.unwrap() - 0.02 / 0.005f64.hypot(0.005)).abs() < 1e-12
     );
-    // Without our se, only the paper's rounding counts: 0.134 is 0.8σ.
-    assert_eq!(mk(0.134, f64::NAN, ok()).verdict, Verdict::Agrees);
+    // Without our se a value confirms nothing: held at the paper's value, or not determined.
+    let with_paper = |v: f64| {
+        let mut f = fit("mu_s_of_mu_p", "x", vec![p("mu_c", v, f64::NAN)]);
+        f.params[0].paper = Some(0.13);
+        compare(&f, &paper).remove(0)
+    };
+    assert_eq!(with_paper(0.13).verdict, Verdict::Held);
+    assert_eq!(with_paper(0.134).verdict, Verdict::NoEstimate);
+    // With a tiny se, the paper's rounding dominates: 0.134 ± 0.0001 is 0.8σ.
+    let d = mk(0.134, 1e-4, ok()).diff_sigma.unwrap();
+    assert!(
+        (d - 0.004 / (1e-8f64 + 0.005 * 0.005).sqrt()).abs() < 1e-12,
+        "{d}"
+    );
+    // A measure (no se, no paper value) is not looked up in the reference.
+    assert_eq!(mk(0.134, f64::NAN, ok()).verdict, Verdict::NoPaperValue);
     assert_eq!(
         mk(
             0.14,
@@ -496,5 +510,67 @@ fn empty_campaign_still_writes_a_report_saying_no_data() {
     for group in REQUIRED_GROUPS {
         assert_eq!(doc[group]["status"].as_str(), Some("skipped"), "{group}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The figures read the fit stage's real output: `campaign_fits` on the synthetic campaign.
+#[test]
+fn report_draws_the_fit_stage_output() {
+    use granrheo_analysis::campaign::{campaign_fits, CampaignFitSettings};
+    let mut s = synthetic();
+    s.fits = campaign_fits(&s.rows, &CampaignFitSettings::default());
+    let figs = crate::figures::paper_figures(&inputs(&s));
+    let has_curve = |fig: usize, tag: &str, series: &str| {
+        figs[fig]
+            .csv()
+            .lines()
+            .any(|l| l.starts_with(tag) && l.contains(series) && l.contains(",curve,"))
+    };
+    // Per-μ_p Eq. 1 curves (unlabelled, one per μ_p) and the Eq. 3 / Eq. 8a fits.
+    let eq1_curve_points = figs[1]
+        .csv()
+        .lines()
+        .filter(|l| l.starts_with("(a),") && l.contains(",,curve,"))
+        .count();
+    assert_eq!(eq1_curve_points, 4 * 120, "one Eq. 1 curve per μ_p");
+    assert!(has_curve(2, "(b)", "Eq. (3), ours"));
+    assert!(has_curve(4, "(a)", "Eq. (8a), ours"));
+    assert!(has_curve(6, "(b)", "power law, ours"));
+    // M uses our β when the best-collapse fit converged.
+    let best = s
+        .fits
+        .fits
+        .iter()
+        .find(|f| f.group == "frictional_number" && f.label == "best_collapse")
+        .unwrap();
+    assert!(
+        matches!(best.status, FitStatus::Converged(_)),
+        "{:?}",
+        best.status
+    );
+    assert!(
+        figs[4].notes[0].contains("our best-collapse fit"),
+        "{}",
+        figs[4].notes[0]
+    );
+    let dir = temp_dir("fit-stage");
+    let summary = write_report(&dir, &inputs(&s)).unwrap();
+    let doc: toml::Table =
+        toml::from_str(&std::fs::read_to_string(&summary.fits_toml).unwrap()).unwrap();
+    for group in REQUIRED_GROUPS {
+        assert!(doc.contains_key(group), "{group}");
+    }
+    // μ_c of the refit Eq. 3 recovers the paper's 0.13 the campaign was generated with.
+    let mu_c = doc["mu_s_of_mu_p"]
+        .as_table()
+        .unwrap()
+        .values()
+        .filter_map(|v| v.get("params").and_then(|p| p.get("mu_c")))
+        .next()
+        .unwrap();
+    assert!(
+        (mu_c["value"].as_float().unwrap() - 0.13).abs() < 0.01,
+        "{mu_c}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
