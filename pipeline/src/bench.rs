@@ -1,1 +1,474 @@
-//! bench (being written).
+//! `granrheo bench engine`: times the sim engine on the reference cell of issue 2.
+//!
+//! Reference cell: 2000 mobile spheres (2.0–2.5 mm) plus two rough walls (≈ 640 glued spheres)
+//! in the paper's 58.3 × 30 mm periodic box, μ_p = 0.4, α = 0.9 (unclamped), σ_n = 100 Pa, E
+//! softened to E = 1.92e8 Pa (E_eff = 1e8 Pa; κ = 1.59e4 in DESIGN's convention, see [`YOUNGS_PA`]), dt = 0.2 t_R(d_min) ≈ 3.98e-6 s, skin
+//! 0.25 mm, U_w = 0.036 m/s (I ≈ 0.03). The cell is packed and then sheared for
+//! [`PREP_STRAIN`] to reach a flowing contact network; that state is cached once in the system
+//! temporary directory (file name keyed by blake3 of the preparation specs, content checked by
+//! blake3) and reloaded by later runs. Only the timed `steps` of the sheared cell count.
+//!
+//! Reported: particle-steps per second (wall and mobile spheres counted), ns per contact per
+//! step, steps per second, neighbour rebuilds in the timed run, peak RSS (VmHWM of
+//! /proc/self/status) and its share per sphere.
+
+use std::time::Instant;
+
+use granrheo_sim::{
+    kappa_from_youngs, pack, shear, shear_system, CellSpec, ContactSpec, Dissipation, Material,
+    NormalFloor, Numerics, PackSpec, Packing, RecordRequest, Recorder, Sample, ShearSpec,
+    SizeDistribution, Snapshot, SphereKind, SphereState, WallControl,
+};
+
+/// Steps timed when none are given.
+pub const DEFAULT_STEPS: u64 = 20_000;
+/// Shear strain run (untimed) to bring the packed cell into steady flow.
+pub const PREP_STRAIN: f64 = 0.25;
+/// Bumped whenever the prepared state would change for the same specs.
+pub const BENCH_REVISION: u32 = 2;
+
+/// What the benchmark measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineBenchReport {
+    /// Worker threads.
+    pub threads: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Mobile spheres.
+    pub mobile_spheres: usize,
+    /// Glued wall spheres.
+    pub wall_spheres: usize,
+    /// Friction coefficient of the timed run.
+    pub mu_p: f64,
+    /// Stiffness number κ.
+    pub kappa: f64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Mean number of touching pairs over the timed run (start and end averaged).
+    pub contacts_mean: f64,
+    /// Verlet pairs at the end.
+    pub verlet_pairs: usize,
+    /// Wall-clock seconds of the timed steps.
+    pub seconds: f64,
+    /// (mobile + wall spheres) × steps / seconds.
+    pub particle_steps_per_s: f64,
+    /// seconds / (steps × contacts_mean), ns.
+    pub ns_per_contact: f64,
+    /// Steps per second.
+    pub steps_per_s: f64,
+    /// Neighbour-list rebuilds during the timed steps.
+    pub neighbour_rebuilds: u64,
+    /// Peak resident set size of the process, KiB (0 when /proc is unavailable).
+    pub peak_rss_kib: u64,
+    /// Whether the prepared state came from the cache file.
+    pub prepared_from_cache: bool,
+}
+
+impl EngineBenchReport {
+    /// Peak RSS per sphere, bytes.
+    pub fn peak_rss_bytes_per_sphere(&self) -> f64 {
+        self.peak_rss_kib as f64 * 1024.0 / (self.mobile_spheres + self.wall_spheres) as f64
+    }
+
+    /// One JSON object (keys in a fixed order).
+    pub fn to_json(&self) -> String {
+        format!(
+            concat!(
+                "{{\"benchmark\":\"engine\",\"threads\":{},\"steps\":{},\"mobile_spheres\":{},",
+                "\"wall_spheres\":{},\"mu_p\":{},\"kappa\":{},\"dt_s\":{:e},\"contacts_mean\":{:.1},",
+                "\"verlet_pairs\":{},\"seconds\":{:.6},\"particle_steps_per_s\":{:.1},",
+                "\"ns_per_contact\":{:.3},\"steps_per_s\":{:.3},\"neighbour_rebuilds\":{},",
+                "\"peak_rss_kib\":{},\"peak_rss_bytes_per_sphere\":{:.1},\"prepared_from_cache\":{}}}"
+            ),
+            self.threads,
+            self.steps,
+            self.mobile_spheres,
+            self.wall_spheres,
+            self.mu_p,
+            self.kappa,
+            self.dt_s,
+            self.contacts_mean,
+            self.verlet_pairs,
+            self.seconds,
+            self.particle_steps_per_s,
+            self.ns_per_contact,
+            self.steps_per_s,
+            self.neighbour_rebuilds,
+            self.peak_rss_kib,
+            self.peak_rss_bytes_per_sphere(),
+            self.prepared_from_cache
+        )
+    }
+
+    /// Human-readable lines.
+    pub fn to_text(&self) -> String {
+        format!(
+            "engine benchmark: reference cell, {} mobile + {} wall spheres, μ_p = {}, κ = {:.0}, dt = {:.3e} s\n\
+             threads {}: {} steps in {:.3} s\n\
+             particle-steps/s  {:.3e}\n\
+             ns per contact    {:.2} (mean {:.0} contacts, {} Verlet pairs)\n\
+             steps/s           {:.1}\n\
+             neighbour rebuilds {}\n\
+             peak RSS          {} KiB ({:.0} B per sphere){}\n",
+            self.mobile_spheres,
+            self.wall_spheres,
+            self.mu_p,
+            self.kappa,
+            self.dt_s,
+            self.threads,
+            self.steps,
+            self.seconds,
+            self.particle_steps_per_s,
+            self.ns_per_contact,
+            self.contacts_mean,
+            self.verlet_pairs,
+            self.steps_per_s,
+            self.neighbour_rebuilds,
+            self.peak_rss_kib,
+            self.peak_rss_bytes_per_sphere(),
+            if self.prepared_from_cache { "\nprepared state: from cache" } else { "\nprepared state: built now" }
+        )
+    }
+}
+
+/// The reference cell's Young's modulus, Pa: issue 2 fixes E = 1.92e8 Pa (E_eff = E/(2(1−ν²))
+/// = 1e8 Pa, "κ = 1e4" in the E_eff convention (E_eff/σ_n)^{2/3}). In DESIGN's convention
+/// κ = (E/((1−ν²)σ_n))^{2/3} this is κ = 2^{2/3} × 1e4 ≈ 1.59e4, which the report states.
+pub const YOUNGS_PA: f64 = 1.92e8;
+
+fn contact(mu_p: f64) -> ContactSpec {
+    ContactSpec {
+        material: Material {
+            youngs_pa: YOUNGS_PA,
+            poisson: 0.2,
+            density_kg_m3: 2650.0,
+        },
+        dissipation: Dissipation::Alpha(0.9),
+        normal_floor: NormalFloor::Unclamped,
+        mu_p,
+    }
+}
+
+fn numerics(threads: usize) -> Numerics {
+    Numerics {
+        dt_fraction: 0.2,
+        skin_m: 0.25e-3,
+        threads,
+        max_overlap_fraction: 0.1,
+    }
+}
+
+const WALL: WallControl = WallControl {
+    mass_factor: 1.0,
+    damping_ratio: 0.1,
+};
+
+/// The reference cell's pack spec.
+pub fn reference_pack_spec(threads: usize) -> PackSpec {
+    PackSpec {
+        contact: contact(0.4),
+        sizes: SizeDistribution {
+            d_min_m: 2.0e-3,
+            d_max_m: 2.5e-3,
+        },
+        cell: CellSpec {
+            lx_m: 58.3e-3,
+            ly_m: 30e-3,
+            n_mobile: 2000,
+        },
+        sigma_n_pa: 100.0,
+        seed: 2024,
+        numerics: numerics(threads),
+        wall: WALL,
+        ke_per_sphere_tolerance: 1e-5,
+        max_steps: 5_000_000,
+    }
+}
+
+/// The reference cell's shear spec for `strain` with friction `mu_p`.
+pub fn reference_shear_spec(threads: usize, mu_p: f64, strain: f64) -> ShearSpec {
+    ShearSpec {
+        contact: contact(mu_p),
+        sigma_n_pa: 100.0,
+        wall_speed_m_s: 0.036,
+        numerics: numerics(threads),
+        wall: WALL,
+        strain_total: strain,
+        record: RecordRequest::default(),
+    }
+}
+
+struct LastSnapshot(Option<Snapshot>);
+
+impl Recorder for LastSnapshot {
+    fn on_sample(&mut self, _sample: &Sample) {}
+    fn on_snapshot(&mut self, snapshot: &Snapshot) {
+        self.0 = Some(snapshot.clone());
+    }
+}
+
+/// Packs the reference cell and shears it for [`PREP_STRAIN`]; returns the sheared state as a
+/// packing whose velocities have the start-of-shear profile removed (so that `shear` adding it
+/// back restores them).
+pub fn prepare_reference_cell(threads: usize) -> Result<Packing, String> {
+    let packed = pack(&reference_pack_spec(threads)).map_err(|e| e.to_string())?;
+    let mut spec = reference_shear_spec(threads, 0.4, PREP_STRAIN);
+    let (_, total) = shear_system(&packed, &spec).map_err(|e| e.to_string())?;
+    spec.record = RecordRequest {
+        snapshot_every_steps: total,
+        snapshot_particles: true,
+        ..Default::default()
+    };
+    let mut last = LastSnapshot(None);
+    shear(&packed, &spec, &mut last).map_err(|e| e.to_string())?;
+    let snap = last.0.ok_or("preparation produced no snapshot")?;
+    let h0 = snap.z_top_m - snap.z_bottom_m;
+    let z_mid = 0.5 * (snap.z_top_m + snap.z_bottom_m);
+    let mut spheres = snap.spheres;
+    for s in &mut spheres {
+        if s.kind == SphereKind::Mobile {
+            s.vel_m_s[0] -= spec.wall_speed_m_s * (s.pos_m[2] - z_mid) / h0;
+        }
+    }
+    Ok(Packing {
+        lx_m: packed.lx_m,
+        ly_m: packed.ly_m,
+        z_bottom_m: snap.z_bottom_m,
+        z_top_m: snap.z_top_m,
+        top_wall_vz_m_s: 0.0,
+        spheres,
+        steps: packed.steps,
+        final_kinetic_energy_j: packed.final_kinetic_energy_j,
+    })
+}
+
+fn encode(p: &Packing) -> Vec<u8> {
+    let mut b = Vec::new();
+    for v in [
+        p.lx_m,
+        p.ly_m,
+        p.z_bottom_m,
+        p.z_top_m,
+        p.top_wall_vz_m_s,
+        p.final_kinetic_energy_j,
+    ] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    b.extend_from_slice(&p.steps.to_le_bytes());
+    b.extend_from_slice(&(p.spheres.len() as u64).to_le_bytes());
+    for s in &p.spheres {
+        b.extend_from_slice(&s.tag.to_le_bytes());
+        b.push(s.kind as u8);
+        b.extend_from_slice(&s.radius_m.to_le_bytes());
+        for v in s.pos_m.iter().chain(&s.vel_m_s).chain(&s.omega_rad_s) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let h = blake3::hash(&b);
+    b.extend_from_slice(h.as_bytes());
+    b
+}
+
+fn decode(b: &[u8]) -> Option<Packing> {
+    if b.len() < 32 {
+        return None;
+    }
+    let (body, sum) = b.split_at(b.len() - 32);
+    if blake3::hash(body).as_bytes() != sum {
+        return None;
+    }
+    let mut at = 0usize;
+    let f64_at = |at: &mut usize| -> Option<f64> {
+        let v = f64::from_le_bytes(body.get(*at..*at + 8)?.try_into().ok()?);
+        *at += 8;
+        Some(v)
+    };
+    let head: Vec<f64> = (0..6).map(|_| f64_at(&mut at)).collect::<Option<_>>()?;
+    let steps = u64::from_le_bytes(body.get(at..at + 8)?.try_into().ok()?);
+    let n = u64::from_le_bytes(body.get(at + 8..at + 16)?.try_into().ok()?) as usize;
+    at += 16;
+    let mut spheres = Vec::with_capacity(n);
+    for _ in 0..n {
+        let tag = u32::from_le_bytes(body.get(at..at + 4)?.try_into().ok()?);
+        let kind = match *body.get(at + 4)? {
+            0 => SphereKind::Mobile,
+            1 => SphereKind::BottomWall,
+            2 => SphereKind::TopWall,
+            _ => return None,
+        };
+        at += 5;
+        let radius_m = f64_at(&mut at)?;
+        let mut v = [0.0; 9];
+        for x in &mut v {
+            *x = f64_at(&mut at)?;
+        }
+        spheres.push(SphereState {
+            tag,
+            kind,
+            radius_m,
+            pos_m: [v[0], v[1], v[2]],
+            vel_m_s: [v[3], v[4], v[5]],
+            omega_rad_s: [v[6], v[7], v[8]],
+        });
+    }
+    Some(Packing {
+        lx_m: head[0],
+        ly_m: head[1],
+        z_bottom_m: head[2],
+        z_top_m: head[3],
+        top_wall_vz_m_s: head[4],
+        final_kinetic_energy_j: head[5],
+        steps,
+        spheres,
+    })
+}
+
+fn cache_path() -> std::path::PathBuf {
+    let key = blake3::hash(
+        format!(
+            "granrheo bench engine rev {BENCH_REVISION} prep strain {PREP_STRAIN}\n{:?}\n{:?}",
+            reference_pack_spec(1),
+            reference_shear_spec(1, 0.4, PREP_STRAIN)
+        )
+        .as_bytes(),
+    );
+    std::env::temp_dir().join(format!("granrheo-bench-{}.bin", &key.to_hex()[..16]))
+}
+
+/// The prepared reference cell, from the cache file when it is there and intact, built (and
+/// cached, atomically) otherwise. Returns (packing, from_cache).
+pub fn reference_cell(threads: usize) -> Result<(Packing, bool), String> {
+    let path = cache_path();
+    if let Ok(bytes) = std::fs::read(&path) {
+        if let Some(p) = decode(&bytes) {
+            return Ok((p, true));
+        }
+    }
+    let p = prepare_reference_cell(threads)?;
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    if std::fs::write(&tmp, encode(&p)).is_ok() {
+        let _ = std::fs::rename(&tmp, &path);
+    }
+    Ok((p, false))
+}
+
+/// Peak resident set size (VmHWM), KiB; 0 when unavailable.
+pub fn peak_rss_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        })
+        .unwrap_or(0)
+}
+
+/// Runs the benchmark: `steps` timed steps at `threads` threads, μ_p = 0.4.
+pub fn engine_bench(threads: usize, steps: u64) -> Result<EngineBenchReport, String> {
+    engine_bench_with(threads, steps, 0.4)
+}
+
+/// As [`engine_bench`] with another μ_p for the timed run (μ_p = 0 measures what skipping the
+/// tangential path saves; the prepared state is the same).
+pub fn engine_bench_with(
+    threads: usize,
+    steps: u64,
+    mu_p: f64,
+) -> Result<EngineBenchReport, String> {
+    if threads == 0 || steps == 0 {
+        return Err(format!(
+            "threads ({threads}) and steps ({steps}) must be ≥ 1"
+        ));
+    }
+    let (cell, from_cache) = reference_cell(threads)?;
+    let spec = reference_shear_spec(threads, mu_p, 1e3);
+    let (mut sys, _) = shear_system(&cell, &spec).map_err(|e| e.to_string())?;
+    let c0 = sys.contact_stats().0;
+    let start = Instant::now();
+    sys.advance(steps).map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    let c1 = sys.contact_stats().0;
+    let contacts_mean = 0.5 * (c0 + c1) as f64;
+    let n_mobile = cell
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .count();
+    let n_total = cell.spheres.len();
+    Ok(EngineBenchReport {
+        threads,
+        steps,
+        mobile_spheres: n_mobile,
+        wall_spheres: n_total - n_mobile,
+        mu_p,
+        kappa: kappa_from_youngs(&contact(mu_p).material, 100.0),
+        dt_s: sys.dt_s(),
+        contacts_mean,
+        verlet_pairs: sys.verlet_pair_count(),
+        seconds,
+        particle_steps_per_s: n_total as f64 * steps as f64 / seconds,
+        ns_per_contact: seconds * 1e9 / (steps as f64 * contacts_mean.max(1.0)),
+        steps_per_s: steps as f64 / seconds,
+        neighbour_rebuilds: sys.neighbour_rebuilds(),
+        peak_rss_kib: peak_rss_kib(),
+        prepared_from_cache: from_cache,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cache_encoding_round_trips_and_detects_corruption() {
+        let p = Packing {
+            lx_m: 1.0,
+            ly_m: 2.0,
+            z_bottom_m: 0.0,
+            z_top_m: 0.5,
+            top_wall_vz_m_s: -1e-3,
+            spheres: vec![SphereState {
+                tag: 7,
+                kind: SphereKind::TopWall,
+                radius_m: 1e-3,
+                pos_m: [0.1, 0.2, 0.3],
+                vel_m_s: [1.0, 2.0, 3.0],
+                omega_rad_s: [4.0, 5.0, 6.0],
+            }],
+            steps: 42,
+            final_kinetic_energy_j: 1e-9,
+        };
+        let mut b = encode(&p);
+        assert_eq!(decode(&b), Some(p));
+        b[10] ^= 1;
+        assert_eq!(decode(&b), None);
+    }
+
+    #[test]
+    fn json_has_the_documented_keys() {
+        let r = EngineBenchReport {
+            threads: 2,
+            steps: 10,
+            mobile_spheres: 2000,
+            wall_spheres: 640,
+            mu_p: 0.4,
+            kappa: 1e4,
+            dt_s: 4e-6,
+            contacts_mean: 5000.0,
+            verlet_pairs: 9000,
+            seconds: 1.0,
+            particle_steps_per_s: 26400.0,
+            ns_per_contact: 20.0,
+            steps_per_s: 10.0,
+            neighbour_rebuilds: 1,
+            peak_rss_kib: 4096,
+            prepared_from_cache: true,
+        };
+        let j = r.to_json();
+        assert!(j.starts_with('{') && j.ends_with('}'));
+        assert!(j.contains("\"particle_steps_per_s\":26400.0"));
+        assert!(j.contains("\"ns_per_contact\":20.000"));
+        assert!(r.to_text().contains("particle-steps/s"));
+    }
+}
