@@ -146,11 +146,15 @@ impl fmt::Display for Error {
                 key,
                 source,
             } => {
-                write!(
-                    f,
-                    "{stage} stage failed for {label} (key {}): {source}",
-                    short_key(key)
-                )
+                if key.is_empty() {
+                    write!(f, "{stage} failed for {label}: {source}")
+                } else {
+                    write!(
+                        f,
+                        "{stage} stage failed for {label} (key {}): {source}",
+                        short_key(key)
+                    )
+                }
             }
             Error::NodesFailed { failed, skipped } => {
                 write!(f, "{failed} node(s) failed")?;

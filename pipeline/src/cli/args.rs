@@ -120,15 +120,12 @@ fn usage_error(command: &str, message: impl std::fmt::Display) -> String {
     format!("granrheo {command}: {message}\n\nRun `granrheo help` for usage.")
 }
 
-fn number<T: std::str::FromStr>(
+fn number<T: std::str::FromStr + PartialOrd + std::fmt::Display>(
     command: &str,
     option: &str,
     value: &str,
     min: T,
-) -> Result<T, String>
-where
-    T: PartialOrd + std::fmt::Display,
-{
+) -> Result<T, String> {
     match value.parse::<T>() {
         Ok(v) if v >= min => Ok(v),
         _ => Err(usage_error(

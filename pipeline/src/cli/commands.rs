@@ -360,10 +360,21 @@ pub fn gc_cmd(results: &Path, dry_run: bool) -> Result<()> {
     Ok(())
 }
 
-/// `granrheo bench engine`.
+/// `granrheo bench engine`: particle-steps per second of the engine on the reference cell.
 pub fn bench(threads: Option<usize>, steps: Option<u64>, json: bool) -> Result<()> {
-    let _ = (threads, steps, json);
-    Err(Error::Usage(
-        "granrheo bench: the engine benchmark is not wired yet".into(),
-    ))
+    use granrheo_pipeline::bench::{engine_bench, DEFAULT_STEPS};
+    let threads = threads.unwrap_or(1);
+    let steps = steps.unwrap_or(DEFAULT_STEPS);
+    let report = engine_bench(threads, steps).map_err(|message| Error::Stage {
+        stage: "bench".into(),
+        label: format!("engine, {threads} thread(s), {steps} steps"),
+        key: String::new(),
+        source: message.into(),
+    })?;
+    out(if json {
+        report.to_json()
+    } else {
+        report.to_text()
+    });
+    Ok(())
 }

@@ -198,7 +198,7 @@ fn pick<J>(dag: &Dag<J>, s: &mut Shared) -> Pick {
 }
 
 enum Attempt {
-    Done(Entry, NodeOutcome),
+    Done(Box<Entry>, NodeOutcome),
     Busy(u32),
     Failed(Error),
 }
@@ -236,7 +236,7 @@ fn attempt<J>(
     let stage = node.stage.name();
     if !forced {
         if let Lookup::Hit(entry) = store.lookup(stage, &node.key) {
-            return Attempt::Done(entry, NodeOutcome::Cached);
+            return Attempt::Done(Box::new(entry), NodeOutcome::Cached);
         }
     }
     let lock_path = store
@@ -250,7 +250,7 @@ fn attempt<J>(
     };
     if !forced {
         if let Lookup::Hit(entry) = store.lookup(stage, &node.key) {
-            return Attempt::Done(entry, NodeOutcome::CachedByOther);
+            return Attempt::Done(Box::new(entry), NodeOutcome::CachedByOther);
         }
     }
     // Invalidate before rebuilding: an unusable entry never survives next to a fresh one.
@@ -287,7 +287,7 @@ fn attempt<J>(
     };
     match writer.commit(info) {
         Ok(entry) => Attempt::Done(
-            entry,
+            Box::new(entry),
             NodeOutcome::Computed {
                 wall_s: started.elapsed().as_secs_f64(),
             },
@@ -365,7 +365,7 @@ pub fn execute<J: Sync>(
                     Some(&entry),
                 );
                 s.slots[i] = Slot::Done;
-                s.entries[i] = Some(entry);
+                s.entries[i] = Some(*entry);
                 s.outcomes[i] = Some(outcome);
             }
             Attempt::Busy(pid) => {

@@ -2,7 +2,7 @@
 //! [`Job`]s (pack → shear → observe per case, then fit and report over the campaign), and
 //! [`CampaignRunner`] computes each node from its upstream entries.
 //!
-//! Node labels: a case id for shear and observe, `seed<seed>_sigma<σ_n>` for a packing (one
+//! Node labels: a case id for shear and observe, the case's `pack_label` for a packing (one
 //! packing is shared by every case with the same pack spec), the campaign name for fit and
 //! report. Keys come from [`crate::key`]; the canonical inputs behind each key are kept
 //! (flattened) on the node so that `plan` can say which input changed.
@@ -72,9 +72,9 @@ fn node(
     }
 }
 
-/// The label of a packing node.
+/// The label of a packing node (shared exactly by the cases with the same packing).
 pub fn pack_label(case: &Case) -> String {
-    format!("seed{}_sigma{}pa", case.pack.seed, case.pack.sigma_n_pa)
+    case.pack_label.clone()
 }
 
 /// The campaign's DAG: per case pack (shared), shear, observe; then fit and report.

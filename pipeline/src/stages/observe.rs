@@ -301,14 +301,14 @@ pub fn histograms_table(hists: &[ForceHistogram]) -> Table {
     );
     for h in hists {
         let centres = h.centres();
-        for k in 0..h.counts.len() {
+        for (k, &c) in centres.iter().enumerate().take(h.counts.len()) {
             q.push(quantity_name(h.quantity).to_string());
             u.push(unit_name(h.unit).to_string());
             b.push(binning_name(h.binning).to_string());
             unit_n.push(h.unit_n);
             lo.push(h.edges[k]);
             hi.push(h.edges[k + 1]);
-            centre.push(centres[k]);
+            centre.push(c);
             count.push(h.counts[k]);
             density.push(h.density[k]);
             n_values.push(h.n_values);
@@ -424,57 +424,6 @@ pub fn observation_table(obs: &CaseObservation) -> Table {
     t
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn observed_rows_round_trip_through_parquet_columns() {
-        let mut row = ObservedCase {
-            case_id: "mu0.1_I0.01_r0".into(),
-            mu_p: 0.1,
-            sigma_n_target_pa: 100.0,
-            wall_speed_m_s: 0.05,
-            mean_diameter_m: 2.25e-3,
-            onset_strain: 1.5,
-            trusted: true,
-            force_tail_rate: 1.3,
-            regime: Some(FlowRegime::FrictionalSliding),
-            ..ObservedCase::default()
-        };
-        let names: Vec<&str> = estimate_columns(&row).into_iter().map(|(n, _)| n).collect();
-        for (k, name) in names.iter().enumerate() {
-            let e = estimate_slot(&mut row, name).unwrap();
-            *e = Estimate {
-                mean: k as f64 + 0.5,
-                se: 0.01 * k as f64,
-                n_eff: 10.0 + k as f64,
-            };
-        }
-        let t = observed_table(&[row.clone(), ObservedCase::default()]);
-        for col in [
-            "mu_eff",
-            "mu_eff_se",
-            "mu_eff_n_eff",
-            "inertial_number_se",
-            "phi_s",
-            "theta",
-            "z_c",
-            "phi_nr",
-        ] {
-            assert!(t.column(col).is_some(), "{col}");
-        }
-        let bytes = crate::parquet_io::table_bytes(&t).unwrap();
-        let dir = std::env::temp_dir().join(format!("granrheo-obs-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("observe.parquet");
-        std::fs::write(&path, bytes).unwrap();
-        let back = observed_from_table(&crate::parquet_io::read_table(&path).unwrap()).unwrap();
-        assert_eq!(back, vec![row, ObservedCase::default()]);
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-}
-
 /// Computes an observe node from its shear entry.
 pub fn run(
     campaign: &Campaign,
@@ -525,4 +474,55 @@ pub fn run(
     s.insert("phi_s".into(), format!("{:.4}", r.phi_s.mean));
     s.insert("trusted".into(), r.trusted.to_string());
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn observed_rows_round_trip_through_parquet_columns() {
+        let mut row = ObservedCase {
+            case_id: "mu0.1_I0.01_r0".into(),
+            mu_p: 0.1,
+            sigma_n_target_pa: 100.0,
+            wall_speed_m_s: 0.05,
+            mean_diameter_m: 2.25e-3,
+            onset_strain: 1.5,
+            trusted: true,
+            force_tail_rate: 1.3,
+            regime: Some(FlowRegime::FrictionalSliding),
+            ..ObservedCase::default()
+        };
+        let names: Vec<&str> = estimate_columns(&row).into_iter().map(|(n, _)| n).collect();
+        for (k, name) in names.iter().enumerate() {
+            let e = estimate_slot(&mut row, name).unwrap();
+            *e = Estimate {
+                mean: k as f64 + 0.5,
+                se: 0.01 * k as f64,
+                n_eff: 10.0 + k as f64,
+            };
+        }
+        let t = observed_table(&[row.clone(), ObservedCase::default()]);
+        for col in [
+            "mu_eff",
+            "mu_eff_se",
+            "mu_eff_n_eff",
+            "inertial_number_se",
+            "phi_s",
+            "theta",
+            "z_c",
+            "phi_nr",
+        ] {
+            assert!(t.column(col).is_some(), "{col}");
+        }
+        let bytes = crate::parquet_io::table_bytes(&t).unwrap();
+        let dir = std::env::temp_dir().join(format!("granrheo-obs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("observe.parquet");
+        std::fs::write(&path, bytes).unwrap();
+        let back = observed_from_table(&crate::parquet_io::read_table(&path).unwrap()).unwrap();
+        assert_eq!(back, vec![row, ObservedCase::default()]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
