@@ -20,7 +20,7 @@ use crate::contact::{pair_force, ContactLaw, PairKinematics};
 use crate::error::SimError;
 use crate::material::sphere_mass_kg;
 use crate::neighbor::{CellList, Pair};
-use crate::parallel::par_chunks2;
+use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState};
 use crate::spec::Material;
 use crate::vec3::{dot, is_finite, norm2, Vec3};
@@ -228,7 +228,7 @@ impl System {
         }
         s.rebuild();
         s.rebuilds = 0;
-        s.compute_forces(false)?;
+        s.compute_forces(false, &Pool::new(1))?;
         Ok(s)
     }
 
@@ -307,13 +307,35 @@ impl System {
         if steps == 0 {
             return Ok(());
         }
+        let threads = self.cfg.threads.max(1);
+        if threads == 1 {
+            return self.advance_with(steps, &Pool::new(1));
+        }
+        let pool = Pool::new(threads);
+        struct Shutdown<'a>(&'a Pool);
+        impl Drop for Shutdown<'_> {
+            fn drop(&mut self) {
+                self.0.shutdown();
+            }
+        }
+        std::thread::scope(|s| {
+            for k in 1..threads {
+                let p = &pool;
+                s.spawn(move || p.worker(k));
+            }
+            let _stop = Shutdown(&pool);
+            self.advance_with(steps, &pool)
+        })
+    }
+
+    fn advance_with(&mut self, steps: u64, pool: &Pool) -> Result<(), SimError> {
         self.first_half_and_drift();
         for s in 0..steps {
             if self.max_disp2 > 0.25 * self.cfg.skin_m * self.cfg.skin_m {
                 self.rebuild();
             }
             let last = s + 1 == steps;
-            self.compute_forces(!last)?;
+            self.compute_forces(!last, pool)?;
             self.step += 1;
             self.time_s = self.step as f64 * self.cfg.dt_s;
             if self.step % KE_CHECK_EVERY == 0 {
@@ -481,17 +503,16 @@ impl System {
 
     /// Pair pass, gather pass (with the second half kick, and when `fuse_next` the next step's
     /// first half kick and drift), then the walls.
-    fn compute_forces(&mut self, fuse_next: bool) -> Result<(), SimError> {
+    fn compute_forces(&mut self, fuse_next: bool, pool: &Pool) -> Result<(), SimError> {
         let dt = self.cfg.dt_s;
         let law = self.cfg.law;
         let frictional = self.frictional;
         let limit = self.cfg.max_overlap_fraction;
-        let threads = self.cfg.threads;
         // Pair pass.
         {
             let pairs = &self.pairs;
             let kin = &self.kin;
-            let reports = par_chunks2(threads, &mut self.pair_out, &mut self.xi, |off, out, xi| {
+            let reports = pool.chunks2(&mut self.pair_out, &mut self.xi, |off, out, xi| {
                 let mut worst: Option<(f64, usize)> = None;
                 for (local, o) in out.iter_mut().enumerate() {
                     let k = off + local;
@@ -576,7 +597,7 @@ impl System {
             let inv_mass = &self.inv_mass;
             let inv_inertia = &self.inv_inertia;
             let pos_at_build = &self.pos_at_build;
-            let reports = par_chunks2(threads, &mut self.ft, &mut self.kin, |off, ft, kin| {
+            let reports = pool.chunks2(&mut self.ft, &mut self.kin, |off, ft, kin| {
                 let mut first_bad = None;
                 let mut md2 = 0.0f64;
                 for local in 0..ft.len() {
