@@ -15,7 +15,7 @@ Usage:
   granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force STAGE|CASE]...
   granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet]
   granrheo plan MANIFEST [--results DIR] [--force STAGE|CASE]...
-  granrheo status [MANIFEST] [--results DIR]
+  granrheo status [MANIFEST] [--results DIR] [--why]
   granrheo verify [--results DIR]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
   granrheo bench engine [--threads N] [--steps N] [--json]
@@ -187,6 +187,8 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 o.json = true;
                 o.seen.push("--json");
             }
+            // `status --why`: status always says why a node is missing; accepted for habit.
+            "--why" => o.seen.push("--why"),
             "--dry-run" => {
                 o.dry_run = true;
                 o.seen.push("--dry-run");
@@ -302,7 +304,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             })
         }
         "status" => {
-            only(command, &o, &["--results"])?;
+            only(command, &o, &["--results", "--why"])?;
             positionals(command, &o, 0, 1, "")?;
             Ok(Command::Status {
                 manifest: o.positional.first().map(PathBuf::from),

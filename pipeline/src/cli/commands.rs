@@ -114,6 +114,13 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
         args.jobs,
         threads
     ));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if args.jobs * threads > cores {
+        progress.line(&format!(
+            "note: -j {} × {threads} engine thread(s) exceeds the {cores} available core(s); results are the same, only slower",
+            args.jobs
+        ));
+    }
     for (node, state) in dag.nodes.iter().zip(&states) {
         if let NodeState::Dirty(r) = state {
             if *r != DirtyReason::New {
@@ -148,6 +155,9 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
     };
     let fit = find(Job::Fit).clone();
     let index_html = report::export(&args.results, &campaign.name, find(Job::Report), &fit)?;
+    let index = granrheo_pipeline::stages::artifact_index(&dag, &campaign);
+    let index_path = args.results.join(&campaign.name).join("artifacts.toml");
+    granrheo_pipeline::cache::store::write_atomic(&index_path, index.as_bytes())?;
     progress.line(&format!("report: {}", index_html.display()));
     Ok(RunResult { index_html, fit })
 }

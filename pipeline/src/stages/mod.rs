@@ -173,3 +173,47 @@ impl NodeRunner<Job> for CampaignRunner<'_> {
 pub(crate) fn single_upstream<'a>(ctx: &'a RunContext<'_>) -> &'a Entry {
     &ctx.upstream[0]
 }
+
+/// `artifacts.toml` of a campaign: for every case, the cache directories (relative to the
+/// results directory) of its pack, shear and observe entries, and those of the fit and
+/// report — so that users find a case's Parquet files without this code.
+pub fn artifact_index(dag: &Dag<Job>, campaign: &Campaign) -> String {
+    use std::fmt::Write as _;
+    let dir = |i: usize| {
+        format!(
+            "{}/{}/{}",
+            crate::cache::store::CACHE_DIR,
+            dag.nodes[i].stage.name(),
+            dag.nodes[i].key
+        )
+    };
+    let mut text = format!(
+        "# Cache directories of campaign `{}` (relative to the results directory), written by\n\
+         # `granrheo run`. Each holds Parquet files and a meta.toml with their blake3.\n",
+        campaign.name
+    );
+    for (i, n) in dag.nodes.iter().enumerate() {
+        match n.job {
+            Job::Fit => {
+                let _ = writeln!(text, "fit = \"{}\"", dir(i));
+            }
+            Job::Report => {
+                let _ = writeln!(text, "report = \"{}\"", dir(i));
+            }
+            _ => {}
+        }
+    }
+    for (c, case) in campaign.cases.iter().enumerate() {
+        let _ = writeln!(text, "\n[cases.\"{}\"]", case.id);
+        let find = |job: Job| dag.nodes.iter().position(|n| n.job == job);
+        if let Some(shear) = find(Job::Shear { case: c }) {
+            // The pack node may be shared with earlier cases: it is the shear node's upstream.
+            let _ = writeln!(text, "pack = \"{}\"", dir(dag.nodes[shear].deps[0]));
+            let _ = writeln!(text, "shear = \"{}\"", dir(shear));
+        }
+        if let Some(observe) = find(Job::Observe { case: c }) {
+            let _ = writeln!(text, "observe = \"{}\"", dir(observe));
+        }
+    }
+    text
+}

@@ -72,5 +72,18 @@ fn reproduce_paper_writes_the_report_and_prints_where_and_a_table() {
     // The campaign's tables sit beside the report for users.
     assert!(dir.join("tiny/observed.parquet").is_file());
     assert!(dir.join("tiny/fits.parquet").is_file());
+    // artifacts.toml points at each case's cache directories.
+    let index = std::fs::read_to_string(dir.join("tiny/artifacts.toml")).unwrap();
+    let start = index.find("[cases.\"mu0.4_I0.3_r0\"]").expect("case table");
+    let shear = index[start..]
+        .lines()
+        .find(|l| l.starts_with("shear = "))
+        .unwrap();
+    let shear_dir = dir.join(shear.trim_start_matches("shear = ").trim_matches('"'));
+    assert!(
+        shear_dir.join("timeseries.parquet").is_file(),
+        "{}",
+        shear_dir.display()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
