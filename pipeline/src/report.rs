@@ -344,7 +344,9 @@ pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) ->
                 p.insert("verdict".into(), c.verdict.as_str().into());
                 params.insert(c.param.clone(), toml::Value::Table(p));
             }
-            t.insert("params".into(), toml::Value::Table(params));
+            if !params.is_empty() {
+                t.insert("params".into(), toml::Value::Table(params));
+            }
             let label = if fit.label.is_empty() {
                 "all".to_string()
             } else {
@@ -429,6 +431,59 @@ pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
     out
 }
 
+/// Each fit's label and equation text of a group (the text carries the fit stage's choices and,
+/// for model comparisons, its verdict).
+fn equations(fits: &[EquationFit], group: &str) -> Vec<(String, String)> {
+    fits.iter()
+        .filter(|f| f.group == group && !f.equation.is_empty())
+        .map(|f| {
+            (
+                if f.label.is_empty() {
+                    "all".to_string()
+                } else {
+                    f.label.clone()
+                },
+                f.equation.clone(),
+            )
+        })
+        .collect()
+}
+
+/// What limits the numbers, stated from the fidelity block and the rows: the rigid-limit
+/// threshold κ ≳ 1e4, a cell height of ≳ 15 d̄ (a ~6 d̄ cell reads μ_eff 7–11 % low), untrusted
+/// cases, and the restitution against the paper's "around 0.20".
+pub fn caveats(inputs: &ReportInputs) -> Vec<String> {
+    let f = inputs.fidelity;
+    let mut out = Vec::new();
+    if f.kappa.is_finite() && f.kappa > 0.0 && f.kappa < 1e4 {
+        out.push(format!(
+            "Caveat: κ = {:.3e} is below the usual rigid-limit threshold κ ≳ 1e4 (the paper's 100 Pa case has κ ≈ 4.5e5).",
+            f.kappa
+        ));
+    }
+    if let Some(h) = f.cell_height_m {
+        let ratio = h / f.mean_diameter_m;
+        if ratio.is_finite() && ratio < 15.0 {
+            out.push(format!(
+                "Caveat: the cell is {ratio:.1} d̄ tall; below ≈ 15 d̄ the walls bias μ_eff low (a ~6 d̄ cell reads 7–11 % low)."
+            ));
+        }
+    }
+    let untrusted = inputs.rows.iter().filter(|r| !r.trusted).count();
+    if untrusted > 0 {
+        out.push(format!(
+            "Caveat: {untrusted} of {} cases were not trusted by the observe stage (block means still drifting); the fits leave them out and the figures draw them with open markers.",
+            inputs.rows.len()
+        ));
+    }
+    if let Some(e) = f.restitution_measured {
+        out.push(format!(
+            "Measured restitution e = {e:.3}; the paper says \"around 0.20\"."
+        ));
+    }
+    out
+}
+
 fn fidelity_rows(f: &Fidelity) -> Vec<(&'static str, String)> {
     let mm = |v: f64| format!("{:.2} mm", v * 1e3);
     vec![
@@ -495,7 +550,7 @@ fn index_html(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefe
         "<style>body{{font-family:sans-serif;max-width:1300px;margin:1em auto;padding:0 1em;color:#222}}\
 table{{border-collapse:collapse;margin:0.5em 0 1.5em}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}\
 th{{background:#f3f3f3}}.agrees{{color:#060}}.tension{{color:#a60}}.disagrees{{color:#b00}}\
-figure{{margin:1em 0 2.5em}}figure svg{{max-width:100%;height:auto;border:1px solid #eee}}\
+figure{{margin:1em 0 2.5em}}figure svg{{width:100%;max-width:720px;height:auto;border:1px solid #eee}}\
 .note{{color:#555;font-size:90%}}</style>\n</head>\n<body>"
     );
     let _ = writeln!(h, "<h1>granrheo report: {campaign}</h1>");
@@ -504,6 +559,11 @@ figure{{margin:1em 0 2.5em}}figure svg{{max-width:100%;height:auto;border:1px so
         "<p>Reproduction of <em>friction-dependent rheology of dry granular systems</em>: every equation refitted, \
 figures 1–10 redrawn from our own simulations. Our fits are solid lines, the paper's published curves dashed red.</p>"
     );
+    let _ = writeln!(h, "<p>Figures:");
+    for f in figures {
+        let _ = write!(h, " <a href=\"#{}\">{}</a>", f.stem, f.number);
+    }
+    let _ = writeln!(h, "</p>");
     let _ = writeln!(h, "<h2>Fidelity</h2>\n<table>");
     for (k, v) in fidelity_rows(inputs.fidelity) {
         let _ = writeln!(
@@ -514,7 +574,7 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
         );
     }
     let _ = writeln!(h, "</table>");
-    for n in &inputs.fidelity.notes {
+    for n in inputs.fidelity.notes.iter().chain(&caveats(inputs)) {
         let _ = writeln!(h, "<p class=\"note\">{}</p>", html_escape(n));
     }
     let _ = writeln!(h, "<h2>Paper vs ours, equation by equation</h2>");
@@ -583,7 +643,16 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
                 );
             }
         }
-        let _ = writeln!(h, "</table>");
+        let _ = writeln!(h, "</table>\n<ul class=\"note\">");
+        for (label, equation) in equations(&inputs.fits.fits, group) {
+            let _ = writeln!(
+                h,
+                "<li><code>{}</code>: {}</li>",
+                html_escape(&label),
+                html_escape(&equation)
+            );
+        }
+        let _ = writeln!(h, "</ul>");
     }
     let _ = writeln!(h, "<h2>Figures</h2>");
     for f in figures {
@@ -603,7 +672,7 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
         }
         let _ = writeln!(
             h,
-            "<p class=\"note\">Files: <a href=\"{0}.svg\">{0}.svg</a>, data: <a href=\"{0}.csv\">{0}.csv</a></p></figcaption>\n</figure>",
+            "<p class=\"note\">Full size: <a href=\"{0}.svg\">{0}.svg</a>; data behind it: <a href=\"{0}.csv\">{0}.csv</a></p></figcaption>\n</figure>",
             f.stem
         );
     }
@@ -622,7 +691,7 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
     for (k, v) in fidelity_rows(inputs.fidelity) {
         let _ = writeln!(m, "| {k} | {v} |");
     }
-    for n in &inputs.fidelity.notes {
+    for n in inputs.fidelity.notes.iter().chain(&caveats(inputs)) {
         let _ = writeln!(m, "\n{n}");
     }
     let _ = writeln!(m, "\n## Paper vs ours\n\nVerdict rule: {TOLERANCE_RULE}.\n");
@@ -674,6 +743,10 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
                     fit.n_points
                 );
             }
+        }
+        m.push('\n');
+        for (label, equation) in equations(&inputs.fits.fits, group) {
+            let _ = writeln!(m, "- `{label}`: {equation}");
         }
         m.push('\n');
     }

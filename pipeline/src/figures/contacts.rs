@@ -264,6 +264,30 @@ fn histogram_panel(
         p.notes
             .push("no data: no contact-force histograms were recorded for this campaign".into());
     }
+    // The y range follows the bins away from f → 0 (beyond 2 % of the largest centre): near zero,
+    // logarithmic bins resolve densities many decades above the exponential tail the panel is
+    // about. Those few bins are clipped at the top.
+    let pts: Vec<(f64, f64)> = p
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| (q.x, q.y)))
+        .collect();
+    let x_max = pts.iter().map(|q| q.0).fold(0.0, f64::max);
+    let tail: Vec<f64> = pts
+        .iter()
+        .filter(|q| q.0 >= 0.02 * x_max)
+        .map(|q| q.1)
+        .collect();
+    let (lo, hi) = tail.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &y| {
+        (lo.min(y), hi.max(y))
+    });
+    if lo.is_finite() && hi > lo {
+        p.y = p.y.clone().with_range(lo / 1.5, hi * 1.5);
+        if pts.iter().any(|q| q.1 > hi * 1.5) {
+            p.notes
+                .push("bins at f → 0 above the range are clipped".into());
+        }
+    }
     p
 }
 

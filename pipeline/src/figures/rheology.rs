@@ -66,8 +66,10 @@ pub(crate) fn figure_2(ctx: &Context) -> FigureOutput {
             r.mu_eff.se,
         ))
     }));
-    a.series
-        .push(legend_line("Eq. (1) fit", OURS_COLOUR, Dash::Solid));
+    if a.series.iter().any(|s| !s.is_markers()) {
+        a.series
+            .push(legend_line("Eq. (1) fit", OURS_COLOUR, Dash::Solid));
+    }
     b.series.extend(ctx.all_markers(|_, r| {
         Some(Point::with_se(
             r.inertial_number.mean,
@@ -76,11 +78,13 @@ pub(crate) fn figure_2(ctx: &Context) -> FigureOutput {
             r.phi_s.se,
         ))
     }));
-    b.series.push(legend_line(
-        "φ_{m}/(1 + β_{φ}I^{α}) fit",
-        OURS_COLOUR,
-        Dash::Solid,
-    ));
+    if b.series.iter().any(|s| !s.is_markers()) {
+        b.series.push(legend_line(
+            "φ_{m}/(1 + β_{φ}I^{α}) fit",
+            OURS_COLOUR,
+            Dash::Solid,
+        ));
+    }
     c.series.extend(ctx.all_markers(|_, r| {
         Some(Point::with_se(
             r.phi_s.mean,

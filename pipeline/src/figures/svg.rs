@@ -559,19 +559,18 @@ pub fn log_ticks(lo: f64, hi: f64) -> Vec<Tick> {
             .flat_map(|k| (1..=9u32).map(move |m| (m, k)))
             .filter(|&(m, k)| inside(m as f64 * 10f64.powi(k)))
             .collect();
-        let keep: Vec<(u32, i32)> = if candidates.len() > 9 {
-            candidates
-                .into_iter()
-                .filter(|&(m, _)| m == 1 || m == 2 || m == 5)
-                .collect()
-        } else {
-            candidates
-        };
-        for (m, k) in keep {
+        // Too many for labels: 1, 2, 5 × 10^k labelled, the others as minor ticks.
+        let thin = candidates.len() > 9;
+        for (m, k) in candidates {
+            let labelled = !thin || m == 1 || m == 2 || m == 5;
             ticks.push(Tick {
                 value: m as f64 * 10f64.powi(k),
-                label: mantissa_label(m, k),
-                major: true,
+                label: if labelled {
+                    mantissa_label(m, k)
+                } else {
+                    String::new()
+                },
+                major: labelled,
             });
         }
     }
@@ -1322,9 +1321,26 @@ pub(crate) mod tests {
         let t = log_ticks(0.18, 0.65);
         let labels: Vec<&str> = t.iter().map(|t| t.label.as_str()).collect();
         assert_eq!(labels, ["0.2", "0.3", "0.4", "0.5", "0.6"]);
+        // 4…9, 10…60: too many to label; 1-2-5 labelled, the rest minor.
         let t = log_ticks(3.5, 60.0);
-        let labels: Vec<&str> = t.iter().map(|t| t.label.as_str()).collect();
+        let labels: Vec<&str> = t
+            .iter()
+            .filter(|t| t.major)
+            .map(|t| t.label.as_str())
+            .collect();
         assert_eq!(labels, ["5", "10", "20", "50"]);
+        assert_eq!(
+            t.iter().filter(|t| !t.major && t.label.is_empty()).count(),
+            8
+        );
+        let t = log_ticks(0.026, 0.32);
+        let labels: Vec<&str> = t
+            .iter()
+            .filter(|t| t.major)
+            .map(|t| t.label.as_str())
+            .collect();
+        assert_eq!(labels, ["0.05", "0.1", "0.2"]);
+        assert_eq!(t.len(), 10);
         let t = log_ticks(2.1e-6, 8.5e-6);
         assert_eq!(t.len(), 6);
         assert_eq!(t[0].label, "3×10^{\u{2212}6}");

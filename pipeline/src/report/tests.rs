@@ -304,6 +304,16 @@ fn report_from_synthetic_rows_writes_every_figure_and_index() {
     assert_eq!(html.matches("<svg ").count(), 10, "every figure is inline");
     assert!(!html.contains("<?xml"));
     assert!(html.contains("Rayleigh time") && html.contains("0.2470"));
+    // Caveats from the fidelity block and the rows: 31 mm / 2.25 mm = 13.8 d̄, 4 untrusted cases.
+    assert!(
+        html.contains("Caveat: the cell is 13.8 d̄ tall"),
+        "height caveat missing"
+    );
+    assert!(
+        html.contains("Caveat: 4 of 24 cases were not trusted"),
+        "trust caveat missing"
+    );
+    assert!(!html.contains("Caveat: κ"), "κ = 1e4 meets the threshold");
     let md = std::fs::read_to_string(&summary.report_md).unwrap();
     assert_eq!(md.matches("![fig").count(), 10);
     // No temporary files are left behind.
