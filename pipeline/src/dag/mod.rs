@@ -92,18 +92,23 @@ impl<J> Dag<J> {
     }
 }
 
-/// Flattens canonical text (`path=tag:value` lines, see `canon`) into `path → value`.
+/// Flattens canonical text (`path=tag:value` lines, see `canon`) into `path → value`, with
+/// floats shown in plain shortest round-trip form (`1.5`, not `1.5e0`) and strings without
+/// their length prefix.
 pub fn flatten_canonical(text: &str) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     for line in text.lines() {
         if let Some((path, tagged)) = line.split_once('=') {
             let value = match tagged.split_once(':') {
                 // Strings are length-prefixed (`s:5:hello`): drop the length.
-                Some(("s", rest)) => rest.split_once(':').map_or(rest, |(_, s)| s),
-                Some((_, v)) => v,
-                None => tagged,
+                Some(("s", rest)) => rest.split_once(':').map_or(rest, |(_, s)| s).to_string(),
+                Some(("f", v)) => v
+                    .parse::<f64>()
+                    .map_or_else(|_| v.to_string(), |x| format!("{x}")),
+                Some((_, v)) => v.to_string(),
+                None => tagged.to_string(),
             };
-            out.insert(path.to_string(), value.to_string());
+            out.insert(path.to_string(), value);
         }
     }
     out

@@ -45,7 +45,7 @@ fn edits_rerun_exactly_the_dependent_stages_and_say_why() {
     }
     for l in lines_of(&lines, "observe") {
         assert!(
-            l.contains("run: input changed: `analysis.wall_band_d` 1e0 → 1.5e0"),
+            l.contains("run: input changed: `analysis.wall_band_d` 1 → 1.5"),
             "{l}"
         );
     }
