@@ -273,11 +273,34 @@ pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Re
     copy_dir_files(&report.dir, &staging)?;
     let dest = base.join("report");
     let old = base.join(format!(".report-old-{}", std::process::id()));
-    if dest.exists() {
-        std::fs::rename(&dest, &old).map_err(|e| Error::io(&dest, "move aside", e))?;
+    // Another process exporting at the same moment may win any of these renames; it exports
+    // the same entry, so a lost race is retried a few times and then accepted.
+    let mut placed = false;
+    for _ in 0..5 {
+        if dest.exists() {
+            match std::fs::rename(&dest, &old) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(Error::io(&dest, "move aside", e)),
+            }
+        }
+        if std::fs::rename(&staging, &dest).is_ok() {
+            placed = true;
+            break;
+        }
+        let _ = std::fs::remove_dir_all(&old);
     }
-    std::fs::rename(&staging, &dest).map_err(|e| Error::io(&dest, "rename into place", e))?;
     let _ = std::fs::remove_dir_all(&old);
+    if !placed {
+        if !dest.join("index.html").is_file() {
+            return Err(Error::io(
+                &dest,
+                "rename into place",
+                std::io::Error::other("lost every retry"),
+            ));
+        }
+        let _ = std::fs::remove_dir_all(&staging);
+    }
     for name in [FITS_FILE, OBSERVED_FILE] {
         let src = fit.file(name);
         let bytes = std::fs::read(&src).map_err(|e| Error::io(&src, "read", e))?;
