@@ -6,9 +6,13 @@
 
 use std::cell::UnsafeCell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::thread::Thread;
+use std::time::Duration;
 
-/// Spins before a waiting thread starts yielding its core.
-const SPINS_BEFORE_YIELD: u32 = 4000;
+/// Spins before a waiting thread parks (gives its core back); parked threads are unparked by
+/// the thread that has work for them, so an oversubscribed machine does not burn cores.
+const SPINS_BEFORE_PARK: u32 = 20_000;
 
 type Job = dyn Fn(usize) + Sync + 'static;
 
@@ -23,6 +27,8 @@ pub struct Pool {
     quit: AtomicBool,
     panicked: AtomicBool,
     job: UnsafeCell<Option<JobPtr>>,
+    workers: Mutex<Vec<Thread>>,
+    caller: Mutex<Option<Thread>>,
 }
 
 // SAFETY: `job` is written only by the caller of `run` before the Release increment of `epoch`
@@ -42,11 +48,12 @@ impl std::fmt::Debug for Pool {
 fn wait_until(mut ready: impl FnMut() -> bool) {
     let mut spins = 0u32;
     while !ready() {
-        if spins < SPINS_BEFORE_YIELD {
+        if spins < SPINS_BEFORE_PARK {
             spins += 1;
             std::hint::spin_loop();
         } else {
-            std::thread::yield_now();
+            // Woken by unpark; the timeout only bounds a missed wake-up.
+            std::thread::park_timeout(Duration::from_millis(1));
         }
     }
 }
@@ -61,6 +68,8 @@ impl Pool {
             quit: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
             job: UnsafeCell::new(None),
+            workers: Mutex::new(Vec::new()),
+            caller: Mutex::new(None),
         }
     }
 
@@ -71,6 +80,10 @@ impl Pool {
 
     /// The loop of member `k` (≥ 1): run each job, until [`Pool::shutdown`].
     pub fn worker(&self, k: usize) {
+        self.workers
+            .lock()
+            .expect("pool lock")
+            .push(std::thread::current());
         let mut seen = 0usize;
         loop {
             wait_until(|| self.epoch.load(Ordering::Acquire) != seen);
@@ -84,7 +97,17 @@ impl Pool {
             if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(k))).is_err() {
                 self.panicked.store(true, Ordering::Release);
             }
-            self.done.fetch_add(1, Ordering::AcqRel);
+            if self.done.fetch_add(1, Ordering::AcqRel) + 2 == self.threads {
+                if let Some(t) = self.caller.lock().expect("pool lock").as_ref() {
+                    t.unpark();
+                }
+            }
+        }
+    }
+
+    fn wake_workers(&self) {
+        for t in self.workers.lock().expect("pool lock").iter() {
+            t.unpark();
         }
     }
 
@@ -100,7 +123,14 @@ impl Pool {
         let ptr: *const Job =
             unsafe { std::mem::transmute::<&'a (dyn Fn(usize) + Sync + 'a), &'static Job>(job) };
         unsafe { *self.job.get() = Some(JobPtr(ptr)) };
+        {
+            let mut c = self.caller.lock().expect("pool lock");
+            if c.is_none() {
+                *c = Some(std::thread::current());
+            }
+        }
         self.epoch.fetch_add(1, Ordering::Release);
+        self.wake_workers();
         job(0);
         let others = self.threads - 1;
         wait_until(|| self.done.load(Ordering::Acquire) == others);
@@ -113,6 +143,7 @@ impl Pool {
     pub fn shutdown(&self) {
         self.quit.store(true, Ordering::Release);
         self.epoch.fetch_add(1, Ordering::Release);
+        self.wake_workers();
     }
 
     /// Runs `f(offset, a_chunk, b_chunk)` over one contiguous chunk of `a` per member (and of

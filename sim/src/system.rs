@@ -122,7 +122,7 @@ pub struct System {
     cells: CellList,
     pairs: Vec<Pair>,
     xi: Vec<Vec3>,
-    pair_out: Vec<[f64; 6]>,
+    pair_out: Vec<[f64; 7]>,
     gather_start: Vec<u32>,
     gather: Vec<u32>,
     scratch_pairs: Vec<Pair>,
@@ -477,7 +477,7 @@ impl System {
             }
         }
         self.pair_out.clear();
-        self.pair_out.resize(self.pairs.len(), [0.0; 6]);
+        self.pair_out.resize(self.pairs.len(), [0.0; 7]);
         let n = self.kin.len();
         self.gather_start.clear();
         self.gather_start.resize(n + 1, 0);
@@ -508,66 +508,120 @@ impl System {
         let law = self.cfg.law;
         let frictional = self.frictional;
         let limit = self.cfg.max_overlap_fraction;
-        // Pair pass.
+        // Pair pass. One thread: forces are scattered onto the spheres in pair order as they
+        // are computed (no gather pass). Several threads: each pair's force goes to its own
+        // slot and the gather pass sums them per sphere in the same pair order, so both paths
+        // add the same numbers in the same order (bitwise identical). Non-touching pairs are
+        // flagged (slot 6 = 0) and skipped by both.
+        let scatter = pool.threads() == 1;
         {
             let pairs = &self.pairs;
             let kin = &self.kin;
-            let reports = pool.chunks2(&mut self.pair_out, &mut self.xi, |off, out, xi| {
+            let eval = |k: usize, spring: &mut Vec3| -> Option<([f64; 7], f64)> {
+                let p = &pairs[k];
+                let a = &kin[p.i as usize];
+                let b = &kin[p.j as usize];
+                let branch = [
+                    a.pos[0] - b.pos[0] + p.shift_x,
+                    a.pos[1] - b.pos[1] + p.shift_y,
+                    a.pos[2] - b.pos[2],
+                ];
+                let reach = a.radius + b.radius;
+                if norm2(branch) >= reach * reach {
+                    *spring = [0.0; 3];
+                    return None;
+                }
+                let kinm = PairKinematics {
+                    branch,
+                    r_i: a.radius,
+                    r_j: b.radius,
+                    v_rel: [
+                        a.vel[0] - b.vel[0],
+                        a.vel[1] - b.vel[1],
+                        a.vel[2] - b.vel[2],
+                    ],
+                    omega_i: a.omega,
+                    omega_j: b.omega,
+                };
+                let pf = pair_force(&law, p.k_n, p.eta_n, &kinm, spring, dt, frictional);
+                let o = [
+                    pf.force_on_i[0],
+                    pf.force_on_i[1],
+                    pf.force_on_i[2],
+                    pf.torque_per_radius[0],
+                    pf.torque_per_radius[1],
+                    pf.torque_per_radius[2],
+                    1.0,
+                ];
+                Some((o, pf.delta / (2.0 * a.radius.min(b.radius))))
+            };
+            let reports = if scatter {
+                for f in self.ft.iter_mut() {
+                    *f = [0.0; 6];
+                }
                 let mut worst: Option<(f64, usize)> = None;
-                for (local, o) in out.iter_mut().enumerate() {
-                    let k = off + local;
-                    let p = &pairs[k];
-                    let a = &kin[p.i as usize];
-                    let b = &kin[p.j as usize];
-                    let branch = [
-                        a.pos[0] - b.pos[0] + p.shift_x,
-                        a.pos[1] - b.pos[1] + p.shift_y,
-                        a.pos[2] - b.pos[2],
-                    ];
-                    let reach = a.radius + b.radius;
-                    if norm2(branch) >= reach * reach {
-                        *o = [0.0; 6];
-                        if frictional {
-                            xi[local] = [0.0; 3];
-                        }
-                        continue;
-                    }
-                    let kinm = PairKinematics {
-                        branch,
-                        r_i: a.radius,
-                        r_j: b.radius,
-                        v_rel: [
-                            a.vel[0] - b.vel[0],
-                            a.vel[1] - b.vel[1],
-                            a.vel[2] - b.vel[2],
-                        ],
-                        omega_i: a.omega,
-                        omega_j: b.omega,
-                    };
-                    let mut dummy = [0.0; 3];
+                let mut dummy = [0.0; 3];
+                #[allow(clippy::needless_range_loop)] // k indexes pairs, xi and pair_out alike
+                for k in 0..pairs.len() {
                     let spring = if frictional {
-                        &mut xi[local]
+                        &mut self.xi[k]
                     } else {
                         &mut dummy
                     };
-                    let pf = pair_force(&law, p.k_n, p.eta_n, &kinm, spring, dt, frictional);
-                    *o = [
-                        pf.force_on_i[0],
-                        pf.force_on_i[1],
-                        pf.force_on_i[2],
-                        pf.torque_per_radius[0],
-                        pf.torque_per_radius[1],
-                        pf.torque_per_radius[2],
-                    ];
-                    let ratio = pf.delta / (2.0 * a.radius.min(b.radius));
-                    if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
-                        worst = Some((ratio, k));
+                    match eval(k, spring) {
+                        None => self.pair_out[k][6] = 0.0,
+                        Some((o, ratio)) => {
+                            self.pair_out[k] = o;
+                            let p = &pairs[k];
+                            let fi = &mut self.ft[p.i as usize];
+                            fi[0] += o[0];
+                            fi[1] += o[1];
+                            fi[2] += o[2];
+                            fi[3] += o[3];
+                            fi[4] += o[4];
+                            fi[5] += o[5];
+                            let fj = &mut self.ft[p.j as usize];
+                            fj[0] -= o[0];
+                            fj[1] -= o[1];
+                            fj[2] -= o[2];
+                            fj[3] += o[3];
+                            fj[4] += o[4];
+                            fj[5] += o[5];
+                            if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
+                                worst = Some((ratio, k));
+                            }
+                        }
                     }
                 }
-                PairChunkReport {
+                vec![PairChunkReport {
                     worst_overlap: worst,
-                }
-            });
+                }]
+            } else {
+                pool.chunks2(&mut self.pair_out, &mut self.xi, |off, out, xi| {
+                    let mut worst: Option<(f64, usize)> = None;
+                    let mut dummy = [0.0; 3];
+                    for (local, o) in out.iter_mut().enumerate() {
+                        let k = off + local;
+                        let spring = if frictional {
+                            &mut xi[local]
+                        } else {
+                            &mut dummy
+                        };
+                        match eval(k, spring) {
+                            None => o[6] = 0.0,
+                            Some((v, ratio)) => {
+                                *o = v;
+                                if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
+                                    worst = Some((ratio, k));
+                                }
+                            }
+                        }
+                    }
+                    PairChunkReport {
+                        worst_overlap: worst,
+                    }
+                })
+            };
             let mut worst: Option<(f64, usize)> = None;
             for r in reports {
                 if let Some(w) = r.worst_overlap {
@@ -602,9 +656,17 @@ impl System {
                 let mut md2 = 0.0f64;
                 for local in 0..ft.len() {
                     let i = off + local;
-                    let mut f = [0.0f64; 6];
-                    for &e in &gather[gstart[i] as usize..gstart[i + 1] as usize] {
+                    let mut f = if scatter { ft[local] } else { [0.0f64; 6] };
+                    let entries = if scatter {
+                        &[][..]
+                    } else {
+                        &gather[gstart[i] as usize..gstart[i + 1] as usize]
+                    };
+                    for &e in entries {
                         let o = &pair_out[(e >> 1) as usize];
+                        if o[6] == 0.0 {
+                            continue;
+                        }
                         if e & 1 == 0 {
                             f[0] += o[0];
                             f[1] += o[1];
