@@ -11,7 +11,7 @@ use crate::spec::{
 /// beats the normal mode by ≈ 2.4×): a sphere squeezed between two glued spheres at overlap
 /// δ = q d on each side, friction large enough to stick, nudged tangentially, diverges above
 /// dt/t_R = C(α) q^{−1/4}. The table holds C at the α listed (the smallest over q = 0.001…0.2;
-/// `sim/examples` holds the scan and tests/physics `stability` re-measures it).
+/// `sim/examples/stability_scan.rs` is the scan; tests/physics `stability` re-measures it).
 pub const TANGENTIAL_STABILITY_TABLE: [(f64, f64); 7] = [
     (0.0, 0.431),
     (0.3, 0.3965),
