@@ -75,7 +75,7 @@ fn main() {
         (0.9, 0.4),
     ] {
         for q in [0.02, 0.2] {
-            let mut lo = 0.01;
+            let mut lo: f64 = 0.01;
             let mut hi = 10.0;
             for _ in 0..30 {
                 let m = (lo * hi).sqrt();
