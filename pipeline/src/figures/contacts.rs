@@ -167,6 +167,7 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
         ));
     }
     a.inset = Some(Box::new(inset_a));
+    ctx.explain_empty(&mut b, false, true);
     FigureOutput {
         number: 9,
         stem: "fig09_coordination".into(),

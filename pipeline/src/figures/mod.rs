@@ -7,8 +7,14 @@
 //! paper.toml gives their constants. Cases the observe stage did not trust are drawn with open
 //! markers. A panel whose data are missing is drawn with a "no data" note instead of failing.
 //!
-//! Fits are looked up in [`CampaignFits`] by group (paper.toml section names) and label; per-μ_p
-//! fits carry `mu_p=<value>` in their label. Parameter names are matched case-insensitively.
+//! Fits are looked up in [`CampaignFits`] by group (paper.toml section names) and by the labels
+//! the fit stage (`granrheo_analysis::campaign`) writes: `mu_of_I`/`phi_of_I` `mu_p=<v>` (and
+//! `mu_p=<v> alpha=1`), `frictional_number` `best_collapse`, `mu_of_M`/`phi_of_M` `best_M` or
+//! `paper_M` (whichever matches the M on the axis), `viscosity` `printed`/`diverging`/`verdict`,
+//! `theta` `xi mu_p=<v>`, `mu_ratio_theta_vs_M`, `zc_theta_vs_M`, `inv_phi_s_transition`,
+//! `inv_phi_transition`, `zc_vs_phi_s`, `zc_vs_phi_nr`. μ_s, φ_m and (μ_fl, β) follow the fit
+//! stage's own rules for the values it passes downstream. Parameter names are matched
+//! case-insensitively.
 
 mod contacts;
 mod rheology;
@@ -517,6 +523,27 @@ impl<'a> Context<'a> {
             .iter()
             .flat_map(|g| self.markers(g, |r| point(g, r)))
             .collect()
+    }
+
+    /// Say why a panel that needs μ_s (Eq. 1 fits) or φ_m (φ_s(I) fits) is empty.
+    pub fn explain_empty(&self, panel: &mut svg::Panel, needs_mu_s: bool, needs_phi_m: bool) {
+        let has_points = panel
+            .series
+            .iter()
+            .any(|s| s.is_markers() && !s.points.is_empty());
+        if has_points || self.inputs.rows.is_empty() {
+            return;
+        }
+        if needs_mu_s && self.groups.iter().all(|g| g.mu_s.is_none()) {
+            panel
+                .notes
+                .push("no data: no μ_{s} (every Eq. (1) fit was skipped or failed)".into());
+        }
+        if needs_phi_m && self.groups.iter().all(|g| g.phi_m.is_none()) {
+            panel
+                .notes
+                .push("no data: no φ_{m} (every φ_{s}(I) fit was skipped or failed)".into());
+        }
     }
 
     /// True when some case was not trusted (for the open-marker note).

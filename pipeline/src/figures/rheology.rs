@@ -168,6 +168,8 @@ pub(crate) fn figure_3(ctx: &Context) -> FigureOutput {
     if ctx.any_untrusted() {
         notes.push("Open markers: cases not trusted by the observe stage.".to_string());
     }
+    ctx.explain_empty(&mut a, true, false);
+    ctx.explain_empty(&mut b, true, false);
     FigureOutput {
         number: 3,
         stem: "fig03_mu_s_of_mu_p".into(),
@@ -337,6 +339,8 @@ pub(crate) fn figure_4(ctx: &Context) -> FigureOutput {
             missing.join(", ")
         ));
     }
+    ctx.explain_empty(&mut a, false, true);
+    ctx.explain_empty(&mut b, false, true);
     FigureOutput {
         number: 4,
         stem: "fig04_phi_m_of_mu_p".into(),
@@ -441,6 +445,8 @@ pub(crate) fn figure_5(ctx: &Context) -> FigureOutput {
             label: format!("M = {scatter}"),
         });
     }
+    ctx.explain_empty(&mut a, true, false);
+    ctx.explain_empty(&mut b, false, true);
     FigureOutput {
         number: 5,
         stem: "fig05_frictional_number".into(),
@@ -558,6 +564,7 @@ pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
     {
         notes.push(format!("Fit stage's verdict: {}.", v.equation));
     }
+    ctx.explain_empty(&mut b, false, true);
     FigureOutput {
         number: 6,
         stem: "fig06_viscosity".into(),

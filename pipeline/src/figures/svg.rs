@@ -1052,10 +1052,13 @@ fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: b
         );
     }
     // Legend.
+    // Marker series with nothing drawable stay out of the legend; point-less line series are
+    // legend-only style entries by design.
     let entries: Vec<&Series> = panel
         .series
         .iter()
         .filter(|s| !s.label.is_empty())
+        .filter(|s| !s.is_markers() || s.points.iter().any(|p| mx.ok(p.x) && my.ok(p.y)))
         .collect();
     if panel.legend != LegendPos::Hidden && !entries.is_empty() {
         let row = font * 1.15;

@@ -98,6 +98,7 @@ pub(crate) fn figure_7(ctx: &Context) -> FigureOutput {
     if ctx.groups.iter().any(|g| g.mu_s.is_none()) {
         notes.push("Panel (b) omits μ_p values without an Eq. (1) fit (no μ_s).".into());
     }
+    ctx.explain_empty(&mut b, true, false);
     FigureOutput {
         number: 7,
         stem: "fig07_granular_temperature".into(),
@@ -190,6 +191,7 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
             });
         }
     }
+    ctx.explain_empty(&mut b, false, true);
     FigureOutput {
         number: 8,
         stem: "fig08_inverse_solid_fraction".into(),
