@@ -431,21 +431,26 @@ pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
     out
 }
 
-/// Each fit's label and equation text of a group (the text carries the fit stage's choices and,
-/// for model comparisons, its verdict).
+/// The equation texts of a group's fits, each once, with the labels that share it (the text
+/// carries the fit stage's choices and, for model comparisons, its verdict).
 fn equations(fits: &[EquationFit], group: &str) -> Vec<(String, String)> {
-    fits.iter()
+    let mut out: Vec<(Vec<String>, String)> = Vec::new();
+    for f in fits
+        .iter()
         .filter(|f| f.group == group && !f.equation.is_empty())
-        .map(|f| {
-            (
-                if f.label.is_empty() {
-                    "all".to_string()
-                } else {
-                    f.label.clone()
-                },
-                f.equation.clone(),
-            )
-        })
+    {
+        let label = if f.label.is_empty() {
+            "all".to_string()
+        } else {
+            f.label.clone()
+        };
+        match out.iter_mut().find(|(_, eq)| *eq == f.equation) {
+            Some((labels, _)) => labels.push(label),
+            None => out.push((vec![label], f.equation.clone())),
+        }
+    }
+    out.into_iter()
+        .map(|(labels, eq)| (labels.join(", "), eq))
         .collect()
 }
 

@@ -584,3 +584,20 @@ fn report_draws_the_fit_stage_output() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn shared_equation_texts_are_listed_once_with_their_labels() {
+    let fits = vec![
+        fit("mu_of_I", "mu_p=0.1", vec![]),
+        fit("mu_of_I", "mu_p=0.4", vec![]),
+        fit("mu_of_M", "", vec![]),
+    ];
+    assert_eq!(
+        equations(&fits, "mu_of_I"),
+        vec![(
+            "mu_p=0.1, mu_p=0.4".to_string(),
+            "mu_of_I model".to_string()
+        )]
+    );
+    assert_eq!(equations(&fits, "mu_of_M")[0].0, "all");
+}
