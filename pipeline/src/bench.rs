@@ -60,6 +60,8 @@ pub struct EngineBenchReport {
     pub neighbour_rebuilds: u64,
     /// Peak resident set size of the process, KiB (0 when /proc is unavailable).
     pub peak_rss_kib: u64,
+    /// Bytes held by the engine's arrays at the end, per sphere (mobile and wall).
+    pub engine_bytes_per_sphere: f64,
     /// Whether the prepared state came from the cache file.
     pub prepared_from_cache: bool,
 }
@@ -78,7 +80,8 @@ impl EngineBenchReport {
                 "\"wall_spheres\":{},\"mu_p\":{},\"kappa\":{},\"dt_s\":{:e},\"contacts_mean\":{:.1},",
                 "\"verlet_pairs\":{},\"seconds\":{:.6},\"particle_steps_per_s\":{:.1},",
                 "\"ns_per_contact\":{:.3},\"steps_per_s\":{:.3},\"neighbour_rebuilds\":{},",
-                "\"peak_rss_kib\":{},\"peak_rss_bytes_per_sphere\":{:.1},\"prepared_from_cache\":{}}}"
+                "\"peak_rss_kib\":{},\"peak_rss_bytes_per_sphere\":{:.1},\"engine_bytes_per_sphere\":{:.1},",
+                "\"prepared_from_cache\":{}}}"
             ),
             self.threads,
             self.steps,
@@ -96,6 +99,7 @@ impl EngineBenchReport {
             self.neighbour_rebuilds,
             self.peak_rss_kib,
             self.peak_rss_bytes_per_sphere(),
+            self.engine_bytes_per_sphere,
             self.prepared_from_cache
         )
     }
@@ -109,7 +113,7 @@ impl EngineBenchReport {
              ns per contact    {:.2} (mean {:.0} contacts, {} Verlet pairs)\n\
              steps/s           {:.1}\n\
              neighbour rebuilds {}\n\
-             peak RSS          {} KiB ({:.0} B per sphere){}\n",
+             peak RSS          {} KiB ({:.0} B per sphere; engine arrays {:.0} B per sphere){}\n",
             self.mobile_spheres,
             self.wall_spheres,
             self.mu_p,
@@ -126,6 +130,7 @@ impl EngineBenchReport {
             self.neighbour_rebuilds,
             self.peak_rss_kib,
             self.peak_rss_bytes_per_sphere(),
+            self.engine_bytes_per_sphere,
             if self.prepared_from_cache { "\nprepared state: from cache" } else { "\nprepared state: built now" }
         )
     }
@@ -412,6 +417,7 @@ pub fn engine_bench_with(
         steps_per_s: steps as f64 / seconds,
         neighbour_rebuilds: sys.neighbour_rebuilds(),
         peak_rss_kib: peak_rss_kib(),
+        engine_bytes_per_sphere: sys.heap_bytes() as f64 / n_total as f64,
         prepared_from_cache: from_cache,
     })
 }
@@ -463,6 +469,7 @@ mod tests {
             steps_per_s: 10.0,
             neighbour_rebuilds: 1,
             peak_rss_kib: 4096,
+            engine_bytes_per_sphere: 700.0,
             prepared_from_cache: true,
         };
         let j = r.to_json();

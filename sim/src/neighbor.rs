@@ -45,6 +45,14 @@ pub struct CellList {
 }
 
 impl CellList {
+    /// Bytes held by the scratch arrays.
+    pub fn heap_bytes(&self) -> usize {
+        self.cell_of.capacity() * 4
+            + self.cell_start.capacity() * 4
+            + self.cell_items.capacity() * 4
+            + self.row.capacity() * std::mem::size_of::<(u32, f64, f64)>()
+    }
+
     /// Builds the (i < j) pair list of spheres closer than R_i + R_j + `skin_m`.
     /// Positions must be wrapped into [0, L) in x and y. `mobile[i]` false marks wall spheres.
     /// Calls `emit(i, j, shift_x, shift_y)` in sorted (i, j) order.

@@ -267,6 +267,35 @@ impl System {
         self.tag.is_empty()
     }
 
+    /// Bytes held by the engine's per-sphere and per-pair arrays (capacities, scratch included).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        fn cap<T>(v: &Vec<T>) -> usize {
+            v.capacity() * size_of::<T>()
+        }
+        cap(&self.tag)
+            + cap(&self.kind)
+            + cap(&self.mobile)
+            + cap(&self.mass)
+            + cap(&self.inv_mass)
+            + cap(&self.inv_inertia)
+            + cap(&self.top_dz)
+            + cap(&self.kin)
+            + cap(&self.ft)
+            + cap(&self.pos_at_build)
+            + cap(&self.radius)
+            + cap(&self.top_idx)
+            + cap(&self.bottom_idx)
+            + cap(&self.pairs)
+            + cap(&self.xi)
+            + cap(&self.pair_out)
+            + cap(&self.gather_start)
+            + cap(&self.gather)
+            + cap(&self.scratch_pairs)
+            + cap(&self.scratch_xi)
+            + self.cells.heap_bytes()
+    }
+
     /// Number of Verlet pairs currently listed.
     pub fn verlet_pair_count(&self) -> usize {
         self.pairs.len()
@@ -433,9 +462,11 @@ impl System {
         }
         self.pos_at_build.clear();
         self.pos_at_build.extend(self.kin.iter().map(|k| k.pos));
-        std::mem::swap(&mut self.pairs, &mut self.scratch_pairs);
-        std::mem::swap(&mut self.xi, &mut self.scratch_xi);
-        self.pairs.clear();
+        // The old list is kept only for the history merge, then freed; the new one is sized
+        // from the old one (pair counts change little between rebuilds).
+        let expected = self.pairs.len() + self.pairs.len() / 8 + 16;
+        self.scratch_pairs = std::mem::replace(&mut self.pairs, Vec::with_capacity(expected));
+        self.scratch_xi = std::mem::take(&mut self.xi);
         let law = self.cfg.law;
         let (radius, mass, pairs) = (&self.radius, &self.mass, &mut self.pairs);
         self.cells.build(
@@ -462,9 +493,8 @@ impl System {
                 });
             },
         );
-        self.xi.clear();
         if self.frictional {
-            self.xi.resize(self.pairs.len(), [0.0; 3]);
+            self.xi = vec![[0.0; 3]; self.pairs.len()];
             let old = &self.scratch_pairs;
             let mut o = 0usize;
             for (k, p) in self.pairs.iter().enumerate() {
@@ -476,10 +506,18 @@ impl System {
                 }
             }
         }
-        self.pair_out.clear();
-        self.pair_out.resize(self.pairs.len(), [0.0; 7]);
+        self.scratch_pairs = Vec::new();
+        self.scratch_xi = Vec::new();
+        self.pair_out = vec![[0.0; 7]; self.pairs.len()];
         let n = self.kin.len();
         self.gather_start.clear();
+        self.gather.clear();
+        if self.cfg.threads <= 1 {
+            // One thread scatters forces directly; no gather list is needed.
+            self.max_disp2 = 0.0;
+            self.rebuilds += 1;
+            return;
+        }
         self.gather_start.resize(n + 1, 0);
         for p in &self.pairs {
             self.gather_start[p.i as usize + 1] += 1;
@@ -489,8 +527,7 @@ impl System {
             self.gather_start[i + 1] += self.gather_start[i];
         }
         let mut fill: Vec<u32> = self.gather_start[..n].to_vec();
-        self.gather.clear();
-        self.gather.resize(2 * self.pairs.len(), 0);
+        self.gather = vec![0; 2 * self.pairs.len()];
         for (k, p) in self.pairs.iter().enumerate() {
             self.gather[fill[p.i as usize] as usize] = (k as u32) << 1;
             fill[p.i as usize] += 1;
