@@ -12,5 +12,6 @@ mod cli {
     mod concurrency;
     mod determinism;
     mod manifest_edits;
+    mod smoke;
     mod usage;
 }

@@ -24,7 +24,8 @@ Usage:
 Options:
   --results DIR   results directory (cache in DIR/cache-v1, reports in DIR/<campaign>/report);
                   default ./results
-  -j, --jobs N    independent nodes computed in parallel (default 1); never changes a result
+  -j, --jobs N    independent nodes computed in parallel (default: the number of cores);
+                  never changes a result
   --threads N     engine threads per shear run (default: the manifest's numerics.threads)
   --quiet, -q     no progress bars and no per-node lines
   --force X       recompute every node of stage X (pack, shear, observe, fit, report), or
@@ -33,6 +34,13 @@ Options:
 Exit codes: 0 success; 1 a node failed or verification found an altered file;
             2 usage error, invalid manifest or other error that stopped the command.
 ";
+
+/// Default `-j`: one job per available core. Independent cases then run side by side, which
+/// scales better than engine threads on small cells (docs/measurements.md); the result bytes do
+/// not depend on it.
+pub fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
 
 /// A parsed command.
 #[derive(Clone, Debug, PartialEq)]
@@ -283,7 +291,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             let args = RunArgs {
                 manifest,
                 results,
-                jobs: o.jobs.unwrap_or(1),
+                jobs: o.jobs.unwrap_or_else(default_jobs),
                 threads: o.threads,
                 quiet: o.quiet,
                 force: o.force,
@@ -373,7 +381,7 @@ mod tests {
         };
         assert_eq!(a.manifest, PathBuf::from(DEFAULT_MANIFEST));
         assert_eq!(a.results, PathBuf::from(DEFAULT_RESULTS));
-        assert_eq!(a.jobs, 1);
+        assert_eq!(a.jobs, default_jobs());
     }
 
     #[test]

@@ -448,16 +448,16 @@ mod tests {
         let gamma_dot = 0.03 * (100.0_f64 / 2650.0).sqrt() / 2.25e-3;
         assert!((spec.wall_speed_m_s - gamma_dot * height).abs() < 1e-12);
         assert_eq!(spec.contact.mu_p, 0.001);
-        assert_eq!(spec.strain_total, 3.0);
+        assert_eq!(spec.strain_total, 7.5);
         // Samples every 0.01 strain: steps = ⌊0.01 / (γ̇ dt)⌋.
         let dt = case.time_step_s();
         let expected = (0.01 / (gamma_dot * dt)).floor() as u64;
         assert_eq!(spec.record.sample_every_steps, expected);
         assert!(expected > 10, "{expected}");
-        // 10 snapshots over 2 strain of sampling.
+        // 10 snapshots over 6 strain of sampling.
         assert_eq!(
             spec.record.snapshot_every_steps,
-            (0.2 / (gamma_dot * dt)).floor() as u64
+            (0.6 / (gamma_dot * dt)).floor() as u64
         );
         assert!(spec.record.snapshot_particles && spec.record.snapshot_contacts);
         assert!(spec.record.bulk_stress);

@@ -82,6 +82,7 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
     let mut dag = Dag::new(&campaign.name);
     let mut observe_nodes = Vec::new();
     let mut shear_nodes = Vec::new();
+    let mut pack_nodes: Vec<usize> = Vec::new();
     let mut observe_keys = Vec::new();
     for (i, case) in campaign.cases.iter().enumerate() {
         let w = key::pack_inputs(case);
@@ -94,6 +95,9 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
             vec![],
             Job::Pack { case: i },
         ));
+        if !pack_nodes.contains(&p) {
+            pack_nodes.push(p);
+        }
         let w = key::shear_inputs(case, &pk);
         let sk = key::shear_key(case, &pk);
         let s = dag.add(node(
@@ -133,6 +137,8 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
     let mut deps = vec![f];
     deps.extend(&observe_nodes);
     deps.extend(&shear_nodes);
+    // The fidelity block reads the packings (wall spheres, cell height).
+    deps.extend(&pack_nodes);
     dag.add(node(
         Stage::Report,
         campaign.name.clone(),

@@ -1,0 +1,54 @@
+//! `reproduce-paper` on the shipped smoke manifest (4 μ_p × 4 I, ~10 s on 2 cores): every stage
+//! runs and every equation group of the paper is actually fitted, not skipped. The physics
+//! checks are coarse on purpose (a tiny, soft cell): they catch sign and ordering errors, not
+//! percent-level disagreement with the paper.
+
+use super::support::{run, temp_dir, text};
+use std::path::Path;
+
+fn param(fits: &toml::Table, group: &str, label: &str, name: &str) -> f64 {
+    fits[group][label]["params"][name]["value"]
+        .as_float()
+        .unwrap_or_else(|| panic!("{group}.{label}.{name} has a value"))
+}
+
+#[test]
+fn smoke_reproduction_fits_every_equation_group() {
+    let dir = temp_dir("smoke");
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../manifests/smoke.toml");
+    let o = run(&[
+        "reproduce-paper",
+        manifest.to_str().unwrap(),
+        "--results",
+        dir.to_str().unwrap(),
+        "-j",
+        "2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fits: toml::Table = std::fs::read_to_string(dir.join("smoke/report/fits.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    for g in granrheo_pipeline::report::REQUIRED_GROUPS {
+        assert_eq!(
+            fits[g]["status"].as_str(),
+            Some("fitted"),
+            "group {g} was not fitted: {}",
+            fits[g]
+        );
+    }
+    // Eq. 1 converges for every μ_p of the sweep.
+    for mu in ["0.001", "0.03", "0.1", "0.4"] {
+        let label = format!("mu_p={mu}");
+        let status = fits["mu_of_I"][label.as_str()]["status"].as_str().unwrap();
+        assert_eq!(status, "converged", "mu_of_I {label}");
+    }
+    // Friction raises the quasi-static friction coefficient, and μ_s stays physical.
+    let low = param(&fits, "mu_of_I", "mu_p=0.001", "mu_s");
+    let high = param(&fits, "mu_of_I", "mu_p=0.4", "mu_s");
+    assert!(
+        low > 0.05 && high < 0.6 && high > low + 0.1,
+        "mu_s(0.001) = {low}, mu_s(0.4) = {high}"
+    );
+}
