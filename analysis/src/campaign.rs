@@ -939,6 +939,18 @@ fn offset_params(
         .collect()
 }
 
+/// The (μ_fl, β) parameters of M = I/√(μ_fl + βμ_p) for each start of an Eq. 8 fit: μ_fl held;
+/// β held at the given value (one start) or free in [0, 1e4] from 1, 10 and 0.1.
+fn frictional_number_starts(mu_fl: f64, beta: Option<f64>) -> Vec<[Parameter; 2]> {
+    let mu_fl = Parameter::fixed("mu_fl", mu_fl);
+    match beta {
+        Some(b) => vec![[mu_fl, Parameter::fixed("beta", b)]],
+        None => [1.0, 10.0, 0.1]
+            .map(|b| [mu_fl.clone(), Parameter::bounded("beta", b, 0.0, 1e4)])
+            .to_vec(),
+    }
+}
+
 /// Eq. 8a through all cases, μ_eff = μ_s(μ_p) + Δμ_m/(1 + M_0/M) with μ_g = μ_fl + βμ_p; β fixed
 /// or free; the points carry their per-μ_p μ_s (start of the offsets, or their held values).
 fn eq8a_fit(
@@ -964,22 +976,14 @@ fn eq8a_fit(
         let (lo, hi) = min_max(pts.iter().map(|t| t.0.i.mean));
         (lo * hi).sqrt() / mu_fl.sqrt()
     };
-    let beta_starts: Vec<f64> = match beta {
-        Some(b) => vec![b],
-        None => vec![1.0, 10.0, 0.1],
-    };
     let mut starts = Vec::new();
-    for b in beta_starts {
+    for m_params in frictional_number_starts(mu_fl, beta) {
         for f in [1.0, 10.0] {
             let mut v = vec![
                 Parameter::bounded("delta_mu_m", ymax.clamp(1e-6, 5.0), 0.0, 5.0),
                 Parameter::bounded("M0", m_ref * f, 1e-9, 1e4),
-                Parameter::fixed("mu_fl", mu_fl),
-                match beta {
-                    Some(_) => Parameter::fixed("beta", b),
-                    None => Parameter::bounded("beta", b, 0.0, 1e4),
-                },
             ];
+            v.extend(m_params.iter().cloned());
             v.extend(offset_params(settings, "mu_s", &offs, pts));
             starts.push(v);
         }
@@ -1011,23 +1015,15 @@ fn eq8b_fit(
                 p[2],
             )
     };
-    let beta_starts: Vec<f64> = match beta {
-        Some(b) => vec![b],
-        None => vec![1.0, 10.0, 0.1],
-    };
     let mut starts = Vec::new();
-    for b in beta_starts {
+    for m_params in frictional_number_starts(mu_fl, beta) {
         for bp in [0.1, 1.0] {
             let mut v = vec![
                 Parameter::fixed("phi_J", settings.phi_j),
                 Parameter::bounded("beta_phi", bp, 0.0, 1e4),
                 Parameter::bounded("alpha", 1.0, 0.05, 5.0),
-                Parameter::fixed("mu_fl", mu_fl),
-                match beta {
-                    Some(_) => Parameter::fixed("beta", b),
-                    None => Parameter::bounded("beta", b, 0.0, 1e4),
-                },
             ];
+            v.extend(m_params.iter().cloned());
             v.extend(offset_params(settings, "phi_m", &offs, pts));
             starts.push(v);
         }
@@ -1189,6 +1185,23 @@ fn fit_frictional_number(
     (out, best_beta)
 }
 
+/// The skip entry of an Eq. 8 fit over M when it has fewer than (μ_p values + 3) cases.
+fn too_few_for_m(group: &str, label: &str, eq: &str, pts: &[(Row, f64)]) -> Option<EquationFit> {
+    let groups = group_indices(pts).1.len();
+    (pts.len() < groups + 3).then(|| {
+        skipped(
+            group,
+            label,
+            eq,
+            pts.len(),
+            format!(
+                "{} cases over {groups} mu_p values: need >= mu_p values + 3",
+                pts.len()
+            ),
+        )
+    })
+}
+
 fn fit_mu_of_m(
     settings: &CampaignFitSettings,
     excess: &[(Row, f64)],
@@ -1198,18 +1211,8 @@ fn fit_mu_of_m(
 ) -> EquationFit {
     let paper = &settings.paper;
     let eq = format!("{EQ8A}, M with mu_fl = {mu_fl}, beta = {beta}");
-    let groups = group_indices(excess).1.len();
-    if excess.len() < groups + 3 {
-        return skipped(
-            "mu_of_M",
-            label,
-            &eq,
-            excess.len(),
-            format!(
-                "{} cases over {groups} mu_p values: need >= mu_p values + 3",
-                excess.len()
-            ),
-        );
+    if let Some(skip) = too_few_for_m("mu_of_M", label, &eq, excess) {
+        return skip;
     }
     let (fit, weighted) = eq8a_fit(settings, excess, mu_fl, Some(beta));
     let se = ses(&fit, weighted);
@@ -1237,18 +1240,8 @@ fn fit_phi_of_m(
 ) -> EquationFit {
     let paper = &settings.paper;
     let eq = format!("{EQ8B}, M with mu_fl = {mu_fl}, beta = {beta}");
-    let groups = group_indices(deficit).1.len();
-    if deficit.len() < groups + 3 {
-        return skipped(
-            "phi_of_M",
-            label,
-            &eq,
-            deficit.len(),
-            format!(
-                "{} cases over {groups} mu_p values: need >= mu_p values + 3",
-                deficit.len()
-            ),
-        );
+    if let Some(skip) = too_few_for_m("phi_of_M", label, &eq, deficit) {
+        return skip;
     }
     let (fit, weighted) = eq8b_fit(settings, deficit, mu_fl, Some(beta));
     let se = ses(&fit, weighted);
