@@ -790,19 +790,32 @@ fn r_squared(problem: &LeastSquares<'_>, p: &[f64]) -> (f64, f64) {
 mod tests {
     use super::*;
 
+    /// Fit `model` to `y` (weights 1/σ² when `sigma` is given) with a finite-difference Jacobian.
+    fn fit_to(
+        y: &[f64],
+        sigma: Option<&[f64]>,
+        model: &ModelFn,
+        params: &[Parameter],
+        opts: &LmOptions,
+    ) -> LmFit {
+        let prob = LeastSquares {
+            y,
+            sigma,
+            model,
+            gradient: None,
+        };
+        levenberg_marquardt(&prob, params, opts)
+    }
+
     #[test]
     fn straight_line_is_exact_in_one_step_family() {
         let x = [0.0, 1.0, 2.0, 3.0, 4.0];
         let y: Vec<f64> = x.iter().map(|v| 2.0 + 0.5 * v).collect();
         let model = |p: &[f64], i: usize| p[0] + p[1] * x[i];
-        let prob = LeastSquares {
-            y: &y,
-            sigma: None,
-            model: &model,
-            gradient: None,
-        };
-        let fit = levenberg_marquardt(
-            &prob,
+        let fit = fit_to(
+            &y,
+            None,
+            &model,
             &[Parameter::free("a", 0.0), Parameter::free("b", 0.0)],
             &LmOptions::default(),
         );
@@ -817,14 +830,10 @@ mod tests {
         let y = [1.1, 2.9, 5.2, 6.8, 9.1, 11.0];
         let sigma = [0.2; 6];
         let model = |p: &[f64], i: usize| p[0] + p[1] * x[i];
-        let prob = LeastSquares {
-            y: &y,
-            sigma: Some(&sigma),
-            model: &model,
-            gradient: None,
-        };
-        let fit = levenberg_marquardt(
-            &prob,
+        let fit = fit_to(
+            &y,
+            Some(&sigma),
+            &model,
             &[Parameter::free("a", 0.0), Parameter::free("b", 0.0)],
             &LmOptions::default(),
         );
@@ -854,28 +863,26 @@ mod tests {
         let y = [1.0, 2.0];
         let model = |p: &[f64], _i: usize| p[0];
         let sigma = [1.0, 0.0];
-        let prob = LeastSquares {
-            y: &y,
-            sigma: Some(&sigma),
-            model: &model,
-            gradient: None,
-        };
-        let fit = levenberg_marquardt(&prob, &[Parameter::free("a", 0.0)], &LmOptions::default());
+        let fit = fit_to(
+            &y,
+            Some(&sigma),
+            &model,
+            &[Parameter::free("a", 0.0)],
+            &LmOptions::default(),
+        );
         assert!(matches!(fit.outcome, LmOutcome::Invalid(_)));
-        let prob = LeastSquares {
-            y: &y,
-            sigma: None,
-            model: &model,
-            gradient: None,
-        };
-        let fit = levenberg_marquardt(
-            &prob,
+        let fit = fit_to(
+            &y,
+            None,
+            &model,
             &[Parameter::bounded("a", 5.0, 0.0, 1.0)],
             &LmOptions::default(),
         );
         assert!(matches!(fit.outcome, LmOutcome::Invalid(_)));
-        let fit = levenberg_marquardt(
-            &prob,
+        let fit = fit_to(
+            &y,
+            None,
+            &model,
             &[
                 Parameter::free("a", 0.0),
                 Parameter::free("b", 0.0),
@@ -891,14 +898,10 @@ mod tests {
         // Data want a = 3 but a ≤ 2.
         let y = [3.0, 3.0, 3.0];
         let model = |p: &[f64], _i: usize| p[0];
-        let prob = LeastSquares {
-            y: &y,
-            sigma: None,
-            model: &model,
-            gradient: None,
-        };
-        let fit = levenberg_marquardt(
-            &prob,
+        let fit = fit_to(
+            &y,
+            None,
+            &model,
             &[Parameter::bounded("a", 0.5, 0.0, 2.0)],
             &LmOptions::default(),
         );
@@ -912,18 +915,14 @@ mod tests {
         let x = [1.0, 2.0, 3.0, 4.0];
         let y = [2.7, 7.4, 20.1, 54.6];
         let model = |p: &[f64], i: usize| p[0] * (p[1] * x[i]).exp();
-        let prob = LeastSquares {
-            y: &y,
-            sigma: None,
-            model: &model,
-            gradient: None,
-        };
         let opts = LmOptions {
             max_iterations: 2,
             ..LmOptions::default()
         };
-        let fit = levenberg_marquardt(
-            &prob,
+        let fit = fit_to(
+            &y,
+            None,
+            &model,
             &[Parameter::free("a", 0.1), Parameter::free("b", 0.1)],
             &opts,
         );
