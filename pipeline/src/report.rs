@@ -252,6 +252,31 @@ pub fn group_title(group: &str) -> &str {
     }
 }
 
+/// The equation groups in report order: the required ones, then any other in order of first fit.
+fn group_order(fits: &CampaignFits) -> Vec<String> {
+    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
+    for f in &fits.fits {
+        if !groups.contains(&f.group) {
+            groups.push(f.group.clone());
+        }
+    }
+    groups
+}
+
+/// The fits of one equation group, in fit order.
+fn group_members<'a>(fits: &'a CampaignFits, group: &str) -> Vec<&'a EquationFit> {
+    fits.fits.iter().filter(|f| f.group == group).collect()
+}
+
+/// A fit's label as the outputs name it: "all" for a campaign-wide fit (empty label).
+fn label_or_all(label: &str) -> String {
+    if label.is_empty() {
+        "all".to_string()
+    } else {
+        label.to_string()
+    }
+}
+
 fn finite(v: f64) -> Option<toml::Value> {
     v.is_finite().then_some(toml::Value::Float(v))
 }
@@ -268,14 +293,8 @@ pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) ->
         toml::Value::Integer(fits.fits.len() as i64),
     );
     root.insert("meta".into(), toml::Value::Table(meta));
-    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
-    for f in &fits.fits {
-        if !groups.contains(&f.group) {
-            groups.push(f.group.clone());
-        }
-    }
-    for group in groups {
-        let members: Vec<&EquationFit> = fits.fits.iter().filter(|f| f.group == group).collect();
+    for group in group_order(fits) {
+        let members = group_members(fits, &group);
         let mut g = toml::Table::new();
         g.insert("title".into(), group_title(&group).into());
         let (status, reason) = if members.is_empty() {
@@ -347,12 +366,7 @@ pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) ->
             if !params.is_empty() {
                 t.insert("params".into(), toml::Value::Table(params));
             }
-            let label = if fit.label.is_empty() {
-                "all".to_string()
-            } else {
-                fit.label.clone()
-            };
-            g.insert(label, toml::Value::Table(t));
+            g.insert(label_or_all(&fit.label), toml::Value::Table(t));
         }
         root.insert(group, toml::Value::Table(g));
     }
@@ -439,11 +453,7 @@ fn equations(fits: &[EquationFit], group: &str) -> Vec<(String, String)> {
         .iter()
         .filter(|f| f.group == group && !f.equation.is_empty())
     {
-        let label = if f.label.is_empty() {
-            "all".to_string()
-        } else {
-            f.label.clone()
-        };
+        let label = label_or_all(&f.label);
         match out.iter_mut().find(|(_, eq)| *eq == f.equation) {
             Some((labels, _)) => labels.push(label),
             None => out.push((vec![label], f.equation.clone())),
@@ -588,25 +598,14 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
         "<p class=\"note\">Verdict rule: {}.</p>",
         html_escape(TOLERANCE_RULE)
     );
-    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
-    for f in &inputs.fits.fits {
-        if !groups.contains(&f.group) {
-            groups.push(f.group.clone());
-        }
-    }
-    for group in &groups {
+    for group in &group_order(inputs.fits) {
         let _ = writeln!(
             h,
             "<h3>{} <small>[{}]</small></h3>",
             html_escape(group_title(group)),
             html_escape(group)
         );
-        let members: Vec<&EquationFit> = inputs
-            .fits
-            .fits
-            .iter()
-            .filter(|f| &f.group == group)
-            .collect();
+        let members = group_members(inputs.fits, group);
         if members.is_empty() {
             let _ = writeln!(
                 h,
@@ -700,20 +699,9 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
         let _ = writeln!(m, "\n{n}");
     }
     let _ = writeln!(m, "\n## Paper vs ours\n\nVerdict rule: {TOLERANCE_RULE}.\n");
-    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
-    for f in &inputs.fits.fits {
-        if !groups.contains(&f.group) {
-            groups.push(f.group.clone());
-        }
-    }
-    for group in &groups {
+    for group in &group_order(inputs.fits) {
         let _ = writeln!(m, "### {} (`{group}`)\n", group_title(group));
-        let members: Vec<&EquationFit> = inputs
-            .fits
-            .fits
-            .iter()
-            .filter(|f| &f.group == group)
-            .collect();
+        let members = group_members(inputs.fits, group);
         if members.is_empty() {
             let _ = writeln!(m, "Skipped: the fit stage produced no fit of this group.\n");
             continue;
