@@ -124,7 +124,12 @@ pub struct System {
     xi: Vec<Vec3>,
     pair_out: Vec<[f64; 7]>,
     gather_start: Vec<u32>,
-    gather: Vec<u32>,
+    /// Several threads: where pair k's contribution to sphere i (`[0]`) and to sphere j (`[1]`)
+    /// goes in `contrib`.
+    slot: Vec<[u32; 2]>,
+    /// Several threads: per-sphere contributions (force 0..3, torque per radius 3..6), sphere
+    /// x's in `gather_start[x]..gather_start[x + 1]`, in pair order; −0.0 for pairs not touching.
+    contrib: Vec<[f64; 6]>,
     scratch_pairs: Vec<Pair>,
     scratch_xi: Vec<Vec3>,
     // walls
@@ -172,7 +177,8 @@ impl System {
             xi: Vec::new(),
             pair_out: Vec::new(),
             gather_start: Vec::new(),
-            gather: Vec::new(),
+            slot: Vec::new(),
+            contrib: Vec::new(),
             scratch_pairs: Vec::new(),
             scratch_xi: Vec::new(),
             z_top: cfg.z_top_m,
@@ -290,7 +296,8 @@ impl System {
             + cap(&self.xi)
             + cap(&self.pair_out)
             + cap(&self.gather_start)
-            + cap(&self.gather)
+            + cap(&self.slot)
+            + cap(&self.contrib)
             + cap(&self.scratch_pairs)
             + cap(&self.scratch_xi)
             + self.cells.heap_bytes()
@@ -508,12 +515,13 @@ impl System {
         }
         self.scratch_pairs = Vec::new();
         self.scratch_xi = Vec::new();
-        self.pair_out = vec![[0.0; 7]; self.pairs.len()];
         let n = self.kin.len();
         self.gather_start.clear();
-        self.gather.clear();
+        self.slot.clear();
+        self.contrib.clear();
         if self.cfg.threads <= 1 {
             // One thread scatters forces directly; no gather list is needed.
+            self.pair_out = vec![[0.0; 7]; self.pairs.len()];
             self.max_disp2 = 0.0;
             self.rebuilds += 1;
             return;
@@ -526,14 +534,19 @@ impl System {
         for i in 0..n {
             self.gather_start[i + 1] += self.gather_start[i];
         }
+        // Slots in pair order per sphere: the gather then adds the same numbers in the same
+        // order as the one-thread scatter.
+        self.pair_out = Vec::new();
         let mut fill: Vec<u32> = self.gather_start[..n].to_vec();
-        self.gather = vec![0; 2 * self.pairs.len()];
-        for (k, p) in self.pairs.iter().enumerate() {
-            self.gather[fill[p.i as usize] as usize] = (k as u32) << 1;
+        self.slot = Vec::with_capacity(self.pairs.len());
+        for p in &self.pairs {
+            let si = fill[p.i as usize];
             fill[p.i as usize] += 1;
-            self.gather[fill[p.j as usize] as usize] = ((k as u32) << 1) | 1;
+            let sj = fill[p.j as usize];
             fill[p.j as usize] += 1;
+            self.slot.push([si, sj]);
         }
+        self.contrib = vec![[-0.0; 6]; 2 * self.pairs.len()];
         self.max_disp2 = 0.0;
         self.rebuilds += 1;
     }
@@ -550,7 +563,8 @@ impl System {
         // slot and the gather pass sums them per sphere in the same pair order, so both paths
         // add the same numbers in the same order (bitwise identical). Non-touching pairs are
         // flagged (slot 6 = 0) and skipped by both.
-        let scatter = pool.threads() == 1;
+        // The layout (scatter or gather slots) is chosen at rebuild from the configured threads.
+        let scatter = self.cfg.threads <= 1;
         {
             let pairs = &self.pairs;
             let kin = &self.kin;
@@ -634,24 +648,38 @@ impl System {
                     worst_overlap: worst,
                 }]
             } else {
-                pool.chunks2(&mut self.pair_out, &mut self.xi, |off, out, xi| {
+                let contrib = SlotWriter(self.contrib.as_mut_ptr());
+                let contrib = &contrib;
+                pool.chunks2(&mut self.slot, &mut self.xi, |off, slot, xi| {
                     let mut worst: Option<(f64, usize)> = None;
                     let mut dummy = [0.0; 3];
-                    for (local, o) in out.iter_mut().enumerate() {
+                    for (local, sl) in slot.iter().enumerate() {
                         let k = off + local;
                         let spring = if frictional {
                             &mut xi[local]
                         } else {
                             &mut dummy
                         };
-                        match eval(k, spring) {
-                            None => o[6] = 0.0,
-                            Some((v, ratio)) => {
-                                *o = v;
+                        // −0.0 is the additive identity: a pair not touching adds nothing,
+                        // exactly as the scatter that skips it.
+                        let (ci, cj) = match eval(k, spring) {
+                            None => ([-0.0; 6], [-0.0; 6]),
+                            Some((o, ratio)) => {
                                 if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
                                     worst = Some((ratio, k));
                                 }
+                                (
+                                    [o[0], o[1], o[2], o[3], o[4], o[5]],
+                                    [-o[0], -o[1], -o[2], o[3], o[4], o[5]],
+                                )
                             }
+                        };
+                        // SAFETY: every slot index belongs to exactly one (pair, side), so the
+                        // chunks write disjoint elements of `contrib`, which lies inside the
+                        // vector (indices < 2 × pairs) and is not otherwise used in this pass.
+                        unsafe {
+                            contrib.write(sl[0] as usize, ci);
+                            contrib.write(sl[1] as usize, cj);
                         }
                     }
                     PairChunkReport {
@@ -681,8 +709,7 @@ impl System {
         // Gather pass.
         let h = 0.5 * dt;
         {
-            let pair_out = &self.pair_out;
-            let gather = &self.gather;
+            let contrib = &self.contrib;
             let gstart = &self.gather_start;
             let mobile = &self.mobile;
             let inv_mass = &self.inv_mass;
@@ -694,28 +721,14 @@ impl System {
                 for local in 0..ft.len() {
                     let i = off + local;
                     let mut f = if scatter { ft[local] } else { [0.0f64; 6] };
-                    let entries = if scatter {
-                        &[][..]
-                    } else {
-                        &gather[gstart[i] as usize..gstart[i + 1] as usize]
-                    };
-                    for &e in entries {
-                        let o = &pair_out[(e >> 1) as usize];
-                        if o[6] == 0.0 {
-                            continue;
+                    if !scatter {
+                        let from = gstart[i] as usize;
+                        let to = gstart[i + 1] as usize;
+                        for c in &contrib[from..to] {
+                            for (fa, ca) in f.iter_mut().zip(c) {
+                                *fa += ca;
+                            }
                         }
-                        if e & 1 == 0 {
-                            f[0] += o[0];
-                            f[1] += o[1];
-                            f[2] += o[2];
-                        } else {
-                            f[0] -= o[0];
-                            f[1] -= o[1];
-                            f[2] -= o[2];
-                        }
-                        f[3] += o[3];
-                        f[4] += o[4];
-                        f[5] += o[5];
                     }
                     let k = &mut kin[local];
                     f[3] *= k.radius;
@@ -892,6 +905,16 @@ impl System {
         f
     }
 
+    /// Force on sphere i of pair k from the last evaluation, N.
+    fn force_on_i(&self, k: usize) -> Vec3 {
+        let o: &[f64] = if self.pair_out.is_empty() {
+            &self.contrib[self.slot[k][0] as usize]
+        } else {
+            &self.pair_out[k]
+        };
+        [o[0], o[1], o[2]]
+    }
+
     #[inline]
     fn branch(&self, p: &Pair) -> (Vec3, f64) {
         let a = &self.kin[p.i as usize];
@@ -952,8 +975,7 @@ impl System {
             }
             let r = r2.sqrt();
             let n = [b[0] / r, b[1] / r, b[2] / r];
-            let o = &self.pair_out[k];
-            let f = [o[0], o[1], o[2]];
+            let f = self.force_on_i(k);
             let f_n = dot(f, n);
             out.push(ContactState {
                 tag_i: self.tag[p.i as usize],
@@ -976,7 +998,7 @@ impl System {
             if norm2(b) >= reach * reach {
                 continue;
             }
-            let o = &self.pair_out[k];
+            let o = self.force_on_i(k);
             for a in 0..3 {
                 for c in 0..3 {
                     s[3 * a + c] += o[a] * b[c];
@@ -1063,5 +1085,18 @@ impl System {
                 )
             })
             .collect()
+    }
+}
+
+/// Writes pair contributions into their gather slots from several members at once.
+struct SlotWriter(*mut [f64; 6]);
+// SAFETY: members write disjoint slots (see the pair pass).
+unsafe impl Sync for SlotWriter {}
+impl SlotWriter {
+    /// # Safety
+    /// `at` must lie inside the vector and no other member may access it during the pass.
+    #[inline]
+    unsafe fn write(&self, at: usize, v: [f64; 6]) {
+        unsafe { *self.0.add(at) = v };
     }
 }
