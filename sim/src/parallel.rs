@@ -7,18 +7,25 @@
 //! chunking, so results never depend on the thread count or on scheduling.
 
 use std::cell::UnsafeCell;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::thread::Thread;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Spins before a waiting thread parks (gives its core back); parked threads are unparked by
 /// the thread that has work for them, so an oversubscribed machine does not burn cores.
-const SPINS_BEFORE_PARK: u32 = 20_000;
+const SPINS_BEFORE_PARK: u32 = 2_000;
 
 /// Chunks per member in one parallel region: enough for a running member to take over the
 /// share of a descheduled one, few enough that claiming costs nothing measurable.
 const CHUNKS_PER_MEMBER: usize = 8;
+
+/// A region whose caller waits longer than this for chunks claimed by other members (a member
+/// descheduled mid-chunk on an oversubscribed machine) makes the caller run the next
+/// [`SOLO_REGIONS`] regions alone; the chunks and so the results are the same either way.
+const STRAGGLER_WAIT: Duration = Duration::from_micros(200);
+/// See [`STRAGGLER_WAIT`].
+const SOLO_REGIONS: u32 = 256;
 
 type Job = dyn Fn(usize) + Sync + 'static;
 
@@ -51,6 +58,8 @@ pub struct Pool {
     done: Padded<AtomicUsize>,
     quit: AtomicBool,
     panicked: AtomicBool,
+    /// Regions the caller still runs alone (touched by the caller only).
+    solo: AtomicU32,
     job: UnsafeCell<Option<JobPtr>>,
     workers: Mutex<Vec<Thread>>,
     caller: Mutex<Option<Thread>>,
@@ -94,6 +103,7 @@ impl Pool {
             done: Padded(AtomicUsize::new(0)),
             quit: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
+            solo: AtomicU32::new(0),
             job: UnsafeCell::new(None),
             workers: Mutex::new(Vec::new()),
             caller: Mutex::new(None),
@@ -175,7 +185,11 @@ impl Pool {
     /// part), and waits for all.
     fn run<'a>(&self, chunks: usize, job: &'a (dyn Fn(usize) + Sync + 'a)) {
         assert!(chunks < 0xffff, "too many chunks");
-        if self.threads == 1 {
+        let solo = self.solo.load(Ordering::Relaxed);
+        if solo > 0 {
+            self.solo.store(solo - 1, Ordering::Relaxed);
+        }
+        if self.threads == 1 || solo > 0 {
             for c in 0..chunks {
                 job(c);
             }
@@ -203,7 +217,13 @@ impl Pool {
             .store(pack(epoch, chunks as u64, 0), Ordering::Release);
         self.wake_workers();
         self.work_on(epoch);
-        wait_until(|| self.done.0.load(Ordering::Acquire) == chunks);
+        if self.done.0.load(Ordering::Acquire) != chunks {
+            let t0 = Instant::now();
+            wait_until(|| self.done.0.load(Ordering::Acquire) == chunks);
+            if t0.elapsed() > STRAGGLER_WAIT {
+                self.solo.store(SOLO_REGIONS, Ordering::Relaxed);
+            }
+        }
         if self.panicked.load(Ordering::Acquire) {
             panic!("a parallel chunk panicked");
         }
