@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use granrheo_pipeline::cache::verify::{gc, verify_all};
 use granrheo_pipeline::cache::{CacheStore, Entry};
-use granrheo_pipeline::dag::{execute, plan, DirtyReason, Force, NodeState, Stage};
+use granrheo_pipeline::dag::{execute, plan, DirtyReason, Force, Node, NodeState, Stage};
 use granrheo_pipeline::error::{short_key, Error, Result};
 use granrheo_pipeline::manifest::{load_campaign, Campaign};
 use granrheo_pipeline::progress::Progress;
@@ -188,26 +188,36 @@ pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String]) -> Result<()>
     let dag = campaign_dag(&campaign);
     let store = CacheStore::open_existing(results)?;
     let states = plan(&dag, store.as_ref(), &force);
-    out(format!(
-        "campaign {} ({} cases), results {}",
-        campaign.name,
-        campaign.cases.len(),
-        results.display()
-    ));
+    out(campaign_line(&campaign, results));
     for (node, state) in dag.nodes.iter().zip(&states) {
         let what = match state {
             NodeState::Cached => "cached".to_string(),
             NodeState::Dirty(r) => format!("run: {r}"),
         };
-        out(format!(
-            "{:<8} {:<28} {}  {what}",
-            node.stage.name(),
-            node.label,
-            short_key(&node.key)
-        ));
+        out(node_line(node, &what));
     }
     out(count_summary(&states));
     Ok(())
+}
+
+/// The first line of `plan` and `status`: the campaign, its case count and the results directory.
+fn campaign_line(campaign: &Campaign, results: &Path) -> String {
+    format!(
+        "campaign {} ({} cases), results {}",
+        campaign.name,
+        campaign.cases.len(),
+        results.display()
+    )
+}
+
+/// One node's line in `plan` and `status`: stage, label, short key, then `state`.
+fn node_line<J>(node: &Node<J>, state: &str) -> String {
+    format!(
+        "{:<8} {:<28} {}  {state}",
+        node.stage.name(),
+        node.label,
+        short_key(&node.key)
+    )
 }
 
 /// `granrheo status`.
@@ -217,12 +227,7 @@ pub fn status(manifest: Option<&Path>, results: &Path) -> Result<()> {
         let campaign = load_campaign(manifest)?;
         let dag = campaign_dag(&campaign);
         let states = plan(&dag, store.as_ref(), &Force::default());
-        out(format!(
-            "campaign {} ({} cases), results {}",
-            campaign.name,
-            campaign.cases.len(),
-            results.display()
-        ));
+        out(campaign_line(&campaign, results));
         for (node, state) in dag.nodes.iter().zip(&states) {
             let detail = match (state, &store) {
                 (NodeState::Cached, Some(store)) => {
@@ -242,12 +247,7 @@ pub fn status(manifest: Option<&Path>, results: &Path) -> Result<()> {
                 (NodeState::Cached, None) => "cached".into(),
                 (NodeState::Dirty(r), _) => format!("missing: {r}"),
             };
-            out(format!(
-                "{:<8} {:<28} {}  {detail}",
-                node.stage.name(),
-                node.label,
-                short_key(&node.key)
-            ));
+            out(node_line(node, &detail));
         }
         out(count_summary(&states));
         let report = results
