@@ -1,9 +1,7 @@
 //! Figures 9–10: the coordination number Z_c (against φ_s, φ_m − φ_s, I, and Z_cΘ^0.5 against M,
 //! with the φ_NR and φ_s/φ_m insets) and the contact-force histograms.
 
-use super::svg::{
-    Axis, Dash, Figure, Guide, LegendPos, MarkerStyle, Panel, Point, Scale, Series, SeriesStyle,
-};
+use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale, Series, SeriesStyle};
 use super::{
     curve, extent, fit_dash, generic_curve, line, param, sci_label, se_sum, Context, FigureOutput,
     Pdf, OURS_COLOUR,
@@ -195,25 +193,11 @@ pub(crate) fn selected_histograms<'a>(ctx: &Context<'a>) -> Vec<&'a super::CaseH
         .paper
         .number("setup", "fig10_shear_rate")
         .unwrap_or(5.7e-3);
-    let distance = |h: &super::CaseHistograms| {
-        let d = (h.sigma_n_pa / sigma_ref).ln().abs() + (h.shear_rate_per_s / rate_ref).ln().abs();
-        if d.is_finite() {
-            d
-        } else {
-            f64::INFINITY
-        }
-    };
-    let mut cases: Vec<&super::CaseHistograms> = ctx.inputs.histograms.iter().collect();
-    cases.sort_by(|a, b| {
-        a.mu_p
-            .total_cmp(&b.mu_p)
-            .then_with(|| distance(a).total_cmp(&distance(b)))
-            .then_with(|| a.case_id.cmp(&b.case_id))
-    });
-    cases.dedup_by(|later, first| {
-        (later.mu_p - first.mu_p).abs() <= 1e-9 * later.mu_p.abs().max(first.mu_p.abs())
-    });
-    cases
+    super::nearest_case_per_mu_p(
+        ctx.inputs.histograms,
+        |h| (h.mu_p, &h.case_id),
+        |h| (h.sigma_n_pa / sigma_ref).ln().abs() + (h.shear_rate_per_s / rate_ref).ln().abs(),
+    )
 }
 
 /// One histogram panel: a line with markers per case, coloured by its μ_p.
@@ -236,16 +220,7 @@ fn histogram_panel(
             .filter(|(_, d)| **d > 0.0)
             .map(|(x, d)| Point::new(*x, *d))
             .collect();
-        let style = ctx
-            .groups
-            .iter()
-            .find(|g| (g.mu_p - h.mu_p).abs() <= 1e-9 * g.mu_p.abs().max(h.mu_p.abs()))
-            .map(|g| g.style)
-            .unwrap_or(MarkerStyle {
-                shape: super::svg::MarkerShape::Circle,
-                colour: "#333333",
-                filled: true,
-            });
+        let style = ctx.style_of(h.mu_p);
         p.series.push(Series {
             label: String::new(),
             style: SeriesStyle::Line {

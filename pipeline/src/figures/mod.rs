@@ -546,10 +546,53 @@ impl<'a> Context<'a> {
         }
     }
 
+    /// The marker style of this μ_p's group; a dark filled circle for a μ_p of no group.
+    pub fn style_of(&self, mu_p: f64) -> MarkerStyle {
+        self.groups
+            .iter()
+            .find(|g| same_mu_p(g.mu_p, mu_p))
+            .map(|g| g.style)
+            .unwrap_or(MarkerStyle {
+                shape: MarkerShape::Circle,
+                colour: "#333333",
+                filled: true,
+            })
+    }
+
     /// True when some case was not trusted (for the open-marker note).
     pub fn any_untrusted(&self) -> bool {
         self.inputs.rows.iter().any(|r| !r.trusted)
     }
+}
+
+/// One case per μ_p, ordered by μ_p: of the cases sharing a μ_p (to 1e-9 relative), the one of
+/// least `distance` from a reference loading (a non-finite distance counts as infinitely far),
+/// ties to the smaller case id. `id` gives a case's (μ_p, case id).
+pub(crate) fn nearest_case_per_mu_p<T>(
+    cases: &[T],
+    id: impl Fn(&T) -> (f64, &str),
+    distance: impl Fn(&T) -> f64,
+) -> Vec<&T> {
+    let far = |c: &T| {
+        let d = distance(c);
+        if d.is_finite() {
+            d
+        } else {
+            f64::INFINITY
+        }
+    };
+    let mut out: Vec<&T> = cases.iter().collect();
+    out.sort_by(|a, b| {
+        let ((mu_a, id_a), (mu_b, id_b)) = (id(a), id(b));
+        mu_a.total_cmp(&mu_b)
+            .then_with(|| far(a).total_cmp(&far(b)))
+            .then_with(|| id_a.cmp(id_b))
+    });
+    out.dedup_by(|later, first| {
+        let (mu_l, mu_f) = (id(later).0, id(first).0);
+        (mu_l - mu_f).abs() <= 1e-9 * mu_l.abs().max(mu_f.abs())
+    });
+    out
 }
 
 /// Points of `f` sampled on [lo, hi], evenly in the axis's scale.

@@ -109,39 +109,20 @@ fn profile_panel(ctx: &Context) -> Panel {
             .iter()
             .find(|r| r.case_id == case_id)
             .map_or(f64::INFINITY, |r| {
-                let d = (r.shear_rate_per_s.mean / rate_ref).ln().abs();
-                if d.is_finite() {
-                    d
-                } else {
-                    f64::INFINITY
-                }
+                (r.shear_rate_per_s.mean / rate_ref).ln().abs()
             })
     };
-    let mut profiles: Vec<&super::CaseProfile> = ctx.inputs.profiles.iter().collect();
-    profiles.sort_by(|a, b| {
-        a.mu_p
-            .total_cmp(&b.mu_p)
-            .then_with(|| rate_of(&a.case_id).total_cmp(&rate_of(&b.case_id)))
-            .then_with(|| a.case_id.cmp(&b.case_id))
-    });
-    profiles.dedup_by(|later, first| {
-        (later.mu_p - first.mu_p).abs() <= 1e-9 * later.mu_p.abs().max(first.mu_p.abs())
-    });
+    let profiles = super::nearest_case_per_mu_p(
+        ctx.inputs.profiles,
+        |p| (p.mu_p, &p.case_id),
+        |p| rate_of(&p.case_id),
+    );
     for prof in profiles {
         // NaN or non-positive U_w: no normalisation possible.
         if prof.wall_speed_m_s.is_nan() || prof.wall_speed_m_s <= 0.0 {
             continue;
         }
-        let style = ctx
-            .groups
-            .iter()
-            .find(|g| (g.mu_p - prof.mu_p).abs() <= 1e-9 * g.mu_p.abs().max(prof.mu_p.abs()))
-            .map(|g| g.style)
-            .unwrap_or(MarkerStyle {
-                shape: MarkerShape::Circle,
-                colour: "#333333",
-                filled: true,
-            });
+        let style = ctx.style_of(prof.mu_p);
         let pts: Vec<Point> = prof
             .z_m
             .iter()
