@@ -5,64 +5,19 @@
 
 use granrheo_sim::*;
 fn unstable(q: f64, f: f64, alpha: f64, mu: f64) -> bool {
-    let mat = Material {
-        youngs_pa: youngs_from_kappa(1e4, 0.2, 100.0),
-        poisson: 0.2,
-        density_kg_m3: 2650.0,
-    };
     let contact = ContactSpec {
-        material: mat,
+        material: Material {
+            youngs_pa: youngs_from_kappa(1e4, 0.2, 100.0),
+            poisson: 0.2,
+            density_kg_m3: 2650.0,
+        },
         dissipation: Dissipation::Alpha(alpha),
         normal_floor: NormalFloor::Unclamped,
         mu_p: mu,
     };
-    let d = 2e-3;
-    let r = 1e-3;
-    let law = ContactLaw::new(&contact, alpha);
-    let dt = f * rayleigh_time_s(&mat, d);
-    let gap = 2.0 * d - 2.0 * q * d; // top centre z
-    let l = 10.0 * d;
-    let sp = |tag, kind, z, vx| SphereState {
-        tag,
-        kind,
-        radius_m: r,
-        pos_m: [l / 2.0, l / 2.0, z],
-        vel_m_s: [vx, 0.0, 0.0],
-        omega_rad_s: [0.0; 3],
-    };
-    let spheres = [
-        sp(0, SphereKind::BottomWall, 0.0, 0.0),
-        sp(1, SphereKind::Mobile, 0.5 * gap, 1e-4),
-        sp(2, SphereKind::TopWall, gap, 0.0),
-    ];
-    let cfg = SystemConfig {
-        lx_m: l,
-        ly_m: l,
-        material: mat,
-        law,
-        dt_s: dt,
-        skin_m: 0.25e-3,
-        threads: 1,
-        max_overlap_fraction: 0.5,
-        kinetic_energy_limit_j: f64::INFINITY,
-        wall_speed_m_s: 0.0,
-        top_wall: TopWallMode::Fixed,
-        z_bottom_m: 0.0,
-        z_top_m: gap,
-        top_wall_vz_m_s: 0.0,
-    };
-    let mut s = System::new(cfg, &spheres).unwrap();
-    for _ in 0..200 {
-        if s.advance(100).is_err() {
-            return true;
-        }
-        let v = s.spheres(false)[1].vel_m_s;
-        if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() > 1.0 {
-            return true;
-        }
-    }
-    false
+    stability::stuck_contact_diverges(&contact, alpha, q, f)
 }
+
 fn main() {
     for (alpha, mu) in [
         (0.0, 1e3),

@@ -29,6 +29,7 @@ pub mod record;
 pub mod rng;
 pub mod shear;
 pub mod spec;
+pub mod stability;
 pub mod system;
 pub mod validate;
 pub mod vec3;
