@@ -1,10 +1,12 @@
 //! Fixed-chunk data parallelism. A [`Pool`] lives for one `System::advance` call (spawned in a
 //! `std::thread::scope`) so that the per-step parallel regions cost a spin-wait hand-off, not a
-//! thread spawn. Work is split into a fixed number of contiguous chunks that the members claim
-//! one at a time from a shared counter (the caller too), so a member the OS has descheduled
-//! does not hold up the others: whoever is running takes the next chunk. Results come back in
-//! chunk order, and every item is computed independently of who computes it and of the
-//! chunking, so results never depend on the thread count or on scheduling.
+//! thread spawn. Work is split into contiguous chunks; member m owns the m-th contiguous run of
+//! them and works through it front to back, so from step to step the same core touches the same
+//! particles and pairs (their cache lines stay in its private cache). A member that runs out
+//! steals from the back of the others' runs, so a member the OS has descheduled does not hold up
+//! the rest. Results come back in chunk order, and every item is computed independently of who
+//! computes it and of the chunking, so results never depend on the thread count or on
+//! scheduling.
 
 use std::cell::UnsafeCell;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicUsize, Ordering};
@@ -12,19 +14,23 @@ use std::sync::Mutex;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
 
-/// Spins before a waiting thread parks (gives its core back); parked threads are unparked by
-/// the thread that has work for them, so an oversubscribed machine does not burn cores.
-const SPINS_BEFORE_PARK: u32 = 2_000;
+/// How long a waiting thread spins before it parks (gives its core back); parked threads are
+/// unparked by the thread that has work for them, so an oversubscribed machine does not burn
+/// cores. Long enough to span the serial work between two regions of a step (walls, energy
+/// checks, a neighbour rebuild): with 2 000 spins (≈ 0.1 ms) the worker parked about once per
+/// step of the reference cell and `granrheo bench engine --threads 2` lost a fifth of its speed.
+const SPIN_BEFORE_PARK: Duration = Duration::from_millis(2);
 
 /// Chunks per member in one parallel region: enough for a running member to take over the
 /// share of a descheduled one, few enough that claiming costs nothing measurable.
-const CHUNKS_PER_MEMBER: usize = 8;
+pub const CHUNKS_PER_MEMBER: usize = 8;
 
-/// A region whose caller waits longer than this for chunks claimed by other members (a member
-/// descheduled mid-chunk on an oversubscribed machine) makes the caller run the next
-/// [`SOLO_REGIONS`] regions alone; the chunks and so the results are the same either way.
-const STRAGGLER_WAIT: Duration = Duration::from_micros(200);
-/// See [`STRAGGLER_WAIT`].
+/// A region whose caller, after finishing its own chunks, waits for chunks claimed by other
+/// members longer than it worked itself plus this margin (a member descheduled mid-chunk on an
+/// oversubscribed machine) makes the caller run the next [`SOLO_REGIONS`] regions alone; the
+/// chunks and so the results are the same either way.
+const STRAGGLER_MARGIN: Duration = Duration::from_micros(200);
+/// See [`STRAGGLER_MARGIN`].
 const SOLO_REGIONS: u32 = 256;
 
 type Job = dyn Fn(usize) + Sync + 'static;
@@ -37,24 +43,30 @@ struct JobPtr(*const Job);
 #[repr(align(128))]
 struct Padded<T>(T);
 
-/// The claim word: job epoch (bits 32..64), chunk count (16..32), next unclaimed chunk (0..16).
-fn pack(epoch: u64, chunks: u64, next: u64) -> u64 {
-    (epoch << 32) | (chunks << 16) | next
+/// A member's run of chunks: job epoch (bits 32..64), first unclaimed chunk (16..32, taken by
+/// the owner), one past the last unclaimed chunk (0..16, taken by thieves).
+fn pack(epoch: u64, front: u64, back: u64) -> u64 {
+    (epoch << 32) | (front << 16) | back
 }
-fn claim_epoch(c: u64) -> u64 {
+fn run_epoch(c: u64) -> u64 {
     c >> 32
 }
-fn claim_chunks(c: u64) -> u64 {
+fn run_front(c: u64) -> u64 {
     (c >> 16) & 0xffff
 }
-fn claim_next(c: u64) -> u64 {
+fn run_back(c: u64) -> u64 {
     c & 0xffff
 }
 
 /// A team of `threads` (the caller is member 0) executing one job at a time.
 pub struct Pool {
     threads: usize,
-    claim: Padded<AtomicU64>,
+    /// Epoch of the current job; workers wait for it to change.
+    announce: Padded<AtomicU64>,
+    /// Per member, its run of chunks of the current job (see [`pack`]).
+    runs: Vec<Padded<AtomicU64>>,
+    /// Chunks of the current job.
+    chunks: AtomicUsize,
     done: Padded<AtomicUsize>,
     quit: AtomicBool,
     panicked: AtomicBool,
@@ -65,8 +77,8 @@ pub struct Pool {
     caller: Mutex<Option<Thread>>,
 }
 
-// SAFETY: `job` is written only by the caller of `run` before the Release store of the claim
-// word that opens the job's epoch, and dereferenced by a worker only after it has claimed a
+// SAFETY: `job` is written only by the caller of `run` before the Release stores of the run
+// words that open the job's epoch, and dereferenced by a worker only after it has claimed a
 // chunk of that epoch (Acquire CAS). `run` returns only after every claimed chunk has reported
 // done, and once all chunks are claimed no claim of that epoch can succeed, so no worker
 // touches the job after `run` returns.
@@ -83,9 +95,13 @@ impl std::fmt::Debug for Pool {
 
 fn wait_until(mut ready: impl FnMut() -> bool) {
     let mut spins = 0u32;
+    let mut since: Option<Instant> = None;
     while !ready() {
-        if spins < SPINS_BEFORE_PARK {
-            spins += 1;
+        spins = spins.wrapping_add(1);
+        // The clock is read only every 64 spins (≈ 3 µs), and not at all for short waits.
+        let spinning =
+            spins % 64 != 0 || since.get_or_insert_with(Instant::now).elapsed() < SPIN_BEFORE_PARK;
+        if spinning {
             std::hint::spin_loop();
         } else {
             // Woken by unpark; the timeout only bounds a missed wake-up.
@@ -99,7 +115,11 @@ impl Pool {
     pub fn new(threads: usize) -> Self {
         Pool {
             threads: threads.max(1),
-            claim: Padded(AtomicU64::new(0)),
+            announce: Padded(AtomicU64::new(0)),
+            runs: (0..threads.max(1))
+                .map(|_| Padded(AtomicU64::new(0)))
+                .collect(),
+            chunks: AtomicUsize::new(0),
             done: Padded(AtomicUsize::new(0)),
             quit: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
@@ -115,44 +135,59 @@ impl Pool {
         self.threads
     }
 
-    /// Claims and runs chunks of the job of `epoch` until none is left; returns whether this
-    /// member finished the job's last chunk.
-    fn work_on(&self, epoch: u64) -> bool {
-        let mut finished_last = false;
-        let mut c = self.claim.0.load(Ordering::Acquire);
+    /// Claims one chunk of the job of `epoch` from member `owner`'s run: its front when
+    /// `front` (the owner working through its own run), else its back (a thief).
+    fn claim(&self, owner: usize, epoch: u64, front: bool) -> Option<usize> {
+        let word = &self.runs[owner].0;
+        let mut c = word.load(Ordering::Acquire);
         loop {
-            if claim_epoch(c) != epoch || claim_next(c) >= claim_chunks(c) {
-                return finished_last;
+            if run_epoch(c) != epoch || run_front(c) >= run_back(c) {
+                return None;
             }
-            match self
-                .claim
-                .0
-                .compare_exchange_weak(c, c + 1, Ordering::AcqRel, Ordering::Acquire)
-            {
+            let (next, chunk) = if front {
+                (c + (1 << 16), run_front(c))
+            } else {
+                (c - 1, run_back(c) - 1)
+            };
+            match word.compare_exchange_weak(c, next, Ordering::AcqRel, Ordering::Acquire) {
+                Ok(_) => return Some(chunk as usize),
                 Err(now) => c = now,
-                Ok(_) => {
-                    let chunk = claim_next(c) as usize;
-                    let chunks = claim_chunks(c) as usize;
-                    // SAFETY: see the `Sync` impl.
-                    let job = unsafe { (*self.job.get()).expect("job set before epoch") };
-                    let f = unsafe { &*job.0 };
-                    // A panic is caught so that no member leaves while others still use the
-                    // job; the caller re-raises it once every chunk is done.
-                    if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(chunk))).is_err()
-                    {
-                        self.panicked.store(true, Ordering::Release);
-                    }
-                    if self.done.0.fetch_add(1, Ordering::AcqRel) + 1 == chunks {
-                        finished_last = true;
-                    }
-                    c = self.claim.0.load(Ordering::Acquire);
-                }
             }
         }
     }
 
+    /// Member `me` runs its own chunks of the job of `epoch`, then steals from the others until
+    /// none is left; returns whether it finished the job's last chunk.
+    fn work_on(&self, me: usize, epoch: u64) -> bool {
+        let mut finished_last = false;
+        let chunks = self.chunks.load(Ordering::Acquire);
+        let mut run_chunk = |chunk: usize| {
+            // SAFETY: see the `Sync` impl.
+            let job = unsafe { (*self.job.get()).expect("job set before epoch") };
+            let f = unsafe { &*job.0 };
+            // A panic is caught so that no member leaves while others still use the job; the
+            // caller re-raises it once every chunk is done.
+            if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(chunk))).is_err() {
+                self.panicked.store(true, Ordering::Release);
+            }
+            if self.done.0.fetch_add(1, Ordering::AcqRel) + 1 == chunks {
+                finished_last = true;
+            }
+        };
+        while let Some(chunk) = self.claim(me, epoch, true) {
+            run_chunk(chunk);
+        }
+        for k in 1..self.threads {
+            let victim = (me + k) % self.threads;
+            while let Some(chunk) = self.claim(victim, epoch, false) {
+                run_chunk(chunk);
+            }
+        }
+        finished_last
+    }
+
     /// The loop of member `k` (≥ 1): help with each job, until [`Pool::shutdown`].
-    pub fn worker(&self, _k: usize) {
+    pub fn worker(&self, k: usize) {
         self.workers
             .lock()
             .expect("pool lock")
@@ -160,14 +195,13 @@ impl Pool {
         let mut seen = 0u64;
         loop {
             wait_until(|| {
-                claim_epoch(self.claim.0.load(Ordering::Acquire)) != seen
-                    || self.quit.load(Ordering::Acquire)
+                self.announce.0.load(Ordering::Acquire) != seen || self.quit.load(Ordering::Acquire)
             });
             if self.quit.load(Ordering::Acquire) {
                 return;
             }
-            seen = claim_epoch(self.claim.0.load(Ordering::Acquire));
-            if self.work_on(seen) {
+            seen = self.announce.0.load(Ordering::Acquire);
+            if self.work_on(k, seen) {
                 if let Some(t) = self.caller.lock().expect("pool lock").as_ref() {
                     t.unpark();
                 }
@@ -210,17 +244,23 @@ impl Pool {
                 *c = Some(std::thread::current());
             }
         }
-        let epoch = (claim_epoch(self.claim.0.load(Ordering::Relaxed)) + 1) & 0xffff_ffff;
+        let epoch = (self.announce.0.load(Ordering::Relaxed) + 1) & 0xffff_ffff;
         let epoch = epoch.max(1);
-        self.claim
-            .0
-            .store(pack(epoch, chunks as u64, 0), Ordering::Release);
+        self.chunks.store(chunks, Ordering::Release);
+        let t = self.threads;
+        for (m, run) in self.runs.iter().enumerate() {
+            let (lo, hi) = ((m * chunks / t) as u64, ((m + 1) * chunks / t) as u64);
+            run.0.store(pack(epoch, lo, hi), Ordering::Release);
+        }
+        self.announce.0.store(epoch, Ordering::Release);
         self.wake_workers();
-        self.work_on(epoch);
+        let t0 = Instant::now();
+        self.work_on(0, epoch);
         if self.done.0.load(Ordering::Acquire) != chunks {
-            let t0 = Instant::now();
+            let worked = t0.elapsed();
+            let t1 = Instant::now();
             wait_until(|| self.done.0.load(Ordering::Acquire) == chunks);
-            if t0.elapsed() > STRAGGLER_WAIT {
+            if t1.elapsed() > worked + STRAGGLER_MARGIN {
                 self.solo.store(SOLO_REGIONS, Ordering::Relaxed);
             }
         }
@@ -235,42 +275,23 @@ impl Pool {
         self.wake_workers();
     }
 
-    /// Runs `f(offset, a_chunk, b_chunk)` over contiguous chunks of `a` (and of `b` when it has
-    /// the same length; an empty `b` gives empty chunks), spread over the members. Returns the
-    /// results in chunk order; how many chunks there are depends on the thread count, so `f`
-    /// must compute every item independently of the chunk it lies in.
-    pub fn chunks2<A, B, R, F>(&self, a: &mut [A], b: &mut [B], f: F) -> Vec<R>
+    /// Runs `f(k)` for every k in 0..chunks, spread over the members (member m owns the m-th
+    /// contiguous run of chunks), and returns the results in chunk order. With as many chunks
+    /// as members, chunk m is member m's unless another member has to take it over.
+    pub fn for_each<R, F>(&self, chunks: usize, f: F) -> Vec<R>
     where
-        A: Send,
-        B: Send,
         R: Send,
-        F: Fn(usize, &mut [A], &mut [B]) -> R + Sync,
+        F: Fn(usize) -> R + Sync,
     {
-        let n = a.len();
-        let t = self.threads;
-        let has_b = !b.is_empty();
-        assert!(!has_b || b.len() == n, "chunks2: lengths differ");
-        if t == 1 {
-            return vec![f(0, a, b)];
+        if self.threads == 1 || chunks <= 1 {
+            return (0..chunks).map(f).collect();
         }
-        let chunks = (t * CHUNKS_PER_MEMBER).min(n.max(1));
-        let pa = SyncPtr(a.as_mut_ptr());
-        let pb = SyncPtr(b.as_mut_ptr());
         let mut results: Vec<Option<R>> = (0..chunks).map(|_| None).collect();
         let pr = SyncPtr(results.as_mut_ptr());
         let job = |k: usize| {
-            let lo = k * n / chunks;
-            let hi = (k + 1) * n / chunks;
-            // SAFETY: chunks [lo, hi) are disjoint across k, each k is claimed exactly once,
-            // they lie inside `a` (and `b`), and `a`, `b`, `results` are exclusively borrowed
-            // for the whole call.
-            let ca = unsafe { std::slice::from_raw_parts_mut(pa.get().add(lo), hi - lo) };
-            let cb = if has_b {
-                unsafe { std::slice::from_raw_parts_mut(pb.get().add(lo), hi - lo) }
-            } else {
-                &mut []
-            };
-            let r = f(lo, ca, cb);
+            let r = f(k);
+            // SAFETY: each k < chunks is claimed exactly once and `results` is exclusively
+            // borrowed for the whole call.
             unsafe { *pr.get().add(k) = Some(r) };
         };
         self.run(chunks, &job);
@@ -278,6 +299,72 @@ impl Pool {
             .into_iter()
             .map(|r| r.expect("every chunk ran"))
             .collect()
+    }
+
+    /// Runs `f(offset, chunk)` over contiguous, evenly sized chunks of `a`
+    /// ([`CHUNKS_PER_MEMBER`] per member), and returns the results in chunk order; how many
+    /// chunks there are depends on the thread count, so `f` must compute every item
+    /// independently of the chunk it lies in.
+    pub fn chunks<A, R, F>(&self, a: &mut [A], f: F) -> Vec<R>
+    where
+        A: Send,
+        R: Send,
+        F: Fn(usize, &mut [A]) -> R + Sync,
+    {
+        let n = a.len();
+        if self.threads == 1 {
+            return vec![f(0, a)];
+        }
+        let chunks = (self.threads * CHUNKS_PER_MEMBER).min(n.max(1));
+        let parts = Disjoint::new(a);
+        self.for_each(chunks, |k| {
+            let (lo, hi) = (k * n / chunks, (k + 1) * n / chunks);
+            // SAFETY: the ranges of distinct k are disjoint and each k runs once.
+            f(lo, unsafe { parts.range(lo, hi) })
+        })
+    }
+}
+
+/// A slice that members borrow from in disjoint pieces at the same time: the caller of
+/// [`Disjoint::range`] / [`Disjoint::get`] promises that no two live borrows overlap.
+pub struct Disjoint<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _borrow: std::marker::PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: access goes through the `unsafe` methods, whose callers guarantee disjointness;
+// handing `&mut T` to other threads needs `T: Send`.
+unsafe impl<T: Send> Sync for Disjoint<'_, T> {}
+
+impl<'a, T> Disjoint<'a, T> {
+    /// Takes the exclusive borrow of `v` for as long as the pieces live.
+    pub fn new(v: &'a mut [T]) -> Self {
+        Disjoint {
+            ptr: v.as_mut_ptr(),
+            len: v.len(),
+            _borrow: std::marker::PhantomData,
+        }
+    }
+
+    /// Elements `lo..hi` (panics when out of bounds).
+    ///
+    /// # Safety
+    /// No other live borrow from this `Disjoint` may overlap `lo..hi`.
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn range(&self, lo: usize, hi: usize) -> &'a mut [T] {
+        assert!(lo <= hi && hi <= self.len, "Disjoint::range out of bounds");
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
+    }
+
+    /// Element `k` (panics when out of bounds).
+    ///
+    /// # Safety
+    /// No other live borrow from this `Disjoint` may include `k`.
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn get(&self, k: usize) -> &'a mut T {
+        assert!(k < self.len, "Disjoint::get out of bounds");
+        unsafe { &mut *self.ptr.add(k) }
     }
 }
 
