@@ -4,7 +4,8 @@
 //! outputs are the plain records in [`record`], handed to a [`record::Recorder`].
 //!
 //! Entry points:
-//! - [`pack`]`(&PackSpec) -> Result<Packing, SimError>`: walls, insertion, compression at σ_n.
+//! - [`pack`]`(&PackSpec) -> Result<Packing, SimError>`: walls, insertion, compression at σ_n
+//!   ([`pack_observed`] also reports [`PackProgress`]).
 //! - [`shear`]`(&Packing, &ShearSpec, &mut dyn Recorder) -> Result<ShearSummary, SimError>`.
 //! - [`validate_pack`], [`validate_shear`]: every check, before any work.
 //!
@@ -44,7 +45,7 @@ pub use material::{
     alpha_from_restitution, kappa_from_youngs, rayleigh_time_s, restitution_from_alpha,
     restitution_from_alpha_ode, shear_modulus_pa, youngs_from_kappa,
 };
-pub use pack::pack;
+pub use pack::{pack, pack_observed, PackProgress};
 pub use record::*;
 pub use shear::{shear, shear_system};
 pub use spec::*;

@@ -202,8 +202,39 @@ fn wall_spheres(
         .collect()
 }
 
+/// Where a running pack stands, reported every [`SETTLE_CHECK_EVERY`] steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PackProgress {
+    /// The top wall approaches: the gap between the wall planes, as a fraction of its start.
+    Approach {
+        /// Steps so far.
+        steps: u64,
+        /// Current gap / gap at insertion (1 → about 0.3 when the column is dense).
+        gap_fraction: f64,
+    },
+    /// Pressure control: the settling measures against their tolerances.
+    Settle {
+        /// Steps so far.
+        steps: u64,
+        /// Mobile translational kinetic energy per sphere, in σ_n d̄³.
+        ke_per_sphere: f64,
+        /// The tolerance it must fall below (`PackSpec::ke_per_sphere_tolerance`).
+        tolerance: f64,
+        /// |F_z − σ_n L_x L_y| / (σ_n L_x L_y) on the top wall.
+        force_error: f64,
+    },
+}
+
 /// Builds walls, inserts the mobile spheres and compresses them at σ_n (module docs).
 pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
+    pack_observed(spec, &mut |_| {})
+}
+
+/// [`pack`], reporting its progress to `observe` (which cannot change the result).
+pub fn pack_observed(
+    spec: &PackSpec,
+    observe: &mut dyn FnMut(PackProgress),
+) -> Result<Packing, SimError> {
     validate_pack(spec)?;
     let c = &spec.contact;
     let alpha = resolve_alpha(c.dissipation, c.normal_floor).ok_or(SimError::InvalidParameter {
@@ -298,6 +329,12 @@ pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
         }
         sys.advance(1)?;
         steps += 1;
+        if steps % SETTLE_CHECK_EVERY == 0 {
+            observe(PackProgress::Approach {
+                steps,
+                gap_fraction: (sys.z_top_m() - z_bottom) / (z_top - z_bottom),
+            });
+        }
         if sys.wall_force_n(SphereKind::TopWall)[2] >= load {
             hold += 1;
             sys.set_fixed_top_wall_vz(0.0);
@@ -327,6 +364,12 @@ pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
         let ke_per = sys.kinetic_energy_j().0 / n as f64 / ke_scale;
         let wall_ke_per = 0.5 * wall_mass * sys.top_wall_vz_m_s().powi(2) / n as f64 / ke_scale;
         let fz = sys.wall_force_n(SphereKind::TopWall)[2];
+        observe(PackProgress::Settle {
+            steps,
+            ke_per_sphere: ke_per,
+            tolerance: spec.ke_per_sphere_tolerance,
+            force_error: (fz - load).abs() / load,
+        });
         if ke_per < spec.ke_per_sphere_tolerance
             && wall_ke_per < spec.ke_per_sphere_tolerance
             && (fz - load).abs() <= SETTLE_FORCE_TOLERANCE * load

@@ -95,6 +95,14 @@ pub struct RunResult {
     pub fit: Entry,
 }
 
+/// Engine threads for each of `packs` pack runs when `jobs` runs of `threads` threads share the
+/// machine: the packings run before any shear, so the cores are split among them.
+fn pack_threads(jobs: usize, threads: usize, packs: usize) -> usize {
+    (jobs * threads / packs.clamp(1, jobs.max(1)))
+        .max(threads)
+        .max(1)
+}
+
 /// `granrheo run`.
 pub fn run(args: &RunArgs) -> Result<RunResult> {
     let started = Instant::now();
@@ -104,15 +112,22 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
     let store = CacheStore::open(&args.results)?;
     let states = plan(&dag, Some(&store), &force);
     let threads = args.threads.unwrap_or(campaign.threads).max(1);
+    let packs = dag
+        .nodes
+        .iter()
+        .filter(|n| matches!(n.job, Job::Pack { .. }))
+        .count();
+    let pack_threads = pack_threads(args.jobs, threads, packs);
     let progress = Progress::new(states.iter().filter(|s| s.is_dirty()).count(), args.quiet);
     progress.line(&format!(
-        "campaign {} ({} cases) in {}: {}; -j {}, {} engine thread(s) per run",
+        "campaign {} ({} cases) in {}: {}; -j {}, {} engine thread(s) per shear run, {} per pack run",
         campaign.name,
         campaign.cases.len(),
         args.results.display(),
         count_summary(&states),
         args.jobs,
-        threads
+        threads,
+        pack_threads
     ));
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if args.jobs * threads > cores {
@@ -132,6 +147,7 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
     let runner = CampaignRunner {
         campaign: &campaign,
         threads,
+        pack_threads,
     };
     let report_exec = execute(&dag, &store, &forced, args.jobs, &runner, &progress);
     progress.finish();
@@ -387,4 +403,19 @@ pub fn bench(threads: Option<usize>, steps: Option<u64>, json: bool) -> Result<(
         report.to_text()
     });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pack_threads;
+
+    #[test]
+    fn packings_share_the_cores_of_the_shear_runs() {
+        assert_eq!(pack_threads(2, 1, 1), 2);
+        assert_eq!(pack_threads(2, 1, 2), 1);
+        assert_eq!(pack_threads(2, 1, 5), 1);
+        assert_eq!(pack_threads(4, 2, 2), 4);
+        assert_eq!(pack_threads(1, 1, 1), 1);
+        assert_eq!(pack_threads(1, 3, 0), 3);
+    }
 }

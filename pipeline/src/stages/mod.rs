@@ -154,8 +154,11 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
 pub struct CampaignRunner<'a> {
     /// The campaign.
     pub campaign: &'a Campaign,
-    /// Engine threads per run (results never depend on it).
+    /// Engine threads per shear run (results never depend on it).
     pub threads: usize,
+    /// Engine threads per pack run: a campaign's few packings run while nothing else can (every
+    /// shear waits for its packing), so they get the cores the shear runs will share.
+    pub pack_threads: usize,
 }
 
 impl NodeRunner<Job> for CampaignRunner<'_> {
@@ -166,7 +169,7 @@ impl NodeRunner<Job> for CampaignRunner<'_> {
     ) -> Result<BTreeMap<String, String>, BoxedSource> {
         let c = self.campaign;
         match node.job {
-            Job::Pack { case } => pack::run(&c.cases[case], self.threads, ctx),
+            Job::Pack { case } => pack::run(&c.cases[case], self.pack_threads, ctx),
             Job::Shear { case } => shear::run(&c.cases[case], self.threads, ctx),
             Job::Observe { case } => observe::run(c, &c.cases[case], ctx),
             Job::Fit => fit::run(c, ctx),

@@ -130,6 +130,32 @@ pub fn packing_summary(p: &Packing) -> BTreeMap<String, String> {
     s
 }
 
+/// A progress fraction for a running pack: the approach fills the first 40 % as the gap closes
+/// (to about 0.3 of its start), settling the rest on a log scale from the first settling
+/// kinetic energy (`first_ke`, remembered here) down to the tolerance.
+pub fn pack_fraction(p: granrheo_sim::PackProgress, first_ke: &mut Option<f64>) -> f64 {
+    const APPROACH_SHARE: f64 = 0.4;
+    match p {
+        granrheo_sim::PackProgress::Approach { gap_fraction, .. } => {
+            APPROACH_SHARE * ((1.0 - gap_fraction) / 0.7).clamp(0.0, 1.0)
+        }
+        granrheo_sim::PackProgress::Settle {
+            ke_per_sphere,
+            tolerance,
+            ..
+        } => {
+            let ke0 = *first_ke.get_or_insert(ke_per_sphere.max(tolerance));
+            let span = (ke0 / tolerance).ln();
+            let done = if span > 0.0 && ke_per_sphere > 0.0 {
+                ((ke0 / ke_per_sphere).ln() / span).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            APPROACH_SHARE + (1.0 - APPROACH_SHARE) * done
+        }
+    }
+}
+
 /// Computes a pack node.
 pub fn run(
     case: &crate::manifest::Case,
@@ -139,9 +165,38 @@ pub fn run(
     let mut spec = case.pack;
     spec.numerics.threads = threads;
     (ctx.progress)(0.0);
-    let packing = granrheo_sim::pack(&spec)?;
+    let mut first_ke: Option<f64> = None;
+    let packing = granrheo_sim::pack_observed(&spec, &mut |p| {
+        (ctx.progress)(pack_fraction(p, &mut first_ke))
+    })?;
     (ctx.progress)(1.0);
     ctx.out
         .write_table(PACKING_FILE, &packing_table(&packing))?;
     Ok(packing_summary(&packing))
+}
+
+#[cfg(test)]
+mod progress_tests {
+    use super::pack_fraction;
+    use granrheo_sim::PackProgress;
+
+    #[test]
+    fn pack_progress_runs_from_zero_to_one() {
+        let mut first = None;
+        let approach = |g| PackProgress::Approach {
+            steps: 100,
+            gap_fraction: g,
+        };
+        assert_eq!(pack_fraction(approach(1.0), &mut first), 0.0);
+        assert!((pack_fraction(approach(0.3), &mut first) - 0.4).abs() < 1e-12);
+        let settle = |ke| PackProgress::Settle {
+            steps: 200,
+            ke_per_sphere: ke,
+            tolerance: 1e-6,
+            force_error: 0.01,
+        };
+        assert!((pack_fraction(settle(1e-2), &mut first) - 0.4).abs() < 1e-12);
+        assert!((pack_fraction(settle(1e-4), &mut first) - 0.7).abs() < 1e-12);
+        assert_eq!(pack_fraction(settle(1e-7), &mut first), 1.0);
+    }
 }
