@@ -10,12 +10,20 @@ const K: u64 = 500;
 const STEPS: u64 = 12_000;
 
 fn hash_trace(packing: &Packing, threads: usize) -> (Vec<[u8; 32]>, u64) {
+    let (trace, min_contacts, rebuilds) = hash_trace_for(packing, threads, STEPS);
+    assert!(rebuilds > 5, "rebuilds must be exercised");
+    (trace, min_contacts)
+}
+
+/// State hashes every K steps up to `steps`, the fewest contacts seen, and the neighbour
+/// rebuilds done.
+fn hash_trace_for(packing: &Packing, threads: usize, steps: u64) -> (Vec<[u8; 32]>, u64, u64) {
     let spec = small_shear_spec(0.4, 0.1, 10.0, threads, RecordRequest::default());
     let (mut sys, total) = shear_system(packing, &spec).unwrap();
-    assert!(total > STEPS);
+    assert!(total > steps);
     let mut trace = Vec::new();
     let mut min_contacts = u64::MAX;
-    while sys.step_index() < STEPS {
+    while sys.step_index() < steps {
         sys.advance(K).unwrap();
         trace.push(*blake3::hash(&sys.state_bytes()).as_bytes());
         min_contacts = min_contacts.min(sys.contact_stats().0);
@@ -24,8 +32,7 @@ fn hash_trace(packing: &Packing, threads: usize) -> (Vec<[u8; 32]>, u64) {
         !sys.springs().is_empty(),
         "tangential history must be exercised"
     );
-    assert!(sys.neighbour_rebuilds() > 5, "rebuilds must be exercised");
-    (trace, min_contacts)
+    (trace, min_contacts, sys.neighbour_rebuilds())
 }
 
 #[test]
@@ -55,6 +62,21 @@ fn state_hashes_agree_for_one_and_two_threads_and_on_rerun() {
     }
     // The trace is not trivially constant.
     assert_ne!(one[0], one[one.len() - 1]);
+}
+
+/// More domains than two: small domains (≈ 60 spheres at 7 threads) have cross pairs that skip
+/// whole domains and spheres with several incoming domains; a pool of 7 members on 2 cores
+/// also exercises stealing and the run-alone fallback.
+#[test]
+fn many_thread_domains_give_the_one_thread_bytes() {
+    let packing = pack(&small_pack_spec(250, 15e-3, 12e-3, 0.4, 31, 1)).unwrap();
+    let steps = 3 * K;
+    let (one, _, rebuilds) = hash_trace_for(&packing, 1, steps);
+    assert!(rebuilds >= 1, "a rebuild (new domains) must be exercised");
+    for threads in [3, 7] {
+        let (many, _, _) = hash_trace_for(&packing, threads, steps);
+        assert_eq!(one, many, "1 vs {threads} threads differ");
+    }
 }
 
 #[test]
