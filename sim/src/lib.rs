@@ -22,6 +22,7 @@
 pub mod collision;
 pub mod contact;
 pub mod error;
+mod force_pass;
 pub mod material;
 pub mod neighbor;
 pub mod pack;

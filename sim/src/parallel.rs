@@ -21,10 +21,6 @@ use std::time::{Duration, Instant};
 /// step of the reference cell and `granrheo bench engine --threads 2` lost a fifth of its speed.
 const SPIN_BEFORE_PARK: Duration = Duration::from_millis(2);
 
-/// Chunks per member in one parallel region: enough for a running member to take over the
-/// share of a descheduled one, few enough that claiming costs nothing measurable.
-pub const CHUNKS_PER_MEMBER: usize = 8;
-
 /// A region whose caller, after finishing its own chunks, waits for chunks claimed by other
 /// members longer than it worked itself plus this margin (a member descheduled mid-chunk on an
 /// oversubscribed machine) makes the caller run the next [`SOLO_REGIONS`] regions alone; the
@@ -300,33 +296,11 @@ impl Pool {
             .map(|r| r.expect("every chunk ran"))
             .collect()
     }
-
-    /// Runs `f(offset, chunk)` over contiguous, evenly sized chunks of `a`
-    /// ([`CHUNKS_PER_MEMBER`] per member), and returns the results in chunk order; how many
-    /// chunks there are depends on the thread count, so `f` must compute every item
-    /// independently of the chunk it lies in.
-    pub fn chunks<A, R, F>(&self, a: &mut [A], f: F) -> Vec<R>
-    where
-        A: Send,
-        R: Send,
-        F: Fn(usize, &mut [A]) -> R + Sync,
-    {
-        let n = a.len();
-        if self.threads == 1 {
-            return vec![f(0, a)];
-        }
-        let chunks = (self.threads * CHUNKS_PER_MEMBER).min(n.max(1));
-        let parts = Disjoint::new(a);
-        self.for_each(chunks, |k| {
-            let (lo, hi) = (k * n / chunks, (k + 1) * n / chunks);
-            // SAFETY: the ranges of distinct k are disjoint and each k runs once.
-            f(lo, unsafe { parts.range(lo, hi) })
-        })
-    }
 }
 
 /// A slice that members borrow from in disjoint pieces at the same time: the caller of
-/// [`Disjoint::range`] / [`Disjoint::get`] promises that no two live borrows overlap.
+/// [`Disjoint::range`] / [`Disjoint::get`] promises that no live mutable borrow overlaps any
+/// other live borrow.
 pub struct Disjoint<'a, T> {
     ptr: *mut T,
     len: usize,
@@ -355,6 +329,27 @@ impl<'a, T> Disjoint<'a, T> {
     pub unsafe fn range(&self, lo: usize, hi: usize) -> &'a mut [T] {
         assert!(lo <= hi && hi <= self.len, "Disjoint::range out of bounds");
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
+    }
+
+    /// Elements `lo..hi`, shared (panics when out of bounds).
+    ///
+    /// # Safety
+    /// No live mutable borrow from this `Disjoint` may overlap `lo..hi`.
+    pub unsafe fn range_ref(&self, lo: usize, hi: usize) -> &'a [T] {
+        assert!(
+            lo <= hi && hi <= self.len,
+            "Disjoint::range_ref out of bounds"
+        );
+        unsafe { std::slice::from_raw_parts(self.ptr.add(lo), hi - lo) }
+    }
+
+    /// Element `k`, shared (panics when out of bounds).
+    ///
+    /// # Safety
+    /// No live mutable borrow from this `Disjoint` may include `k`.
+    pub unsafe fn get_ref(&self, k: usize) -> &'a T {
+        assert!(k < self.len, "Disjoint::get_ref out of bounds");
+        unsafe { &*self.ptr.add(k) }
     }
 
     /// Element `k` (panics when out of bounds).

@@ -1,6 +1,7 @@
 //! The particle system and its time step: state in structure-of-arrays form, the Verlet pair
-//! list with tangential history, the per-pair force pass scattered onto the spheres in pair
-//! order, the walls and the top-wall pressure control, and the numerical guard.
+//! list with tangential history, the force pass (in `force_pass`: pairs added onto the spheres
+//! in pair order, on one thread or one domain of spheres per thread), the walls and the
+//! top-wall pressure control, and the numerical guard.
 //!
 //! Integrator: velocity Verlet (kick ½dt, drift dt, forces, kick ½dt). Forces are evaluated with
 //! the half-step velocities, as in LAMMPS; the small velocity lag this causes lowers the measured
@@ -8,23 +9,19 @@
 //! no orientation).
 //!
 //! Determinism: every sphere's force is the sum of its pairs' contributions added in the order
-//! of the pair list (sorted by tag pair), whatever the thread count. With several threads the
-//! spheres are split into contiguous domains, one per thread; pairs whose two spheres lie in
-//! different domains ("cross" pairs) are evaluated first in a pass of their own, then each
-//! domain scatters its pairs onto its own spheres, taking the cross pairs' contributions at their
-//! place in pair order (those ending in the domain come before all of its own pairs). So the
-//! additions, and the bytes, are those of the one-thread scatter. Global sums (wall forces,
-//! energies) are taken serially in tag order. Contact history ξ lives with the pair and is
-//! carried across rebuilds by merging the old and new (i, j)-sorted lists.
+//! of the pair list (sorted by tag pair), whatever the thread count (see `force_pass`). Global
+//! sums (wall forces, energies) are taken serially in tag order. Contact history ξ lives with
+//! the pair and is carried across rebuilds by merging the old and new (i, j)-sorted lists.
 
 // `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::contact::{pair_force, ContactLaw, PairKinematics};
+use crate::contact::ContactLaw;
 use crate::error::SimError;
+use crate::force_pass::{force_pass, outranks, Kin, Layout, Motion, PassLaw, PassState};
 use crate::material::sphere_mass_kg;
 use crate::neighbor::{CellList, Pair};
-use crate::parallel::{Disjoint, Pool};
+use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState};
 use crate::spec::Material;
 use crate::vec3::{dot, is_finite, norm2, Vec3};
@@ -78,41 +75,7 @@ pub struct SystemConfig {
     pub top_wall_vz_m_s: f64,
 }
 
-/// Kinematic state of one sphere, packed for the pair pass.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Kin {
-    pos: Vec3,
-    vel: Vec3,
-    omega: Vec3,
-    radius: f64,
-}
-
-/// Result of the domain pass for one domain.
-#[derive(Clone, Copy, Debug)]
-struct DomainReport {
-    /// Worst δ / min(d) above the limit among its own (non-cross) pairs: (ratio, pair index).
-    worst_overlap: Option<(f64, usize)>,
-    first_non_finite: Option<usize>,
-    max_disp2: f64,
-}
-
-/// Whether overlap candidate `w` ranks above `b`: NaN first, then the larger ratio, then the
-/// lower pair index (what one pass in pair order keeps).
-fn outranks(w: (f64, usize), b: (f64, usize)) -> bool {
-    match (w.0.is_nan(), b.0.is_nan()) {
-        (true, false) => true,
-        (false, true) => false,
-        _ => w.0 > b.0 || (!(w.0 < b.0) && w.1 < b.1),
-    }
-}
-
 const KE_CHECK_EVERY: u64 = 64;
-
-/// Domain-pass cost of a sphere (its second half kick) relative to one pair evaluation, and of
-/// a cross pair (only added in the domain pass); from a profile of `granrheo bench engine`.
-const SPHERE_COST: f64 = 0.4;
-/// See [`SPHERE_COST`].
-const CROSS_COST: f64 = 0.1;
 
 /// A periodic box of spheres with optional rough walls. See the module docs for the step.
 #[derive(Debug)]
@@ -139,22 +102,8 @@ pub struct System {
     xi: Vec<Vec3>,
     /// Per pair: force on i (0..3), torque per radius (3..6), touching flag (6: 1 or 0).
     pair_out: Vec<[f64; 7]>,
-    /// Domains (one per thread): domain m holds the spheres `sphere_bounds[m]..[m + 1]` and
-    /// the pairs `pair_bounds[m]..[m + 1]`, exactly those whose lower index i lies in it;
-    /// balanced by pair count. Domain m's member scatters its pairs onto its own spheres and
-    /// integrates them, so from step to step the same core works on the same data.
-    sphere_bounds: Vec<usize>,
-    pair_bounds: Vec<usize>,
-    /// Pairs whose upper sphere j lies in a later domain than i ("cross" pairs), in pair
-    /// order; domain m's are `cross_bounds[m]..[m + 1]`. They are evaluated in a pass of their
-    /// own (into `cross_out`) before the domain pass, which then adds them in pair order.
-    cross_rows: Vec<u32>,
-    cross_bounds: Vec<usize>,
-    cross_out: Vec<[f64; 7]>,
-    /// Per domain, the cross pairs (indices into `cross_rows`) whose j lies in it, in pair
-    /// order; domain m's are `cross_in[cross_in_bounds[m]..[m + 1]]`.
-    cross_in: Vec<u32>,
-    cross_in_bounds: Vec<usize>,
+    /// Domains (one per thread) and cross pairs of the current pair list.
+    layout: Layout,
     scratch_pairs: Vec<Pair>,
     scratch_xi: Vec<Vec3>,
     // walls
@@ -201,13 +150,7 @@ impl System {
             pairs: Vec::new(),
             xi: Vec::new(),
             pair_out: Vec::new(),
-            sphere_bounds: Vec::new(),
-            pair_bounds: Vec::new(),
-            cross_rows: Vec::new(),
-            cross_bounds: Vec::new(),
-            cross_out: Vec::new(),
-            cross_in: Vec::new(),
-            cross_in_bounds: Vec::new(),
+            layout: Layout::default(),
             scratch_pairs: Vec::new(),
             scratch_xi: Vec::new(),
             z_top: cfg.z_top_m,
@@ -324,13 +267,7 @@ impl System {
             + cap(&self.pairs)
             + cap(&self.xi)
             + cap(&self.pair_out)
-            + cap(&self.sphere_bounds)
-            + cap(&self.pair_bounds)
-            + cap(&self.cross_rows)
-            + cap(&self.cross_bounds)
-            + cap(&self.cross_out)
-            + cap(&self.cross_in)
-            + cap(&self.cross_in_bounds)
+            + self.layout.heap_bytes()
             + cap(&self.scratch_pairs)
             + cap(&self.scratch_xi)
             + self.cells.heap_bytes()
@@ -549,210 +486,10 @@ impl System {
         self.scratch_pairs = Vec::new();
         self.scratch_xi = Vec::new();
         self.pair_out = vec![[0.0; 7]; self.pairs.len()];
-        self.domains();
+        self.layout
+            .build(&self.pairs, self.kin.len(), self.cfg.threads);
         self.max_disp2 = 0.0;
         self.rebuilds += 1;
-    }
-
-    /// Domain boundaries and cross-pair lists (see the fields). The domains split the spheres
-    /// into runs of equal estimated domain-pass cost: [`SPHERE_COST`] per sphere, 1 per pair
-    /// evaluated in the domain pass, [`CROSS_COST`] per cross pair (only added there). Which
-    /// pairs are cross depends on the split, so the split is made twice, the second time with
-    /// the cross pairs of the first.
-    fn domains(&mut self) {
-        let n = self.kin.len();
-        let d = self.cfg.threads.clamp(1, n.max(1));
-        self.split_domains(d, None);
-        if d > 1 {
-            let cross = self.cross_flags();
-            self.split_domains(d, Some(&cross));
-        }
-        self.cross_rows.clear();
-        self.cross_bounds.clear();
-        self.cross_bounds.push(0);
-        let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
-        let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
-        for m in 0..d {
-            for k in pb[m]..pb[m + 1] {
-                let j = self.pairs[k].j as usize;
-                if j >= sb[m + 1] {
-                    // The last domain whose start is ≤ j holds j (empty domains are skipped).
-                    let dj = sb.partition_point(|&b| b <= j) - 1;
-                    incoming[dj].push(self.cross_rows.len() as u32);
-                    self.cross_rows.push(k as u32);
-                }
-            }
-            self.cross_bounds.push(self.cross_rows.len());
-        }
-        self.cross_out = vec![[0.0; 7]; self.cross_rows.len()];
-        self.cross_in.clear();
-        self.cross_in_bounds.clear();
-        self.cross_in_bounds.push(0);
-        for list in incoming {
-            self.cross_in.extend(list);
-            self.cross_in_bounds.push(self.cross_in.len());
-        }
-    }
-
-    /// Whether each pair is a cross pair under the current split.
-    fn cross_flags(&self) -> Vec<bool> {
-        let sb = &self.sphere_bounds;
-        let mut flags = vec![false; self.pairs.len()];
-        for m in 0..sb.len() - 1 {
-            let (lo, hi) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
-            for (flag, p) in flags[lo..hi].iter_mut().zip(&self.pairs[lo..hi]) {
-                *flag = p.j as usize >= sb[m + 1];
-            }
-        }
-        flags
-    }
-
-    /// Splits the spheres into `d` runs of equal estimated cost (see [`System::domains`]),
-    /// counting the pairs flagged in `cross` at [`CROSS_COST`].
-    fn split_domains(&mut self, d: usize, cross: Option<&[bool]>) {
-        let n = self.kin.len();
-        let np = self.pairs.len();
-        // cost_before[s]: estimated cost of spheres 0..s and their pairs.
-        let mut cost_before = vec![0.0f64; n + 1];
-        let mut k = 0usize;
-        for sphere in 0..n {
-            let mut c = SPHERE_COST;
-            while k < np && self.pairs[k].i as usize == sphere {
-                c += if cross.is_some_and(|f| f[k]) {
-                    CROSS_COST
-                } else {
-                    1.0
-                };
-                k += 1;
-            }
-            cost_before[sphere + 1] = cost_before[sphere] + c;
-        }
-        let total = cost_before[n];
-        let (sb, pb) = (&mut self.sphere_bounds, &mut self.pair_bounds);
-        sb.clear();
-        pb.clear();
-        sb.push(0);
-        pb.push(0);
-        for m in 1..d {
-            let target = total * m as f64 / d as f64;
-            let sphere = cost_before.partition_point(|&c| c < target).min(n);
-            let sphere = sphere.max(sb[m - 1]);
-            sb.push(sphere);
-            pb.push(self.pairs.partition_point(|p| (p.i as usize) < sphere));
-        }
-        sb.push(n);
-        pb.push(np);
-    }
-
-    /// Several threads: evaluates the cross pairs (springs updated, outputs into
-    /// `cross_out`), in even chunks. Returns the worst overlap above the limit, per chunk.
-    fn cross_pair_pass(&mut self, pool: &Pool) -> Vec<Option<(f64, usize)>> {
-        let (dt, law, frictional) = (self.cfg.dt_s, self.cfg.law, self.frictional);
-        let limit = self.cfg.max_overlap_fraction;
-        let (pairs, kin, rows) = (&self.pairs, &self.kin, &self.cross_rows);
-        let xi = Disjoint::new(&mut self.xi);
-        pool.chunks(&mut self.cross_out, |off, out| {
-            let mut worst: Option<(f64, usize)> = None;
-            let mut dummy = [0.0; 3];
-            for (local, o) in out.iter_mut().enumerate() {
-                let k = rows[off + local] as usize;
-                // SAFETY: each cross pair's spring is touched by exactly one chunk, and the
-                // domain pass (which touches the others) does not run during this pass.
-                let spring = if frictional {
-                    unsafe { xi.get(k) }
-                } else {
-                    &mut dummy
-                };
-                let p = &pairs[k];
-                match eval_pair(
-                    &law,
-                    dt,
-                    frictional,
-                    p,
-                    &kin[p.i as usize],
-                    &kin[p.j as usize],
-                    spring,
-                ) {
-                    None => o[6] = 0.0,
-                    Some((v, ratio)) => {
-                        *o = v;
-                        if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
-                            worst = Some((ratio, k));
-                        }
-                    }
-                }
-            }
-            worst
-        })
-    }
-
-    /// Every domain: its pairs scattered onto its spheres in pair order (cross pairs from
-    /// `cross_out`), then the second half kick (and, when `fuse_next`, the next step's first
-    /// half kick and drift) of its spheres.
-    fn domain_pass(&mut self, pool: &Pool, fuse_next: bool) -> Vec<DomainReport> {
-        let (dt, law, frictional) = (self.cfg.dt_s, self.cfg.law, self.frictional);
-        let limit = self.cfg.max_overlap_fraction;
-        let domains = self.sphere_bounds.len() - 1;
-        let ft = Disjoint::new(&mut self.ft);
-        let kin = Disjoint::new(&mut self.kin);
-        let xi = Disjoint::new(&mut self.xi);
-        let out = Disjoint::new(&mut self.pair_out);
-        let (sb, pb, cb, cib) = (
-            &self.sphere_bounds,
-            &self.pair_bounds,
-            &self.cross_bounds,
-            &self.cross_in_bounds,
-        );
-        let (pairs, cross_rows, cross_out, cross_in) = (
-            &self.pairs,
-            &self.cross_rows,
-            &self.cross_out,
-            &self.cross_in,
-        );
-        let motion = Motion {
-            mobile: &self.mobile,
-            inv_mass: &self.inv_mass,
-            inv_inertia: &self.inv_inertia,
-            pos_at_build: &self.pos_at_build,
-            dt,
-            fuse_next,
-        };
-        pool.for_each(domains, |m| {
-            let (s0, s1, p0, p1) = (sb[m], sb[m + 1], pb[m], pb[m + 1]);
-            // SAFETY: domain m runs once and touches only its spheres s0..s1 and its pairs
-            // p0..p1 (cross pairs reach other domains only through `cross_out`, read-only).
-            let (ft, kin, out) =
-                unsafe { (ft.range(s0, s1), kin.range(s0, s1), out.range(p0, p1)) };
-            let xi = if frictional {
-                unsafe { xi.range(p0, p1) }
-            } else {
-                &mut []
-            };
-            let incoming = &cross_in[cib[m]..cib[m + 1]];
-            for f in ft.iter_mut() {
-                *f = [0.0; 6];
-            }
-            add_incoming(ft, s0, incoming, cross_rows, cross_out, pairs);
-            let rows = Rows {
-                pairs: &pairs[p0..p1],
-                first_pair: p0,
-                first_sphere: s0,
-                cross: &cross_rows[cb[m]..cb[m + 1]],
-                cross_out: &cross_out[cb[m]..cb[m + 1]],
-            };
-            // One domain has no cross pairs: its loop is compiled without the check.
-            let worst = if domains == 1 {
-                scatter_rows::<false>(law, dt, frictional, limit, rows, kin, ft, xi, out)
-            } else {
-                scatter_rows::<true>(law, dt, frictional, limit, rows, kin, ft, xi, out)
-            };
-            let (first_non_finite, max_disp2) = motion.second_half(s0, ft, kin);
-            DomainReport {
-                worst_overlap: worst,
-                first_non_finite,
-                max_disp2,
-            }
-        })
     }
 
     /// Pair forces, the second half kick (and when `fuse_next` the next step's first half
@@ -771,12 +508,31 @@ impl System {
                 }
             }
         };
-        if !self.cross_rows.is_empty() {
-            for w in self.cross_pair_pass(pool) {
-                consider(w);
-            }
-        }
-        let reports = self.domain_pass(pool, fuse_next);
+        let reports = force_pass(
+            &mut self.layout,
+            pool,
+            PassLaw {
+                law: self.cfg.law,
+                dt,
+                frictional: self.frictional,
+                limit,
+            },
+            PassState {
+                pairs: &self.pairs,
+                kin: &mut self.kin,
+                ft: &mut self.ft,
+                xi: &mut self.xi,
+                out: &mut self.pair_out,
+            },
+            &Motion {
+                mobile: &self.mobile,
+                inv_mass: &self.inv_mass,
+                inv_inertia: &self.inv_inertia,
+                pos_at_build: &self.pos_at_build,
+                dt,
+                fuse_next,
+            },
+        );
         for r in &reports {
             consider(r.worst_overlap);
         }
@@ -1103,212 +859,5 @@ impl System {
                 )
             })
             .collect()
-    }
-}
-
-/// The force of pair `p` from the kinematics `a` of sphere i and `b` of sphere j, or `None` (spring reset) when it does not
-/// touch: `([force on i (3), torque per radius (3), 1.0], δ / min(d_i, d_j))`.
-#[inline(always)]
-fn eval_pair(
-    law: &ContactLaw,
-    dt: f64,
-    frictional: bool,
-    p: &Pair,
-    a: &Kin,
-    b: &Kin,
-    spring: &mut Vec3,
-) -> Option<([f64; 7], f64)> {
-    let branch = [
-        a.pos[0] - b.pos[0] + p.shift_x,
-        a.pos[1] - b.pos[1] + p.shift_y,
-        a.pos[2] - b.pos[2],
-    ];
-    let reach = a.radius + b.radius;
-    if norm2(branch) >= reach * reach {
-        *spring = [0.0; 3];
-        return None;
-    }
-    let kinm = PairKinematics {
-        branch,
-        r_i: a.radius,
-        r_j: b.radius,
-        v_rel: [
-            a.vel[0] - b.vel[0],
-            a.vel[1] - b.vel[1],
-            a.vel[2] - b.vel[2],
-        ],
-        omega_i: a.omega,
-        omega_j: b.omega,
-    };
-    let pf = pair_force(law, p.k_n, p.eta_n, &kinm, spring, dt, frictional);
-    let o = [
-        pf.force_on_i[0],
-        pf.force_on_i[1],
-        pf.force_on_i[2],
-        pf.torque_per_radius[0],
-        pf.torque_per_radius[1],
-        pf.torque_per_radius[2],
-        1.0,
-    ];
-    Some((o, pf.delta / (2.0 * a.radius.min(b.radius))))
-}
-
-/// One domain's pairs as the domain pass sees them.
-struct Rows<'a> {
-    /// The domain's pairs (every one with its i in the domain).
-    pairs: &'a [Pair],
-    /// Index of `pairs[0]` in the whole list.
-    first_pair: usize,
-    /// Index of the domain's first sphere.
-    first_sphere: usize,
-    /// The domain's cross pairs (whole-list indices, increasing) and their outputs.
-    cross: &'a [u32],
-    cross_out: &'a [[f64; 7]],
-}
-
-/// Scatters a domain's pair forces onto its spheres in pair order: its own pairs evaluated
-/// here (spring `xi`, output `out`), its cross pairs added on the i side from the cross pass.
-/// Returns the worst overlap above `limit` among the pairs evaluated here. Kept out of line so
-/// that its hot loop is compiled on its own (inlined into the several-thread code, the
-/// one-thread loop ran 17 % slower, measured with `granrheo bench engine --threads 1`).
-#[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn scatter_rows<const CROSS: bool>(
-    law: ContactLaw,
-    dt: f64,
-    frictional: bool,
-    limit: f64,
-    rows: Rows<'_>,
-    kin: &[Kin],
-    ft: &mut [[f64; 6]],
-    xi: &mut [Vec3],
-    out: &mut [[f64; 7]],
-) -> Option<(f64, usize)> {
-    let mut worst: Option<(f64, usize)> = None;
-    let mut dummy = [0.0; 3];
-    let s0 = rows.first_sphere;
-    let mut next_cross = 0usize;
-    #[allow(clippy::needless_range_loop)] // kl indexes pairs, xi and out alike
-    for kl in 0..rows.pairs.len() {
-        let p = &rows.pairs[kl];
-        let k = rows.first_pair + kl;
-        let i = p.i as usize - s0;
-        if CROSS && next_cross < rows.cross.len() && rows.cross[next_cross] as usize == k {
-            let o = rows.cross_out[next_cross];
-            next_cross += 1;
-            out[kl] = o;
-            if o[6] != 0.0 {
-                let fi = &mut ft[i];
-                for c in 0..6 {
-                    fi[c] += o[c];
-                }
-            }
-            continue;
-        }
-        let j = p.j as usize - s0;
-        let spring = if frictional { &mut xi[kl] } else { &mut dummy };
-        match eval_pair(&law, dt, frictional, p, &kin[i], &kin[j], spring) {
-            None => out[kl][6] = 0.0,
-            Some((o, ratio)) => {
-                out[kl] = o;
-                let fi = &mut ft[i];
-                fi[0] += o[0];
-                fi[1] += o[1];
-                fi[2] += o[2];
-                fi[3] += o[3];
-                fi[4] += o[4];
-                fi[5] += o[5];
-                let fj = &mut ft[j];
-                fj[0] -= o[0];
-                fj[1] -= o[1];
-                fj[2] -= o[2];
-                fj[3] += o[3];
-                fj[4] += o[4];
-                fj[5] += o[5];
-                if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
-                    worst = Some((ratio, k));
-                }
-            }
-        }
-    }
-    worst
-}
-
-/// Adds to a domain's spheres (`ft`, first sphere `s0`) the j side of the cross pairs that end
-/// in it (`incoming`, indices into `cross_rows`, in pair order). These precede every pair of
-/// the domain in pair order (their i lies in an earlier domain), so they come first.
-fn add_incoming(
-    ft: &mut [[f64; 6]],
-    s0: usize,
-    incoming: &[u32],
-    cross_rows: &[u32],
-    cross_out: &[[f64; 7]],
-    pairs: &[Pair],
-) {
-    for &c in incoming {
-        let o = &cross_out[c as usize];
-        if o[6] == 0.0 {
-            continue;
-        }
-        let fj = &mut ft[pairs[cross_rows[c as usize] as usize].j as usize - s0];
-        fj[0] -= o[0];
-        fj[1] -= o[1];
-        fj[2] -= o[2];
-        fj[3] += o[3];
-        fj[4] += o[4];
-        fj[5] += o[5];
-    }
-}
-
-/// What the second half kick needs besides a domain's own forces and kinematics.
-struct Motion<'a> {
-    mobile: &'a [bool],
-    inv_mass: &'a [f64],
-    inv_inertia: &'a [f64],
-    pos_at_build: &'a [Vec3],
-    dt: f64,
-    /// Also the next step's first half kick and drift.
-    fuse_next: bool,
-}
-
-impl Motion<'_> {
-    /// Torques from per-radius to N m, the second half kick of the mobile spheres (and when
-    /// fused the next first half kick and drift) for the spheres from `s0` on. Returns the
-    /// first sphere with a non-finite state and the largest squared displacement since the
-    /// last rebuild.
-    fn second_half(&self, s0: usize, ft: &mut [[f64; 6]], kin: &mut [Kin]) -> (Option<usize>, f64) {
-        let (h, dt) = (0.5 * self.dt, self.dt);
-        let mut first_bad = None;
-        let mut md2 = 0.0f64;
-        for (local, (f, k)) in ft.iter_mut().zip(kin.iter_mut()).enumerate() {
-            let i = s0 + local;
-            f[3] *= k.radius;
-            f[4] *= k.radius;
-            f[5] *= k.radius;
-            if !self.mobile[i] {
-                continue;
-            }
-            let im = self.inv_mass[i] * h;
-            let ii = self.inv_inertia[i] * h;
-            for c in 0..3 {
-                k.vel[c] += f[c] * im;
-                k.omega[c] += f[c + 3] * ii;
-            }
-            if !(is_finite(k.vel) && is_finite(k.omega) && is_finite(k.pos)) && first_bad.is_none()
-            {
-                first_bad = Some(i);
-            }
-            if self.fuse_next {
-                for c in 0..3 {
-                    k.vel[c] += f[c] * im;
-                    k.omega[c] += f[c + 3] * ii;
-                    k.pos[c] += k.vel[c] * dt;
-                }
-                let b = &self.pos_at_build[i];
-                let d = [k.pos[0] - b[0], k.pos[1] - b[1], k.pos[2] - b[2]];
-                md2 = md2.max(norm2(d));
-            }
-        }
-        (first_bad, md2)
     }
 }

@@ -1,0 +1,627 @@
+//! The force pass of one step: every pair's contact force added onto its two spheres in pair
+//! order, then the second half kick of the spheres, on one thread or on one contiguous domain
+//! of spheres per thread.
+//!
+//! Order of the additions. Pairs (i, j) have i < j and are sorted by (i, j), so the pairs that
+//! touch a sphere x come, in pair order, as: every (k, x) with k < x by increasing k, then every
+//! (x, j) by increasing j; no pair after the last (x, j) touches x. The one-thread pass adds
+//! them in exactly that order, and so does the domain pass below, so the bytes never depend on
+//! the number of threads.
+//!
+//! Domains. The spheres are split into D contiguous runs (D = threads), balanced by estimated
+//! cost; domain m holds the pairs whose i lies in it. A pair whose j lies in a later domain is a
+//! *cross* pair. For a sphere x of domain m, the cross pairs ending in x ((k, x) with k in an
+//! earlier domain) come first of all its pairs, and its own cross pairs ((x, j) with j in a
+//! later domain) come last. Domain m's job, one region per step:
+//! 1. evaluate the cross pairs ending in m (the spring and output of each such pair are
+//!    touched only here), then publish them (`ready[m]`);
+//! 2. add their j side to its spheres;
+//! 3. evaluate and add its own non-cross pairs in pair order;
+//! 4. wait until every later domain has published (running any that no thread has claimed
+//!    yet, so one thread alone, or a thread whose partner is late, never deadlocks);
+//! 5. add the i side of its own cross pairs in pair order;
+//! 6. integrate its spheres.
+//!
+//! Step 1 of domain m reads spheres of earlier domains; those are integrated (step 6) only
+//! after their domain has seen `ready[m]`, so no sphere is written while another thread reads
+//! it.
+
+// `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::contact::{pair_force, ContactLaw, PairKinematics};
+use crate::neighbor::Pair;
+use crate::parallel::{Disjoint, Pool};
+use crate::vec3::{is_finite, norm2, Vec3};
+
+/// Kinematic state of one sphere, packed for the pair pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Kin {
+    pub pos: Vec3,
+    pub vel: Vec3,
+    pub omega: Vec3,
+    pub radius: f64,
+}
+
+/// Result of the force pass for one domain.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct DomainReport {
+    /// Worst δ / min(d) above the limit among the pairs evaluated: (ratio, pair index).
+    pub worst_overlap: Option<(f64, usize)>,
+    pub first_non_finite: Option<usize>,
+    pub max_disp2: f64,
+}
+
+/// Whether overlap candidate `w` ranks above `b`: NaN first, then the larger ratio, then the
+/// lower pair index (what one pass in pair order keeps).
+pub(crate) fn outranks(w: (f64, usize), b: (f64, usize)) -> bool {
+    match (w.0.is_nan(), b.0.is_nan()) {
+        (true, false) => true,
+        (false, true) => false,
+        _ => w.0 > b.0 || (!(w.0 < b.0) && w.1 < b.1),
+    }
+}
+
+/// Spins a domain waits for a later one (which needs only a few µs for its step 1) before it
+/// yields its core to the thread it waits for.
+const SPINS_BEFORE_YIELD: u32 = 20_000;
+
+/// Estimated cost of integrating a sphere, relative to one pair evaluation (from a profile of
+/// `granrheo bench engine`).
+const SPHERE_COST: f64 = 0.4;
+/// Estimated cost of adding one side of an already evaluated cross pair.
+const ADD_COST: f64 = 0.1;
+
+/// The domains of the current Verlet list and their cross pairs (module docs).
+#[derive(Debug, Default)]
+pub(crate) struct Layout {
+    /// Domain m: spheres `sphere_bounds[m]..[m + 1]`, pairs `pair_bounds[m]..[m + 1]`.
+    pub sphere_bounds: Vec<usize>,
+    pub pair_bounds: Vec<usize>,
+    /// Cross pairs (pair indices, increasing); domain m's own are
+    /// `cross_bounds[m]..[m + 1]` (their i in m).
+    pub cross_rows: Vec<u32>,
+    pub cross_bounds: Vec<usize>,
+    /// Per domain, the cross pairs ending in it (indices into `cross_rows`, increasing):
+    /// domain m's are `cross_in[cross_in_bounds[m]..[m + 1]]`.
+    pub cross_in: Vec<u32>,
+    pub cross_in_bounds: Vec<usize>,
+    /// Output of each cross pair (as `pair_out`), written in step 1 by the domain of its j.
+    pub cross_out: Vec<[f64; 7]>,
+    /// Per domain, the pass that last claimed it and the pass that last published step 1.
+    claim: Vec<AtomicU64>,
+    ready: Vec<AtomicU64>,
+    /// Number of the current multi-domain pass (never 0).
+    epoch: u64,
+}
+
+impl Layout {
+    /// Splits `n` spheres with the sorted pair list `pairs` into `d` domains of equal estimated
+    /// cost. Which pairs are cross depends on the split, so it is made twice, the second time
+    /// costing the cross pairs of the first.
+    pub fn build(&mut self, pairs: &[Pair], n: usize, d: usize) {
+        let d = d.clamp(1, n.max(1));
+        if d == 1 {
+            // One domain: no cross pairs, nothing to allocate.
+            self.sphere_bounds.clear();
+            self.sphere_bounds.extend([0, n]);
+            self.pair_bounds.clear();
+            self.pair_bounds.extend([0, pairs.len()]);
+            return;
+        }
+        self.split(pairs, n, d, None);
+        if d > 1 {
+            let cross = self.cross_flags(pairs);
+            self.split(pairs, n, d, Some(&cross));
+        }
+        let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
+        self.cross_rows.clear();
+        self.cross_bounds.clear();
+        self.cross_bounds.push(0);
+        let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
+        for m in 0..d {
+            for (k, p) in pairs.iter().enumerate().take(pb[m + 1]).skip(pb[m]) {
+                let j = p.j as usize;
+                if j >= sb[m + 1] {
+                    // The last domain whose start is ≤ j holds j (empty domains are skipped).
+                    let dj = sb.partition_point(|&b| b <= j) - 1;
+                    incoming[dj].push(self.cross_rows.len() as u32);
+                    self.cross_rows.push(k as u32);
+                }
+            }
+            self.cross_bounds.push(self.cross_rows.len());
+        }
+        self.cross_in.clear();
+        self.cross_in_bounds.clear();
+        self.cross_in_bounds.push(0);
+        for list in incoming {
+            self.cross_in.extend(list);
+            self.cross_in_bounds.push(self.cross_in.len());
+        }
+        self.cross_out = vec![[0.0; 7]; self.cross_rows.len()];
+        self.claim = (0..d).map(|_| AtomicU64::new(0)).collect();
+        self.ready = (0..d).map(|_| AtomicU64::new(0)).collect();
+    }
+
+    /// Number of domains.
+    pub fn domains(&self) -> usize {
+        self.sphere_bounds.len().saturating_sub(1)
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        fn cap<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        cap(&self.sphere_bounds)
+            + cap(&self.pair_bounds)
+            + cap(&self.cross_rows)
+            + cap(&self.cross_bounds)
+            + cap(&self.cross_in)
+            + cap(&self.cross_in_bounds)
+            + cap(&self.cross_out)
+            + cap(&self.claim)
+            + cap(&self.ready)
+    }
+
+    /// Whether each pair is a cross pair under the current split.
+    fn cross_flags(&self, pairs: &[Pair]) -> Vec<bool> {
+        let sb = &self.sphere_bounds;
+        let mut flags = vec![false; pairs.len()];
+        for m in 0..sb.len() - 1 {
+            let (lo, hi) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
+            for (flag, p) in flags[lo..hi].iter_mut().zip(&pairs[lo..hi]) {
+                *flag = p.j as usize >= sb[m + 1];
+            }
+        }
+        flags
+    }
+
+    /// Splits into `d` runs of equal estimated cost: [`SPHERE_COST`] per sphere, 1 per
+    /// non-cross pair (to its i), and for a pair flagged in `cross` 1 + [`ADD_COST`] to its j
+    /// (evaluated and added there) and [`ADD_COST`] to its i.
+    fn split(&mut self, pairs: &[Pair], n: usize, d: usize, cross: Option<&[bool]>) {
+        let mut cost = vec![SPHERE_COST; n];
+        for (k, p) in pairs.iter().enumerate() {
+            if cross.is_some_and(|f| f[k]) {
+                cost[p.j as usize] += 1.0 + ADD_COST;
+                cost[p.i as usize] += ADD_COST;
+            } else {
+                cost[p.i as usize] += 1.0;
+            }
+        }
+        let mut cost_before = Vec::with_capacity(n + 1);
+        cost_before.push(0.0f64);
+        for (s, c) in cost.iter().enumerate() {
+            cost_before.push(cost_before[s] + c);
+        }
+        let total = cost_before[n];
+        let (sb, pb) = (&mut self.sphere_bounds, &mut self.pair_bounds);
+        sb.clear();
+        pb.clear();
+        sb.push(0);
+        pb.push(0);
+        for m in 1..d {
+            let target = total * m as f64 / d as f64;
+            let sphere = cost_before.partition_point(|&c| c < target).min(n);
+            let sphere = sphere.max(sb[m - 1]);
+            sb.push(sphere);
+            pb.push(pairs.partition_point(|p| (p.i as usize) < sphere));
+        }
+        sb.push(n);
+        pb.push(pairs.len());
+    }
+}
+
+/// Per-pass constants of the contact law and the guard.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PassLaw {
+    pub law: ContactLaw,
+    pub dt: f64,
+    /// μ_p > 0: springs exist and are updated.
+    pub frictional: bool,
+    /// Guard: largest allowed δ / min(d_i, d_j).
+    pub limit: f64,
+}
+
+/// What the second half kick needs besides the spheres' forces and kinematics.
+pub(crate) struct Motion<'a> {
+    pub mobile: &'a [bool],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+    pub pos_at_build: &'a [Vec3],
+    pub dt: f64,
+    /// Also the next step's first half kick and drift.
+    pub fuse_next: bool,
+}
+
+impl Motion<'_> {
+    /// Torques from per-radius to N m, the second half kick of the mobile spheres (and when
+    /// fused the next first half kick and drift) for the spheres from `s0` on. Returns the
+    /// first sphere with a non-finite state and the largest squared displacement since the
+    /// last rebuild.
+    fn second_half(&self, s0: usize, ft: &mut [[f64; 6]], kin: &mut [Kin]) -> (Option<usize>, f64) {
+        let (h, dt) = (0.5 * self.dt, self.dt);
+        let mut first_bad = None;
+        let mut md2 = 0.0f64;
+        for (local, (f, k)) in ft.iter_mut().zip(kin.iter_mut()).enumerate() {
+            let i = s0 + local;
+            f[3] *= k.radius;
+            f[4] *= k.radius;
+            f[5] *= k.radius;
+            if !self.mobile[i] {
+                continue;
+            }
+            let im = self.inv_mass[i] * h;
+            let ii = self.inv_inertia[i] * h;
+            for c in 0..3 {
+                k.vel[c] += f[c] * im;
+                k.omega[c] += f[c + 3] * ii;
+            }
+            if !(is_finite(k.vel) && is_finite(k.omega) && is_finite(k.pos)) && first_bad.is_none()
+            {
+                first_bad = Some(i);
+            }
+            if self.fuse_next {
+                for c in 0..3 {
+                    k.vel[c] += f[c] * im;
+                    k.omega[c] += f[c + 3] * ii;
+                    k.pos[c] += k.vel[c] * dt;
+                }
+                let b = &self.pos_at_build[i];
+                let d = [k.pos[0] - b[0], k.pos[1] - b[1], k.pos[2] - b[2]];
+                md2 = md2.max(norm2(d));
+            }
+        }
+        (first_bad, md2)
+    }
+}
+
+/// The state the force pass works on.
+pub(crate) struct PassState<'a> {
+    pub pairs: &'a [Pair],
+    pub kin: &'a mut [Kin],
+    /// Force (0..3) and torque (3..6) per sphere, overwritten.
+    pub ft: &'a mut [[f64; 6]],
+    /// Springs, one per pair (empty when not frictional).
+    pub xi: &'a mut [Vec3],
+    /// Output per pair (see `System::pair_out`).
+    pub out: &'a mut [[f64; 7]],
+}
+
+/// Runs the force pass (module docs); returns one report per domain, in domain order.
+pub(crate) fn force_pass(
+    layout: &mut Layout,
+    pool: &Pool,
+    law: PassLaw,
+    state: PassState<'_>,
+    motion: &Motion<'_>,
+) -> Vec<DomainReport> {
+    let domains = layout.domains();
+    if domains <= 1 {
+        for f in state.ft.iter_mut() {
+            *f = [0.0; 6];
+        }
+        let worst = scatter_pairs(
+            law.law,
+            law.dt,
+            law.frictional,
+            law.limit,
+            state.pairs,
+            state.kin,
+            state.ft,
+            state.xi,
+            state.out,
+        );
+        let (first_non_finite, max_disp2) = motion.second_half(0, state.ft, state.kin);
+        return vec![DomainReport {
+            worst_overlap: worst,
+            first_non_finite,
+            max_disp2,
+        }];
+    }
+    layout.epoch += 1;
+    let mut reports = vec![DomainReport::default(); domains];
+    let shared = Shared {
+        law,
+        epoch: layout.epoch,
+        pairs: state.pairs,
+        sphere_bounds: &layout.sphere_bounds,
+        pair_bounds: &layout.pair_bounds,
+        cross_rows: &layout.cross_rows,
+        cross_bounds: &layout.cross_bounds,
+        cross_in: &layout.cross_in,
+        cross_in_bounds: &layout.cross_in_bounds,
+        claim: &layout.claim,
+        ready: &layout.ready,
+        kin: Disjoint::new(state.kin),
+        ft: Disjoint::new(state.ft),
+        xi: Disjoint::new(state.xi),
+        out: Disjoint::new(state.out),
+        cross_out: Disjoint::new(&mut layout.cross_out),
+        reports: Disjoint::new(&mut reports),
+        motion,
+    };
+    pool.for_each(domains, |m| shared.try_run(m));
+    reports
+}
+
+/// One thread, one domain: evaluates every pair in order and adds it onto both spheres.
+/// Returns the worst overlap above the limit. Kept out of line so that its hot loop is compiled
+/// on its own (inlined into `force_pass` it ran 8 % slower with one codegen unit and 17–25 %
+/// slower with sixteen, measured with `granrheo bench engine --threads 1`).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn scatter_pairs(
+    law: ContactLaw,
+    dt: f64,
+    frictional: bool,
+    limit: f64,
+    pairs: &[Pair],
+    kin: &[Kin],
+    ft: &mut [[f64; 6]],
+    xi: &mut [Vec3],
+    out: &mut [[f64; 7]],
+) -> Option<(f64, usize)> {
+    let mut worst: Option<(f64, usize)> = None;
+    let mut dummy = [0.0; 3];
+    #[allow(clippy::needless_range_loop)] // k indexes pairs, xi and out alike
+    for k in 0..pairs.len() {
+        let p = &pairs[k];
+        let i = p.i as usize;
+        let j = p.j as usize;
+        let spring = if frictional { &mut xi[k] } else { &mut dummy };
+        match eval_pair(&law, dt, frictional, p, &kin[i], &kin[j], spring) {
+            None => out[k][6] = 0.0,
+            Some((o, ratio)) => {
+                out[k] = o;
+                let fi = &mut ft[i];
+                fi[0] += o[0];
+                fi[1] += o[1];
+                fi[2] += o[2];
+                fi[3] += o[3];
+                fi[4] += o[4];
+                fi[5] += o[5];
+                let fj = &mut ft[j];
+                fj[0] -= o[0];
+                fj[1] -= o[1];
+                fj[2] -= o[2];
+                fj[3] += o[3];
+                fj[4] += o[4];
+                fj[5] += o[5];
+                if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
+                    worst = Some((ratio, k));
+                }
+            }
+        }
+    }
+    worst
+}
+
+#[inline(always)]
+fn add_i_side(f: &mut [f64; 6], o: &[f64; 7]) {
+    f[0] += o[0];
+    f[1] += o[1];
+    f[2] += o[2];
+    f[3] += o[3];
+    f[4] += o[4];
+    f[5] += o[5];
+}
+
+#[inline(always)]
+fn add_j_side(f: &mut [f64; 6], o: &[f64; 7]) {
+    f[0] -= o[0];
+    f[1] -= o[1];
+    f[2] -= o[2];
+    f[3] += o[3];
+    f[4] += o[4];
+    f[5] += o[5];
+}
+
+/// The force of pair `p` from the kinematics `a` of sphere i and `b` of sphere j, or `None`
+/// (spring reset) when it does not touch: `([force on i (3), torque per radius (3), 1.0],
+/// δ / min(d_i, d_j))`.
+#[inline(always)]
+fn eval_pair(
+    law: &ContactLaw,
+    dt: f64,
+    frictional: bool,
+    p: &Pair,
+    a: &Kin,
+    b: &Kin,
+    spring: &mut Vec3,
+) -> Option<([f64; 7], f64)> {
+    let branch = [
+        a.pos[0] - b.pos[0] + p.shift_x,
+        a.pos[1] - b.pos[1] + p.shift_y,
+        a.pos[2] - b.pos[2],
+    ];
+    let reach = a.radius + b.radius;
+    if norm2(branch) >= reach * reach {
+        *spring = [0.0; 3];
+        return None;
+    }
+    let kinm = PairKinematics {
+        branch,
+        r_i: a.radius,
+        r_j: b.radius,
+        v_rel: [
+            a.vel[0] - b.vel[0],
+            a.vel[1] - b.vel[1],
+            a.vel[2] - b.vel[2],
+        ],
+        omega_i: a.omega,
+        omega_j: b.omega,
+    };
+    let pf = pair_force(law, p.k_n, p.eta_n, &kinm, spring, dt, frictional);
+    let o = [
+        pf.force_on_i[0],
+        pf.force_on_i[1],
+        pf.force_on_i[2],
+        pf.torque_per_radius[0],
+        pf.torque_per_radius[1],
+        pf.torque_per_radius[2],
+        1.0,
+    ];
+    Some((o, pf.delta / (2.0 * a.radius.min(b.radius))))
+}
+
+/// Everything the domain jobs of one pass share.
+struct Shared<'a> {
+    law: PassLaw,
+    epoch: u64,
+    pairs: &'a [Pair],
+    sphere_bounds: &'a [usize],
+    pair_bounds: &'a [usize],
+    cross_rows: &'a [u32],
+    cross_bounds: &'a [usize],
+    cross_in: &'a [u32],
+    cross_in_bounds: &'a [usize],
+    claim: &'a [AtomicU64],
+    ready: &'a [AtomicU64],
+    kin: Disjoint<'a, Kin>,
+    ft: Disjoint<'a, [f64; 6]>,
+    xi: Disjoint<'a, Vec3>,
+    out: Disjoint<'a, [f64; 7]>,
+    cross_out: Disjoint<'a, [f64; 7]>,
+    reports: Disjoint<'a, DomainReport>,
+    motion: &'a Motion<'a>,
+}
+
+// SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element by
+// one thread at a time, ordered by `ready`); the rest is shared read-only or atomic.
+unsafe impl Sync for Shared<'_> {}
+
+impl Shared<'_> {
+    /// Runs domain m unless some thread has already claimed it in this pass.
+    fn try_run(&self, m: usize) {
+        if self.claim[m].swap(self.epoch, Ordering::AcqRel) != self.epoch {
+            self.run(m);
+        }
+    }
+
+    fn run(&self, m: usize) {
+        let law = self.law;
+        let l = law.law;
+        let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
+        let incoming = &self.cross_in[self.cross_in_bounds[m]..self.cross_in_bounds[m + 1]];
+        let mut dummy = [0.0; 3];
+        // 1. The cross pairs ending in this domain.
+        let mut worst: Option<(f64, usize)> = None;
+        for &c in incoming {
+            let k = self.cross_rows[c as usize] as usize;
+            let p = &self.pairs[k];
+            // SAFETY: sphere i lies in an earlier domain, which does not write it before it
+            // has seen `ready[m]`; j is this domain's; pair k's spring, output and cross
+            // output are touched by this job only (until published).
+            let (a, b) = unsafe {
+                (
+                    self.kin.get_ref(p.i as usize),
+                    self.kin.get_ref(p.j as usize),
+                )
+            };
+            let spring = if law.frictional {
+                unsafe { self.xi.get(k) }
+            } else {
+                &mut dummy
+            };
+            let (o, out) = unsafe { (self.cross_out.get(c as usize), self.out.get(k)) };
+            match eval_pair(&l, law.dt, law.frictional, p, a, b, spring) {
+                None => {
+                    o[6] = 0.0;
+                    out[6] = 0.0;
+                }
+                Some((v, ratio)) => {
+                    *o = v;
+                    *out = v;
+                    if !(ratio <= law.limit) && worst.is_none_or(|w| ratio > w.0) {
+                        worst = Some((ratio, k));
+                    }
+                }
+            }
+        }
+        self.ready[m].store(self.epoch, Ordering::Release);
+        // 2. Their j side, first of all the additions to this domain's spheres.
+        // SAFETY: this domain's forces are touched by this job only.
+        let ft = unsafe { self.ft.range(s0, s1) };
+        for f in ft.iter_mut() {
+            *f = [0.0; 6];
+        }
+        for &c in incoming {
+            // SAFETY: written in step 1 of this job.
+            let o = unsafe { self.cross_out.get_ref(c as usize) };
+            if o[6] != 0.0 {
+                let j = self.pairs[self.cross_rows[c as usize] as usize].j as usize;
+                add_j_side(&mut ft[j - s0], o);
+            }
+        }
+        // 3. Own pairs, in order, skipping the cross ones.
+        let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
+        let (c0, c1) = (self.cross_bounds[m], self.cross_bounds[m + 1]);
+        let own_cross = &self.cross_rows[c0..c1];
+        let mut next_cross = 0usize;
+        // SAFETY: this domain's spheres are only read during this pass until step 6.
+        let kin = unsafe { self.kin.range_ref(s0, s1) };
+        for k in p0..p1 {
+            if next_cross < own_cross.len() && own_cross[next_cross] as usize == k {
+                next_cross += 1;
+                continue;
+            }
+            let p = &self.pairs[k];
+            let (i, j) = (p.i as usize - s0, p.j as usize - s0);
+            // SAFETY: a non-cross pair of this domain is touched by this job only.
+            let spring = if law.frictional {
+                unsafe { self.xi.get(k) }
+            } else {
+                &mut dummy
+            };
+            let out = unsafe { self.out.get(k) };
+            match eval_pair(&l, law.dt, law.frictional, p, &kin[i], &kin[j], spring) {
+                None => out[6] = 0.0,
+                Some((o, ratio)) => {
+                    *out = o;
+                    add_i_side(&mut ft[i], &o);
+                    add_j_side(&mut ft[j], &o);
+                    if !(ratio <= law.limit) && worst.is_none_or(|w| ratio > w.0) {
+                        worst = Some((ratio, k));
+                    }
+                }
+            }
+        }
+        // 4. Every later domain has evaluated its incoming cross pairs.
+        for later in m + 1..self.ready.len() {
+            let mut spins = 0u32;
+            while self.ready[later].load(Ordering::Acquire) != self.epoch {
+                self.try_run(later);
+                spins += 1;
+                if spins < SPINS_BEFORE_YIELD {
+                    std::hint::spin_loop();
+                } else {
+                    // The thread that claimed it is not running (more threads than cores).
+                    std::thread::yield_now();
+                }
+            }
+        }
+        // 5. The i side of this domain's cross pairs, last of the additions to their i.
+        for c in c0..c1 {
+            // SAFETY: published by the domain of its j (step 4).
+            let o = unsafe { self.cross_out.get_ref(c) };
+            if o[6] != 0.0 {
+                let i = self.pairs[self.cross_rows[c] as usize].i as usize;
+                add_i_side(&mut ft[i - s0], o);
+            }
+        }
+        // 6. Integrate. SAFETY: every later domain is past step 1, so nobody else reads these
+        // spheres any more in this pass.
+        let kin = unsafe { self.kin.range(s0, s1) };
+        let (first_non_finite, max_disp2) = self.motion.second_half(s0, ft, kin);
+        // SAFETY: domain m's report is written by this job only.
+        *unsafe { self.reports.get(m) } = DomainReport {
+            worst_overlap: worst,
+            first_non_finite,
+            max_disp2,
+        };
+    }
+}
