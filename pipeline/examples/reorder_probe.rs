@@ -1,0 +1,106 @@
+//! Does re-tagging the spheres in spatial order pay once shear has scrambled the initial order?
+//!
+//! Loads a cached packing and a case of a manifest, shears it for a fraction of the run, then
+//! times the same number of steps on two systems built from the same sheared state: tags in
+//! the sheared order (the packing's spatial sort, scrambled by the flow) and tags re-sorted in
+//! the packing's spatial order (z slab, y row, x). Prints particle-steps per second of both.
+//!
+//! `cargo run --release --example reorder_probe -- MANIFEST CASE_ID PACKING.parquet STRAIN STEPS`
+
+use std::path::Path;
+use std::time::Instant;
+
+use granrheo_pipeline::manifest::load_campaign;
+use granrheo_pipeline::parquet_io::read_table;
+use granrheo_pipeline::stages::pack::packing_from_table;
+use granrheo_sim::{shear_system, Packing, SphereKind, SphereState};
+
+fn rate(packing: &Packing, spec: &granrheo_sim::ShearSpec, steps: u64) -> f64 {
+    let (mut sys, _) = shear_system(packing, spec).expect("shear system");
+    sys.advance(200).expect("warm-up");
+    let t0 = Instant::now();
+    sys.advance(steps).expect("timed steps");
+    (sys.len() as f64 * steps as f64) / t0.elapsed().as_secs_f64()
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let [_, manifest, case_id, packing_file, strain, steps] = &a[..] else {
+        eprintln!("usage: reorder_probe MANIFEST CASE_ID PACKING.parquet STRAIN STEPS");
+        std::process::exit(2);
+    };
+    let campaign = load_campaign(Path::new(manifest)).expect("manifest");
+    let case = campaign
+        .cases
+        .iter()
+        .find(|c| &c.id == case_id)
+        .expect("case id");
+    let packing = packing_from_table(&read_table(Path::new(packing_file)).expect("packing"))
+        .expect("packing table");
+    let spec = case.shear_spec(&packing);
+    let strain: f64 = strain.parse().expect("strain");
+    let steps: u64 = steps.parse().expect("steps");
+    let (mut sys, total) = shear_system(&packing, &spec).expect("shear system");
+    let shear_steps = (total as f64 * strain / spec.strain_total) as u64;
+    let t0 = Instant::now();
+    sys.advance(shear_steps).expect("shear");
+    println!(
+        "sheared {strain} strain ({shear_steps} steps) in {:.1} s: {:.3e} particle-steps/s",
+        t0.elapsed().as_secs_f64(),
+        sys.len() as f64 * shear_steps as f64 / t0.elapsed().as_secs_f64()
+    );
+    let state = sys.spheres(true);
+    let sheared = Packing {
+        lx_m: packing.lx_m,
+        ly_m: packing.ly_m,
+        z_bottom_m: packing.z_bottom_m,
+        z_top_m: sys.z_top_m(),
+        top_wall_vz_m_s: 0.0,
+        spheres: state.clone(),
+        steps: packing.steps,
+        final_kinetic_energy_j: 0.0,
+    };
+    // Re-tag the mobile spheres in the packing's spatial order; walls keep their tags.
+    let cell = state
+        .iter()
+        .map(|s| 2.0 * s.radius_m)
+        .fold(0.0f64, f64::max);
+    let mut mobile: Vec<SphereState> = state
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .copied()
+        .collect();
+    let first = mobile.iter().map(|s| s.tag).min().unwrap_or(0);
+    mobile.sort_by(|a, b| {
+        let ka = (
+            (a.pos_m[2] / cell).floor() as i64,
+            (a.pos_m[1] / cell).floor() as i64,
+        );
+        let kb = (
+            (b.pos_m[2] / cell).floor() as i64,
+            (b.pos_m[1] / cell).floor() as i64,
+        );
+        ka.cmp(&kb).then(a.pos_m[0].total_cmp(&b.pos_m[0]))
+    });
+    for (k, s) in mobile.iter_mut().enumerate() {
+        s.tag = first + k as u32;
+    }
+    let mut resorted: Vec<SphereState> = state
+        .iter()
+        .filter(|s| s.kind != SphereKind::Mobile)
+        .copied()
+        .chain(mobile)
+        .collect();
+    resorted.sort_by_key(|s| s.tag);
+    let resorted = Packing {
+        spheres: resorted,
+        ..sheared.clone()
+    };
+    for round in 0..2 {
+        println!(
+            "round {round}: sheared order {:.3e}, re-sorted {:.3e} particle-steps/s ({steps} steps each)",
+            rate(&sheared, &spec, steps),
+            rate(&resorted, &spec, steps)
+        );
+    }
+}
