@@ -152,9 +152,7 @@ impl Layout {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        fn cap<T>(v: &Vec<T>) -> usize {
-            v.capacity() * std::mem::size_of::<T>()
-        }
+        use crate::capacity_bytes as cap;
         cap(&self.sphere_bounds)
             + cap(&self.pair_bounds)
             + cap(&self.cross_rows)
@@ -377,27 +375,22 @@ fn scatter_pairs(
             None => out[k][6] = 0.0,
             Some((o, ratio)) => {
                 out[k] = o;
-                let fi = &mut ft[i];
-                fi[0] += o[0];
-                fi[1] += o[1];
-                fi[2] += o[2];
-                fi[3] += o[3];
-                fi[4] += o[4];
-                fi[5] += o[5];
-                let fj = &mut ft[j];
-                fj[0] -= o[0];
-                fj[1] -= o[1];
-                fj[2] -= o[2];
-                fj[3] += o[3];
-                fj[4] += o[4];
-                fj[5] += o[5];
-                if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
-                    worst = Some((ratio, k));
-                }
+                add_i_side(&mut ft[i], &o);
+                add_j_side(&mut ft[j], &o);
+                note_overlap(&mut worst, ratio, k, limit);
             }
         }
     }
     worst
+}
+
+/// Keeps pair k as the worst overlap when its ratio is above `limit` (or NaN) and above the
+/// worst so far (the first of equals, in pair order, stays).
+#[inline(always)]
+fn note_overlap(worst: &mut Option<(f64, usize)>, ratio: f64, k: usize, limit: f64) {
+    if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
+        *worst = Some((ratio, k));
+    }
 }
 
 #[inline(always)]
@@ -497,7 +490,12 @@ unsafe impl Sync for Shared<'_> {}
 impl Shared<'_> {
     /// Runs domain m unless some thread has already claimed it in this pass.
     fn try_run(&self, m: usize) {
-        if self.claim[m].swap(self.epoch, Ordering::AcqRel) != self.epoch {
+        // The plain load first: a domain waiting in step 4 calls this in its spin loop, and
+        // must not keep writing the claim word.
+        let claim = &self.claim[m];
+        if claim.load(Ordering::Relaxed) != self.epoch
+            && claim.swap(self.epoch, Ordering::AcqRel) != self.epoch
+        {
             self.run(m);
         }
     }
@@ -536,9 +534,7 @@ impl Shared<'_> {
                 Some((v, ratio)) => {
                     *o = v;
                     *out = v;
-                    if !(ratio <= law.limit) && worst.is_none_or(|w| ratio > w.0) {
-                        worst = Some((ratio, k));
-                    }
+                    note_overlap(&mut worst, ratio, k, law.limit);
                 }
             }
         }
@@ -584,9 +580,7 @@ impl Shared<'_> {
                     *out = o;
                     add_i_side(&mut ft[i], &o);
                     add_j_side(&mut ft[j], &o);
-                    if !(ratio <= law.limit) && worst.is_none_or(|w| ratio > w.0) {
-                        worst = Some((ratio, k));
-                    }
+                    note_overlap(&mut worst, ratio, k, law.limit);
                 }
             }
         }

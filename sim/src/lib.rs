@@ -51,4 +51,9 @@ pub use record::*;
 pub use shear::{shear, shear_system};
 pub use spec::*;
 pub use system::{System, SystemConfig, TopWallMode};
+/// Heap bytes a vector holds (its capacity, not its length).
+pub(crate) fn capacity_bytes<T>(v: &Vec<T>) -> usize {
+    v.capacity() * std::mem::size_of::<T>()
+}
+
 pub use validate::{max_stable_dt_fraction, validate_pack, validate_shear, MAX_DT_FRACTION};

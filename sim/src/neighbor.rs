@@ -47,10 +47,8 @@ pub struct CellList {
 impl CellList {
     /// Bytes held by the scratch arrays.
     pub fn heap_bytes(&self) -> usize {
-        self.cell_of.capacity() * 4
-            + self.cell_start.capacity() * 4
-            + self.cell_items.capacity() * 4
-            + self.row.capacity() * std::mem::size_of::<(u32, f64, f64)>()
+        use crate::capacity_bytes as cap;
+        cap(&self.cell_of) + cap(&self.cell_start) + cap(&self.cell_items) + cap(&self.row)
     }
 
     /// Builds the (i < j) pair list of spheres closer than R_i + R_j + `skin_m`.

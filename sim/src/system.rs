@@ -247,10 +247,7 @@ impl System {
 
     /// Bytes held by the engine's per-sphere and per-pair arrays (capacities, scratch included).
     pub fn heap_bytes(&self) -> usize {
-        use std::mem::size_of;
-        fn cap<T>(v: &Vec<T>) -> usize {
-            v.capacity() * size_of::<T>()
-        }
+        use crate::capacity_bytes as cap;
         cap(&self.tag)
             + cap(&self.kind)
             + cap(&self.mobile)
