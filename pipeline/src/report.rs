@@ -67,7 +67,9 @@ pub struct Fidelity {
     pub restitution_measured: Option<f64>,
     /// Number of cases.
     pub n_cases: usize,
-    /// Total CPU time of the simulations, s, if known.
+    /// Total CPU time of the simulations, s. `None` writes [`CPU_TIME_SLOT`] instead: the report
+    /// stage leaves the measured time out of its cached files (so they are reproducible) and
+    /// [`fill_cpu_time`] puts it in when the report is exported.
     pub total_cpu_s: Option<f64>,
     /// Further lines (e.g. "normal force unclamped").
     pub notes: Vec<String>,
@@ -533,11 +535,30 @@ fn fidelity_rows(f: &Fidelity) -> Vec<(&'static str, String)> {
         ("cases", f.n_cases.to_string()),
         (
             "total CPU time",
-            f.total_cpu_s.map_or("—".into(), |s| {
-                format!("{:.1} s ({:.2} h)", s, s / 3600.0)
-            }),
+            f.total_cpu_s
+                .map_or(CPU_TIME_SLOT.into(), |s| format_cpu_time(Some(s))),
         ),
     ]
+}
+
+/// The report's self-contained HTML page.
+pub const INDEX_FILE: &str = "index.html";
+/// The report as Markdown.
+pub const REPORT_MD_FILE: &str = "report.md";
+
+/// The fidelity block's CPU-time cell in a report whose time is filled in at export.
+pub const CPU_TIME_SLOT: &str = "(measured; filled in when the report is exported)";
+
+/// A CPU time for the fidelity block ("—" when unknown).
+pub fn format_cpu_time(cpu_s: Option<f64>) -> String {
+    cpu_s.map_or("—".into(), |s| {
+        format!("{:.1} s ({:.2} h)", s, s / 3600.0)
+    })
+}
+
+/// `text` (index.html or report.md) with its [`CPU_TIME_SLOT`] replaced by `cpu_s`.
+pub fn fill_cpu_time(text: &str, cpu_s: Option<f64>) -> String {
+    text.replacen(CPU_TIME_SLOT, &format_cpu_time(cpu_s), 1)
 }
 
 fn html_escape(s: &str) -> String {
@@ -799,12 +820,12 @@ pub fn write_report(dir: &Path, inputs: &ReportInputs) -> std::io::Result<Report
     )?;
     let report_md_path = write_atomic(
         dir,
-        "report.md",
+        REPORT_MD_FILE,
         report_md(inputs, &figures, &paper).as_bytes(),
     )?;
     let index_path = write_atomic(
         dir,
-        "index.html",
+        INDEX_FILE,
         index_html(inputs, &figures, &paper).as_bytes(),
     )?;
     Ok(ReportSummary {

@@ -8,7 +8,9 @@
 //! the case whose nominal shear rate is closest (in log) to the paper's 0.56 s⁻¹. Force PDFs
 //! use the logarithmic bins when the observe stage made them, else the linear ones. The
 //! fidelity block's CPU time is the sum of the pack and shear wall times in the entries'
-//! `meta.toml` (the one measured, not reproducible, number in the report).
+//! `meta.toml`: the one measured, not reproducible, number, so it goes into this entry's
+//! `meta.toml` summary (`total_cpu_s`) and [`export`] writes it into the exported index.html
+//! and report.md; the cached files themselves are the same bytes on every run.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -29,7 +31,7 @@ use crate::error::{BoxedSource, Error, Result};
 use crate::manifest::Campaign;
 use crate::report::{
     write_report, CaseHistograms, CaseProfile, Fidelity, Pdf, ReportInputs, ShearStressSeries,
-    SideView, SideViewSphere,
+    SideView, SideViewSphere, INDEX_FILE, REPORT_MD_FILE,
 };
 
 /// The paper's Fig. 1(b) shear rate, 1/s.
@@ -134,7 +136,7 @@ fn tau_series(rows: &[ObservedCase], shear: &[&Entry]) -> Result<Option<ShearStr
     }))
 }
 
-fn fidelity(campaign: &Campaign, packs: &[&Entry], shear: &[&Entry]) -> Result<Fidelity> {
+fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
     let first = &campaign.cases[0];
     let kappa = campaign
         .cases
@@ -152,7 +154,6 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry], shear: &[&Entry]) -> Result<F
             .count();
         heights.push(packing.z_top_m - packing.z_bottom_m);
     }
-    let cpu: f64 = packs.iter().chain(shear).map(|e| e.meta.wall_time_s).sum();
     let contact = first.pack.contact;
     let restitution = granrheo_sim::measure_restitution(
         &contact,
@@ -184,7 +185,7 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry], shear: &[&Entry]) -> Result<F
             None
         },
         n_cases: campaign.cases.len(),
-        total_cpu_s: Some(cpu),
+        total_cpu_s: None,
         notes,
     })
 }
@@ -232,7 +233,7 @@ pub fn run(
     }
     let side = side_view(campaign, &rows, &shear)?;
     let tau = tau_series(&rows, &shear)?;
-    let fid = fidelity(campaign, &packs, &shear)?;
+    let fid = fidelity(campaign, &packs)?;
     let inputs = ReportInputs {
         campaign: &campaign.name,
         rows: &rows,
@@ -245,10 +246,15 @@ pub fn run(
     };
     let summary = write_report(ctx.out.dir(), &inputs)
         .map_err(|e| Error::io(ctx.out.dir(), "write report", e))?;
+    let cpu_s: f64 = packs.iter().chain(&shear).map(|e| e.meta.wall_time_s).sum();
     let mut s = BTreeMap::new();
     s.insert("figures".into(), summary.figures.len().to_string());
+    s.insert(CPU_SUMMARY_KEY.into(), format!("{cpu_s:.3}"));
     Ok(s)
 }
+
+/// The report entry's `meta.toml` summary key holding the measured CPU time, s.
+const CPU_SUMMARY_KEY: &str = "total_cpu_s";
 
 fn copy_dir_files(from: &Path, to: &Path) -> Result<()> {
     std::fs::create_dir_all(to).map_err(|e| Error::io(to, "create directory", e))?;
@@ -271,6 +277,17 @@ pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Re
     let staging = base.join(format!(".report-tmp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&staging);
     copy_dir_files(&report.dir, &staging)?;
+    let cpu_s = report
+        .meta
+        .summary
+        .get(CPU_SUMMARY_KEY)
+        .and_then(|v| v.parse::<f64>().ok());
+    for name in [INDEX_FILE, REPORT_MD_FILE] {
+        let path = staging.join(name);
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))?;
+        std::fs::write(&path, crate::report::fill_cpu_time(&text, cpu_s))
+            .map_err(|e| Error::io(&path, "write", e))?;
+    }
     let dest = base.join("report");
     let old = base.join(format!(".report-old-{}", std::process::id()));
     // Another process exporting at the same moment may win any of these renames; it exports
@@ -292,7 +309,7 @@ pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Re
     }
     let _ = std::fs::remove_dir_all(&old);
     if !placed {
-        if !dest.join("index.html").is_file() {
+        if !dest.join(INDEX_FILE).is_file() {
             return Err(Error::io(
                 &dest,
                 "rename into place",
@@ -306,5 +323,5 @@ pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Re
         let bytes = std::fs::read(&src).map_err(|e| Error::io(&src, "read", e))?;
         crate::cache::store::write_atomic(&base.join(name), &bytes)?;
     }
-    Ok(dest.join("index.html"))
+    Ok(dest.join(INDEX_FILE))
 }

@@ -9,8 +9,14 @@ fn same_bytes_at_any_job_and_thread_count() {
     run_tiny(&dir, &["-j", "2", "--threads", "2"]);
     let digests = artifact_digests(&dir);
     // pack 1, shear 4 × (timeseries, frames, snapshots, contacts), observe 4 × (row,
-    // histograms, profile), fit 2.
+    // histograms, profile), fit 2, and the report's files.
     assert!(digests.len() >= 1 + 4 + 4 + 2, "{digests:?}");
+    assert!(
+        digests
+            .keys()
+            .any(|k| k.starts_with("report/") && k.ends_with("index.html")),
+        "the report entry is compared too: {digests:?}"
+    );
     assert_eq!(&digests, reference_digests());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -80,13 +80,13 @@ pub fn computed_nodes(o: &Output) -> Vec<(String, String)> {
         .collect()
 }
 
-/// blake3 of every Parquet artifact of the pack, shear, observe and fit entries, by path
-/// relative to the cache root. (The report is left out: its fidelity block states measured
-/// CPU time.)
+/// blake3 of every Parquet artifact of the pack, shear, observe and fit entries and of every
+/// file of the report entry (figures, CSV, index.html, report.md, fits.toml), by path relative
+/// to the cache root; `meta.toml` (measured wall times) is left out.
 pub fn artifact_digests(results: &Path) -> BTreeMap<String, String> {
     let root = results.join("cache-v1");
     let mut out = BTreeMap::new();
-    for stage in ["pack", "shear", "observe", "fit"] {
+    for stage in ["pack", "shear", "observe", "fit", "report"] {
         let Ok(keys) = std::fs::read_dir(root.join(stage)) else {
             continue;
         };
@@ -94,7 +94,13 @@ pub fn artifact_digests(results: &Path) -> BTreeMap<String, String> {
             let key = key.unwrap().path();
             for file in std::fs::read_dir(&key).unwrap() {
                 let file = file.unwrap().path();
-                if file.extension().is_some_and(|e| e == "parquet") {
+                let name = file.file_name().unwrap().to_string_lossy().into_owned();
+                let wanted = if stage == "report" {
+                    name != "meta.toml"
+                } else {
+                    file.extension().is_some_and(|e| e == "parquet")
+                };
+                if wanted {
                     let rel = file.strip_prefix(&root).unwrap().display().to_string();
                     out.insert(
                         rel,
