@@ -17,7 +17,7 @@ use std::time::Instant;
 use granrheo_sim::{
     kappa_from_youngs, pack, shear, shear_system, CellSpec, ContactSpec, Dissipation, Material,
     NormalFloor, Numerics, PackSpec, Packing, RecordRequest, Recorder, Sample, ShearSpec,
-    SizeDistribution, Snapshot, SphereKind, SphereState, WallControl,
+    SizeDistribution, Snapshot, SphereKind, SphereState, WallContactMass, WallControl,
 };
 
 /// Steps timed when none are given.
@@ -166,6 +166,7 @@ fn numerics(threads: usize) -> Numerics {
 const WALL: WallControl = WallControl {
     mass_factor: 1.0,
     damping_ratio: 0.1,
+    contact_mass: WallContactMass::Body,
 };
 
 /// The reference cell's pack spec.

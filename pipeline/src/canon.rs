@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 
 use granrheo_sim::spec::{
     CellSpec, ContactSpec, Dissipation, Material, NormalFloor, Numerics, PackSpec, RecordRequest,
-    SizeDistribution, WallControl,
+    SizeDistribution, WallContactMass, WallControl,
 };
 
 /// Accumulates canonical text. Create with [`CanonWriter::new`], visit values, then
@@ -86,6 +86,8 @@ impl CanonWriter {
         if !value.is_finite() && self.non_finite.is_none() {
             self.non_finite = Some(self.full_path(name));
         }
+        // −0.0 and 0.0 are one input (they compare equal and give the same physics): one text.
+        let value = if value == 0.0 { 0.0 } else { value };
         self.line(name, 'f', format_args!("{value:e}"));
     }
 
@@ -229,6 +231,17 @@ impl Canonical for WallControl {
     fn write_canonical(&self, w: &mut CanonWriter) {
         w.f64("mass_factor", self.mass_factor);
         w.f64("damping_ratio", self.damping_ratio);
+        w.value("contact_mass", &self.contact_mass);
+    }
+}
+
+impl Canonical for WallContactMass {
+    fn write_canonical(&self, w: &mut CanonWriter) {
+        let name = match self {
+            WallContactMass::Body => "body",
+            WallContactMass::GluedSphere => "glued_sphere",
+        };
+        w.variant("kind", name);
     }
 }
 
@@ -279,7 +292,7 @@ mod tests {
         let text = String::from_utf8(w.finish().unwrap()).unwrap();
         assert_eq!(
             text,
-            "a=f:1e-1\nb=f:2.65e3\nc=f:1e-5\nd=f:2.9e10\ne=f:-0e0\n"
+            "a=f:1e-1\nb=f:2.65e3\nc=f:1e-5\nd=f:2.9e10\ne=f:0e0\n"
         );
         for line in text.lines() {
             let v: f64 = line.split_once(":").unwrap().1.parse().unwrap();

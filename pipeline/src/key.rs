@@ -25,9 +25,9 @@ use crate::manifest::{
 };
 
 /// Physics revision of the pack stage.
-pub const PHYSICS_REVISION_PACK: u32 = 1;
+pub const PHYSICS_REVISION_PACK: u32 = 2;
 /// Physics revision of the shear stage.
-pub const PHYSICS_REVISION_SHEAR: u32 = 1;
+pub const PHYSICS_REVISION_SHEAR: u32 = 2;
 /// Physics revision of the observe stage.
 pub const PHYSICS_REVISION_OBSERVE: u32 = 1;
 /// Physics revision of the fit stage.

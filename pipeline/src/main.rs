@@ -22,6 +22,10 @@ fn main() {
             commands::out(USAGE);
             Ok(())
         }
+        Command::Usage(text) => {
+            commands::out(text.trim_end());
+            Ok(())
+        }
         Command::Version => {
             commands::out(format!("granrheo {}", env!("CARGO_PKG_VERSION")));
             Ok(())

@@ -12,6 +12,7 @@ mod cli {
     mod concurrency;
     mod determinism;
     mod manifest_edits;
+    mod reliability;
     mod smoke;
     mod usage;
 }

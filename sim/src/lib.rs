@@ -38,7 +38,8 @@ pub mod vec3;
 pub mod wall;
 
 pub use collision::{
-    binary_collision, hertz_contact_time_s, measure_restitution, CollisionOutcome,
+    binary_collision, hertz_contact_time_s, impact, measure_restitution, CollisionOutcome, Impact,
+    ImpactOutcome, ImpactPartner,
 };
 pub use contact::{ContactLaw, PairForce, PairKinematics};
 pub use error::SimError;
@@ -50,7 +51,7 @@ pub use pack::{pack, pack_observed, PackProgress};
 pub use record::*;
 pub use shear::{shear, shear_system};
 pub use spec::*;
-pub use system::{System, SystemConfig, TopWallMode};
+pub use system::{contact_mass_kg, System, SystemConfig, TopWallMode};
 /// Heap bytes a vector holds (its capacity, not its length).
 pub(crate) fn capacity_bytes<T>(v: &Vec<T>) -> usize {
     v.capacity() * std::mem::size_of::<T>()

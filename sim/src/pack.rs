@@ -315,6 +315,7 @@ pub fn pack_observed(
         z_bottom_m: z_bottom,
         z_top_m: z_top,
         top_wall_vz_m_s: -v_app,
+        wall_contact_mass: spec.wall.contact_mass,
     };
     let mut sys = System::new(cfg, &spheres)?;
     // Approach at constant speed.

@@ -122,6 +122,7 @@ pub fn shear_system(packing: &Packing, spec: &ShearSpec) -> Result<(System, u64)
         z_bottom_m: packing.z_bottom_m,
         z_top_m: packing.z_top_m,
         top_wall_vz_m_s: packing.top_wall_vz_m_s,
+        wall_contact_mass: spec.wall.contact_mass,
     };
     let sys = System::new(cfg, &spheres)?;
     let total_steps = (spec.strain_total * h0 / (u_w * dt)).ceil() as u64;

@@ -77,6 +77,24 @@ pub struct Numerics {
     pub max_overlap_fraction: f64,
 }
 
+/// Which mass a glued wall sphere brings to the reduced mass m_eff = (1/m_i + 1/m_w)⁻¹ of its
+/// contact with a mobile sphere i, and so to the damping η_n = α√(m_eff k_n), η_t = α√(m_eff k_t).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WallContactMass {
+    /// The mass of the body the glued sphere moves with: a prescribed wall (the bottom one, or
+    /// the top one while it is driven kinematically) is infinitely heavy, so m_eff = m_i; the
+    /// pressure-controlled top wall is one body of mass M_w, so m_eff = m_i M_w/(m_i + M_w).
+    /// This is the reduced mass of the two-body collision that actually happens, so a sphere
+    /// hitting a wall sees the restitution of the contact law (0.251 at α = 0.9), as in the bulk
+    /// and as LAMMPS does for `fix rigid` walls.
+    #[default]
+    Body,
+    /// The glued sphere's own mass, as if it were free (DESIGN §3's "a wall sphere counts with
+    /// its own mass"). m_eff ≈ m_i/2 under-damps wall contacts: e ≈ 0.39 instead of 0.25 at
+    /// α = 0.9. Kept only to measure what that reading does to the results.
+    GluedSphere,
+}
+
 /// Top-wall pressure control: M_w z̈ = F_z − σ_n L_x L_y − c_w ż.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WallControl {
@@ -86,6 +104,8 @@ pub struct WallControl {
     /// Wall damping as a fraction of critical damping of the wall against the packing's
     /// effective stiffness (0 = undamped).
     pub damping_ratio: f64,
+    /// The wall sphere's share of a mobile–wall contact's reduced mass.
+    pub contact_mass: WallContactMass,
 }
 
 /// The pack stage: insertion and compression at σ_n. Independent of μ_p by design, so that a

@@ -6,7 +6,7 @@
 use crate::contact::ContactLaw;
 use crate::material::rayleigh_time_s;
 use crate::record::{SphereKind, SphereState};
-use crate::spec::ContactSpec;
+use crate::spec::{ContactSpec, WallContactMass};
 use crate::system::{System, SystemConfig, TopWallMode};
 
 /// True when the squeezed sphere (diameter 2 mm, overlap `q` of its diameter on each side)
@@ -44,6 +44,7 @@ pub fn stuck_contact_diverges(contact: &ContactSpec, alpha: f64, q: f64, dt_frac
         z_bottom_m: 0.0,
         z_top_m: gap,
         top_wall_vz_m_s: 0.0,
+        wall_contact_mass: WallContactMass::Body,
     };
     let mut s = System::new(cfg, &spheres).expect("the probe scene is valid");
     for _ in 0..200 {

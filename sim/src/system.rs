@@ -23,7 +23,7 @@ use crate::material::sphere_mass_kg;
 use crate::neighbor::{CellList, Pair};
 use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState};
-use crate::spec::Material;
+use crate::spec::{Material, WallContactMass};
 use crate::vec3::{dot, is_finite, norm2, Vec3};
 
 /// How the top wall moves in z.
@@ -73,9 +73,29 @@ pub struct SystemConfig {
     pub z_top_m: f64,
     /// Top wall z velocity at the start, m/s.
     pub top_wall_vz_m_s: f64,
+    /// Which mass a glued sphere brings to a mobile–wall contact's m_eff.
+    pub wall_contact_mass: WallContactMass,
 }
 
 const KE_CHECK_EVERY: u64 = 64;
+
+/// The mass sphere `kind` (own mass `own_kg`) brings to the reduced mass of its contacts, kg.
+///
+/// A glued sphere cannot move on its own: it moves with its wall. The collision a mobile sphere
+/// has with it is therefore a collision with the wall body, whose reduced mass is m_i for a
+/// prescribed wall (infinite mass: 1/∞ = 0 in m_eff = (1/m_i + 1/m_w)⁻¹) and m_i M_w/(m_i + M_w)
+/// for the pressure-controlled top wall, M_w being the mass its equation of motion uses. With
+/// that m_eff, η_n = α√(m_eff k_n) gives a wall impact the same restitution as a bulk one.
+pub fn contact_mass_kg(cfg: &SystemConfig, kind: SphereKind, own_kg: f64) -> f64 {
+    match (cfg.wall_contact_mass, kind) {
+        (_, SphereKind::Mobile) | (WallContactMass::GluedSphere, _) => own_kg,
+        (WallContactMass::Body, SphereKind::BottomWall) => f64::INFINITY,
+        (WallContactMass::Body, SphereKind::TopWall) => match cfg.top_wall {
+            TopWallMode::Fixed => f64::INFINITY,
+            TopWallMode::Pressure { mass_kg, .. } => mass_kg,
+        },
+    }
+}
 
 /// A periodic box of spheres with optional rough walls. See the module docs for the step.
 #[derive(Debug)]
@@ -86,6 +106,9 @@ pub struct System {
     kind: Vec<SphereKind>,
     mobile: Vec<bool>,
     mass: Vec<f64>,
+    /// The mass a sphere brings to a pair's reduced mass: its own if mobile, its wall body's
+    /// if glued (see [`contact_mass_kg`]).
+    contact_mass: Vec<f64>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     top_dz: Vec<f64>,
@@ -137,6 +160,7 @@ impl System {
             kind: Vec::with_capacity(n),
             mobile: Vec::with_capacity(n),
             mass: Vec::with_capacity(n),
+            contact_mass: Vec::with_capacity(n),
             inv_mass: Vec::with_capacity(n),
             inv_inertia: Vec::with_capacity(n),
             top_dz: Vec::with_capacity(n),
@@ -169,6 +193,7 @@ impl System {
             s.kind.push(sp.kind);
             s.mobile.push(is_mobile);
             s.mass.push(m);
+            s.contact_mass.push(contact_mass_kg(&cfg, sp.kind, m));
             s.inv_mass.push(if is_mobile { 1.0 / m } else { 0.0 });
             s.inv_inertia.push(if is_mobile {
                 1.0 / (0.4 * m * sp.radius_m * sp.radius_m)
@@ -252,6 +277,7 @@ impl System {
             + cap(&self.kind)
             + cap(&self.mobile)
             + cap(&self.mass)
+            + cap(&self.contact_mass)
             + cap(&self.inv_mass)
             + cap(&self.inv_inertia)
             + cap(&self.top_dz)
@@ -442,7 +468,7 @@ impl System {
         self.scratch_pairs = std::mem::replace(&mut self.pairs, Vec::with_capacity(expected));
         self.scratch_xi = std::mem::take(&mut self.xi);
         let law = self.cfg.law;
-        let (radius, mass, pairs) = (&self.radius, &self.mass, &mut self.pairs);
+        let (radius, mass, pairs) = (&self.radius, &self.contact_mass, &mut self.pairs);
         self.cells.build(
             &self.pos_at_build,
             radius,

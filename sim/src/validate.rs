@@ -10,16 +10,21 @@ use crate::spec::{
 /// Measured stability of the stuck tangential mode (the fastest one: with the paper's k_t it
 /// beats the normal mode by ≈ 2.4×): a sphere squeezed between two glued spheres at overlap
 /// δ = q d on each side, friction large enough to stick, nudged tangentially, diverges above
-/// dt/t_R = C(α) q^{−1/4}. The table holds C at the α listed (the smallest over q = 0.001…0.2;
+/// dt/t_R = C(α) q^{−1/4}. The table holds C at the α listed (the smallest over q = 0.02, 0.2;
 /// `sim/examples/stability_scan.rs` is the scan; tests/physics `stability` re-measures it).
+///
+/// The squeezed sphere's wall contacts take the wall body's mass in m_eff (issue 16), so each is
+/// damped at α√(m k) on a sphere of mass m: damping ratio α/√2 on the mode √(2k/m) that a
+/// mobile pair (ratio α/2) shares. That is the worst case the engine meets (a sphere in a pocket
+/// of its wall), and it sits at the pre-fix table's C(α√2): C(0.9) fell from 0.283 to 0.237.
 pub const TANGENTIAL_STABILITY_TABLE: [(f64, f64); 7] = [
-    (0.0, 0.431),
-    (0.3, 0.3965),
-    (0.6, 0.3355),
-    (0.9, 0.2831),
-    (1.2, 0.2445),
-    (1.6, 0.2055),
-    (2.2, 0.1639),
+    (0.0, 0.4312),
+    (0.3, 0.3758),
+    (0.6, 0.2909),
+    (0.9, 0.2365),
+    (1.2, 0.1976),
+    (1.6, 0.1605),
+    (2.2, 0.1238),
 ];
 
 /// Absolute cap on `numerics.dt_fraction`, whatever α and the overlap guard; the bound that
@@ -32,7 +37,7 @@ pub const STABILITY_SAFETY: f64 = 0.8;
 /// Largest accepted `numerics.dt_fraction` for damping α when the guard allows overlaps up to
 /// `max_overlap_fraction` of the smaller diameter: STABILITY_SAFETY × C(α) × q^{−1/4}, C
 /// interpolated linearly in [`TANGENTIAL_STABILITY_TABLE`], capped at [`MAX_DT_FRACTION`].
-/// At α = 0.9, q = 0.1 it is ≈ 0.40.
+/// At α = 0.9, q = 0.1 it is ≈ 0.336.
 pub fn max_stable_dt_fraction(alpha: f64, max_overlap_fraction: f64) -> f64 {
     let t = &TANGENTIAL_STABILITY_TABLE;
     let mut c = t[t.len() - 1].1;

@@ -12,4 +12,5 @@ mod restitution;
 mod shear_cell;
 mod stability;
 mod validation;
+mod wall_restitution;
 mod walls;

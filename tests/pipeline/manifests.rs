@@ -402,6 +402,10 @@ fn every_pack_input_enters_the_pack_key() {
         ("dt_fraction = 0.2", "dt_fraction = 0.1"),
         ("skin_m = 2.5e-4", "skin_m = 2.0e-4"),
         ("wall_damping_ratio = 0.5", "wall_damping_ratio = 0.4"),
+        (
+            "wall_damping_ratio = 0.5",
+            "wall_damping_ratio = 0.5\nwall_contact_mass = \"glued_sphere\"",
+        ),
         ("pack_ke_tolerance = 1.0e-6", "pack_ke_tolerance = 1.0e-7"),
         ("pack_max_steps = 1000000", "pack_max_steps = 1000001"),
     ];
@@ -442,7 +446,7 @@ fn stage_key_functions_chain_upstream_keys() {
     // The canonical text is readable and carries no thread count.
     let text = key::pack_inputs(case).as_str().to_owned();
     assert!(
-        text.starts_with("stage=s:4:pack\nphysics_revision=u:1\n"),
+        text.starts_with("stage=s:4:pack\nphysics_revision=u:2\n"),
         "{text}"
     );
     assert!(text.contains("pack.sigma_n_pa=f:1e2\n"), "{text}");
@@ -495,4 +499,117 @@ fn no_edit_of_a_manifest_panics_the_loader() {
     for (cut, _) in base.char_indices().step_by(7) {
         let _ = parse_campaign(&base[..cut], Path::new("fuzz.toml"));
     }
+}
+
+#[test]
+fn campaign_names_that_the_tool_writes_itself_are_reserved() {
+    let base = minimal();
+    let name_line = "name = \"minimal\"";
+    for reserved in [
+        "cache-v1",
+        "CACHE-V1",
+        "Cache-v1",
+        "cache-v0",
+        "cache-v2",
+        "cache-v10",
+        "cache-vx",
+        "README.md",
+        "readme.md",
+    ] {
+        let text = edit(&base, name_line, &format!("name = \"{reserved}\""));
+        let err = parse_campaign(&text, Path::new("m.toml"))
+            .err()
+            .unwrap_or_else(|| panic!("{reserved} accepted"))
+            .to_string();
+        assert!(
+            err.contains("key `campaign.name`") && err.contains("is reserved"),
+            "{reserved}: {err}"
+        );
+    }
+    for free in ["cache", "cachev1", "my-cache-v1", "cache_v1", "readme"] {
+        parse(&edit(&base, name_line, &format!("name = \"{free}\"")));
+    }
+}
+
+#[test]
+fn wall_contact_mass_defaults_to_the_wall_body() {
+    let base = minimal();
+    let (_, k0) = keys_of(&base);
+    let explicit = edit(
+        &base,
+        "wall_damping_ratio = 0.5",
+        "wall_damping_ratio = 0.5\nwall_contact_mass = \"body\"",
+    );
+    assert_eq!(keys_of(&explicit).1, k0);
+    let unknown = edit(
+        &base,
+        "wall_damping_ratio = 0.5",
+        "wall_damping_ratio = 0.5\nwall_contact_mass = \"sphere\"",
+    );
+    let err = parse_campaign(&unknown, Path::new("m.toml"))
+        .expect_err("unknown variant refused")
+        .to_string();
+    assert!(err.contains("wall_contact_mass"), "{err}");
+}
+
+/// The first line of `text` that starts with `prefix`.
+fn line_starting(text: &str, prefix: &str) -> String {
+    text.lines()
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no line starts with `{prefix}`"))
+        .to_owned()
+}
+
+#[test]
+fn negative_zero_friction_is_the_same_case_as_zero() {
+    let base = minimal();
+    let line = line_starting(&base, "mu_p = ");
+    let (c_pos, k_pos) = keys_of(&edit(&base, &line, "mu_p = [0.0]"));
+    let (c_neg, k_neg) = keys_of(&edit(&base, &line, "mu_p = [-0.0]"));
+    assert_eq!(c_neg.cases[0].id, c_pos.cases[0].id);
+    assert_eq!(k_neg, k_pos);
+    let err = parse_campaign(
+        &edit(&base, &line, "mu_p = [0.0, -0.0]"),
+        Path::new("m.toml"),
+    )
+    .expect_err("duplicates refused")
+    .to_string();
+    assert!(
+        err.contains("sweep.mu_p[1]") && err.contains("repeats sweep.mu_p[0]"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sweeps_are_capped_before_they_are_expanded() {
+    let base = minimal();
+    let line = line_starting(&base, "mu_p = ");
+    let many: Vec<String> = (1..=30_000)
+        .map(|k| format!("{}", k as f64 * 1e-4))
+        .collect();
+    let err = parse_campaign(
+        &edit(&base, &line, &format!("mu_p = [{}]", many.join(", "))),
+        Path::new("m.toml"),
+    )
+    .expect_err("too long a list")
+    .to_string();
+    assert!(
+        err.contains("sweep.mu_p.len") && err.contains("[1, 20000]"),
+        "{err}"
+    );
+    let some: Vec<String> = (1..=200).map(|k| format!("{}", k as f64 * 1e-3)).collect();
+    let text = edit(&base, &line, &format!("mu_p = [{}]", some.join(", ")));
+    let i_line = line_starting(&text, "inertial_number = ");
+    let is: Vec<String> = (1..=101).map(|k| format!("{}", k as f64 * 1e-3)).collect();
+    let err = parse_campaign(
+        &edit(
+            &text,
+            &i_line,
+            &format!("inertial_number = [{}]", is.join(", ")),
+        ),
+        Path::new("m.toml"),
+    )
+    .expect_err("too many cases")
+    .to_string();
+    assert!(err.contains("= 20200 cases, more than 20000"), "{err}");
 }

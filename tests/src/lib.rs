@@ -7,7 +7,7 @@ use granrheo_sim::rng::CaseRng;
 use granrheo_sim::{
     pack, youngs_from_kappa, CellSpec, ContactLaw, ContactSpec, Dissipation, Material, NormalFloor,
     Numerics, PackSpec, Packing, RecordRequest, Recorder, Sample, ShearSpec, SizeDistribution,
-    Snapshot, SphereKind, SphereState, SystemConfig, TopWallMode, WallControl,
+    Snapshot, SphereKind, SphereState, SystemConfig, TopWallMode, WallContactMass, WallControl,
 };
 
 /// σ_n of the paper's reference case, Pa.
@@ -57,6 +57,7 @@ pub fn wall_control() -> WallControl {
     WallControl {
         mass_factor: 1.0,
         damping_ratio: 0.1,
+        contact_mass: WallContactMass::Body,
     }
 }
 
@@ -189,6 +190,7 @@ pub fn gas_config(c: &ContactSpec, l: f64, dt_fraction: f64, threads: usize) -> 
         z_bottom_m: -1.0,
         z_top_m: 1.0,
         top_wall_vz_m_s: 0.0,
+        wall_contact_mass: WallContactMass::Body,
     }
 }
 

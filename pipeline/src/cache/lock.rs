@@ -57,6 +57,13 @@ fn parse_owner(text: &str) -> Option<Owner> {
     Some(Owner { pid, start_ticks })
 }
 
+/// True when process `pid` exists (or when this system has no `/proc` to tell).
+pub fn process_alive(pid: u32) -> bool {
+    pid == std::process::id()
+        || Path::new(&format!("/proc/{pid}")).exists()
+        || !Path::new("/proc/self").exists()
+}
+
 fn owner_alive(owner: Owner) -> bool {
     if !Path::new(&format!("/proc/{}", owner.pid)).exists() {
         // Without /proc (not Linux) we cannot tell; assume alive.

@@ -2,6 +2,7 @@
 //! and `meta.toml`, atomic writes, blake3 verification on every read, per-key locks between
 //! processes, verification and garbage collection of a whole results directory.
 
+pub mod exported;
 pub mod lock;
 pub mod meta;
 pub mod nodes;

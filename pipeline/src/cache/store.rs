@@ -124,6 +124,12 @@ impl CacheStore {
 
     /// Opens the cache only if it exists (read-only commands never create one).
     pub fn open_existing(results: &Path) -> Result<Option<Self>> {
+        if results.exists() && !results.is_dir() {
+            return Err(Error::Input {
+                path: results.to_path_buf(),
+                message: "the results path is not a directory".into(),
+            });
+        }
         if results.join(CACHE_DIR).is_dir() {
             Self::open(results).map(Some)
         } else {

@@ -4,6 +4,7 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
+use super::exported::{self, exported_campaigns};
 use super::lock::is_stale;
 use super::meta::META_FILE;
 use super::store::{sorted_dir_names, verify_entry, CacheStore, CACHE_DIR, LOCK_DIR, TMP_DIR};
@@ -18,6 +19,10 @@ pub struct VerifyReport {
     pub files: usize,
     /// Bytes re-hashed.
     pub bytes: u64,
+    /// Campaign exports checked (folders with an export record).
+    pub exports: usize,
+    /// Exported files re-hashed.
+    pub export_files: usize,
     /// One line per problem, naming the file.
     pub problems: Vec<String>,
 }
@@ -40,7 +45,8 @@ impl VerifyReport {
     }
 }
 
-/// Re-hashes every artifact of every entry against its `meta.toml`.
+/// Re-hashes every artifact of every entry against its `meta.toml`, and every exported file of
+/// every campaign folder against its export record.
 pub fn verify_all(store: &CacheStore) -> Result<VerifyReport> {
     let mut report = VerifyReport::default();
     for (stage, key) in store.entries()? {
@@ -52,6 +58,20 @@ pub fn verify_all(store: &CacheStore) -> Result<VerifyReport> {
                 report.bytes += meta.files.values().map(|d| d.bytes).sum::<u64>();
             }
             Err(e) => report.problems.push(e.to_string()),
+        }
+    }
+    for dir in exported_campaigns(store.results_dir())? {
+        report.exports += 1;
+        match exported::read_record(&dir) {
+            Ok(Some(record)) => report.export_files += record.files.len(),
+            Ok(None) => {}
+            Err(e) => {
+                report.problems.push(e.to_string());
+                continue;
+            }
+        }
+        for problem in exported::check(&dir)?.unwrap_or_default() {
+            report.problems.push(problem.to_string());
         }
     }
     Ok(report)
@@ -88,15 +108,15 @@ fn remove(path: &PathBuf, dry_run: bool, report: &mut GcReport) -> Result<()> {
 }
 
 /// Removes: temporary directories of processes that are gone, stale locks, cache roots of
-/// unknown layout versions (`cache-v*` other than the current one), and entries that no node
+/// unknown layout versions (`cache-v*` other than the current one), report staging folders of
+/// exports whose process is gone (`<campaign>/.report-tmp-<pid>`, `.report-old-<pid>`), and
+/// entries that no node
 /// record refers to, directly or as an upstream input of a referenced entry.
 pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
     let mut report = GcReport::default();
     let root = store.root().to_path_buf();
     for name in sorted_dir_names(&root.join(TMP_DIR))? {
-        let alive = pid_of_tmp(&name).is_some_and(|pid| {
-            pid == std::process::id() || std::path::Path::new(&format!("/proc/{pid}")).exists()
-        });
+        let alive = pid_of_tmp(&name).is_some_and(super::lock::process_alive);
         if !alive {
             remove(&root.join(TMP_DIR).join(name), dry_run, &mut report)?;
         }
@@ -108,8 +128,13 @@ pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
         }
     }
     for name in sorted_dir_names(store.results_dir())? {
+        let path = store.results_dir().join(&name);
         if name.starts_with("cache-v") && name != CACHE_DIR {
-            remove(&store.results_dir().join(name), dry_run, &mut report)?;
+            remove(&path, dry_run, &mut report)?;
+        } else if path.is_dir() {
+            for leftover in crate::stages::report::dead_staging(&path) {
+                remove(&leftover, dry_run, &mut report)?;
+            }
         }
     }
     // Referenced set: keys of node records, closed over meta inputs.

@@ -88,6 +88,8 @@ pub enum Command {
     },
     /// `help`.
     Help,
+    /// `<command> --help`: that command's usage and options.
+    Usage(String),
     /// `--version`.
     Version,
 }
@@ -133,14 +135,85 @@ fn number<T: std::str::FromStr + PartialOrd + std::fmt::Display>(
     option: &str,
     value: &str,
     min: T,
+    max: T,
 ) -> Result<T, String> {
     match value.parse::<T>() {
-        Ok(v) if v >= min => Ok(v),
+        Ok(v) if v >= min && v <= max => Ok(v),
         _ => Err(usage_error(
             command,
-            format!("{option} expects an integer ≥ {min}, got {value:?}"),
+            format!("{option} expects an integer from {min} to {max}, got {value:?}"),
         )),
     }
+}
+
+/// Most engine threads per run (the engine's own bound, `numerics.threads`).
+pub const MAX_THREADS: usize = 256;
+/// Most nodes computed side by side.
+pub const MAX_JOBS: usize = 256;
+
+/// One option's line in the per-command help, as in [`USAGE`].
+fn option_help(option: &str) -> &'static str {
+    match option {
+        "--results" => "  --results DIR   results directory (cache in DIR/cache-v1, reports in DIR/<campaign>/);\n                  default ./results",
+        "-j" => "  -j, --jobs N    independent nodes computed in parallel, 1 to 256 (default: the number\n                  of cores); never changes a result",
+        "--threads" => "  --threads N     engine threads per run, 1 to 256 (default: the manifest's numerics.threads);\n                  never changes a result",
+        "--quiet" => "  --quiet, -q     no progress bars and no per-node lines",
+        "--force" => "  --force X       recompute every node of stage X (pack, shear, observe, fit, report), of\n                  case X (a case id), or everything (all); may be repeated",
+        "--why" => "  --why           accepted for habit: status always says why a node is missing",
+        "--dry-run" => "  --dry-run       list what would be removed, remove nothing",
+        "--steps" => "  --steps N       steps to time (default: the benchmark's own)",
+        "--json" => "  --json          one JSON object instead of text",
+        _ => "",
+    }
+}
+
+/// `granrheo <command> --help`: what the command does, its usage line and its options.
+pub fn command_help(command: &str) -> Option<String> {
+    let (what, usage, options): (&str, &str, &[&str]) = match command {
+        "run" => (
+            "Runs a campaign: every node that is not cached, then exports its report.",
+            "granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force X]...",
+            &["--results", "-j", "--threads", "--quiet", "--force"],
+        ),
+        "reproduce-paper" => (
+            "Runs a campaign (default manifests/quick.toml) and prints the paper-vs-ours table.",
+            "granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet] [--force X]...",
+            &["--results", "-j", "--threads", "--quiet", "--force"],
+        ),
+        "plan" => (
+            "Dry run: every node, and why it would run or that it is cached; the export's state.",
+            "granrheo plan MANIFEST [--results DIR] [--force X]...",
+            &["--results", "--force"],
+        ),
+        "status" => (
+            "What the cache holds: for a manifest, each node's state; without, the cache's entries.",
+            "granrheo status [MANIFEST] [--results DIR] [--why]",
+            &["--results", "--why"],
+        ),
+        "verify" => (
+            "Re-hashes every cached artifact and every exported file; exit 1 naming each altered one.",
+            "granrheo verify [--results DIR]",
+            &["--results"],
+        ),
+        "gc" | "clean" => (
+            "Removes leftovers of killed runs, stale locks, old cache layouts and unreferenced entries.",
+            "granrheo gc [--results DIR] [--dry-run]          (alias: clean)",
+            &["--results", "--dry-run"],
+        ),
+        "bench" => (
+            "Times the engine on the reference cell: particle-steps per second and more.",
+            "granrheo bench engine [--threads N] [--steps N] [--json]",
+            &["--threads", "--steps", "--json"],
+        ),
+        _ => return None,
+    };
+    let mut text = format!("{what}\n\nUsage:\n  {usage}\n\nOptions:\n");
+    for option in options {
+        text.push_str(option_help(option));
+        text.push('\n');
+    }
+    text.push_str("  -h, --help      this text\n");
+    Some(text)
 }
 
 fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
@@ -170,17 +243,17 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
             "--results" => o.results = Some(PathBuf::from(value("--results")?)),
             "-j" | "--jobs" => {
                 let v = value("-j")?;
-                o.jobs = Some(number(command, "-j", &v, 1usize)?);
+                o.jobs = Some(number(command, "-j", &v, 1usize, MAX_JOBS)?);
                 o.seen.push("-j");
             }
             "--threads" => {
                 let v = value("--threads")?;
-                o.threads = Some(number(command, "--threads", &v, 1usize)?);
+                o.threads = Some(number(command, "--threads", &v, 1usize, MAX_THREADS)?);
                 o.seen.push("--threads");
             }
             "--steps" => {
                 let v = value("--steps")?;
-                o.steps = Some(number(command, "--steps", &v, 1u64)?);
+                o.steps = Some(number(command, "--steps", &v, 1u64, 1_000_000_000_000)?);
                 o.seen.push("--steps");
             }
             "--force" => {
@@ -258,6 +331,11 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
         "help" | "--help" | "-h" => return Ok(Command::Help),
         "--version" | "-V" | "version" => return Ok(Command::Version),
         _ => {}
+    }
+    if rest.iter().any(|a| a == "--help" || a == "-h") {
+        if let Some(text) = command_help(command) {
+            return Ok(Command::Usage(text));
+        }
     }
     let o = parse_options(command, rest)?;
     let results = o
@@ -392,7 +470,7 @@ mod tests {
             .contains("unexpected argument `b`"));
         assert!(p("run a -j 0")
             .unwrap_err()
-            .contains("-j expects an integer ≥ 1"));
+            .contains("-j expects an integer from 1 to 256"));
         assert!(p("run a --frobnicate")
             .unwrap_err()
             .contains("unknown option `--frobnicate`"));

@@ -170,10 +170,19 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
             .expect("completed nodes have entries")
     };
     let fit = find(Job::Fit).clone();
-    let index_html = report::export(&args.results, &campaign.name, find(Job::Report), &fit)?;
     let index = granrheo_pipeline::stages::artifact_index(&dag, &campaign);
-    let index_path = args.results.join(&campaign.name).join("artifacts.toml");
-    granrheo_pipeline::cache::store::write_atomic(&index_path, index.as_bytes())?;
+    let exported = report::export(
+        &args.results,
+        &campaign.name,
+        find(Job::Report),
+        &fit,
+        &index,
+    )?;
+    for problem in &exported.restored {
+        // Said even under --quiet: the user's files were changed.
+        eprintln!("restored from the cache: {problem}");
+    }
+    let index_html = exported.index_html;
     progress.line(&format!("report: {}", index_html.display()));
     Ok(RunResult { index_html, fit })
 }
@@ -212,8 +221,27 @@ pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String]) -> Result<()>
         };
         out(node_line(node, &what));
     }
+    out(export_line(results, &campaign.name)?);
     out(count_summary(&states));
     Ok(())
+}
+
+/// The state of the campaign's exported files, for `plan` and `status`.
+fn export_line(results: &Path, campaign: &str) -> Result<String> {
+    let dir = results.join(campaign);
+    let state = match granrheo_pipeline::cache::exported::check(&dir)? {
+        None => "not exported yet (the next run writes it)".to_string(),
+        Some(problems) if problems.is_empty() => "matches its export record".to_string(),
+        Some(problems) => {
+            let names: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+            format!(
+                "{} file(s) to restore from the cache on the next run: {}",
+                problems.len(),
+                names.join("; ")
+            )
+        }
+    };
+    Ok(format!("export   {}  {state}", dir.display()))
 }
 
 /// The first line of `plan` and `status`: the campaign, its case count and the results directory.
@@ -265,6 +293,7 @@ pub fn status(manifest: Option<&Path>, results: &Path) -> Result<()> {
             };
             out(node_line(node, &detail));
         }
+        out(export_line(results, &campaign.name)?);
         out(count_summary(&states));
         let report = results
             .join(&campaign.name)
@@ -350,11 +379,13 @@ pub fn verify(results: &Path) -> Result<()> {
     let report = verify_all(&store)?;
     if report.is_sound() {
         out(format!(
-            "sound: {} entries, {} files, {} bytes re-hashed in {}",
+            "sound: {} entries, {} files, {} bytes re-hashed in {}; {} exported files of {} campaign(s) match their export records",
             report.entries,
             report.files,
             report.bytes,
-            store.root().display()
+            store.root().display(),
+            report.export_files,
+            report.exports
         ));
     }
     report.into_result().map(|_| ())

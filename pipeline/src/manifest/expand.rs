@@ -7,8 +7,11 @@
 use std::path::Path;
 
 use granrheo_sim::spec::{
-    CellSpec, ContactSpec, Material, Numerics, PackSpec, SizeDistribution, WallControl,
+    CellSpec, ContactSpec, Material, Numerics, PackSpec, SizeDistribution, WallContactMass,
+    WallControl,
 };
+
+use super::raw::RawWallContactMass;
 
 use super::validate::{fmt_num, kappa_from_youngs, youngs_from_kappa, Checked, Stiffness};
 use super::{
@@ -73,6 +76,10 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
     let wall = WallControl {
         mass_factor: raw.geometry.wall_mass_factor,
         damping_ratio: raw.geometry.wall_damping_ratio,
+        contact_mass: match raw.geometry.wall_contact_mass {
+            None | Some(RawWallContactMass::Body) => WallContactMass::Body,
+            Some(RawWallContactMass::GluedSphere) => WallContactMass::GluedSphere,
+        },
     };
     let protocol = ShearProtocol {
         strain_discard: raw.protocol.strain_discard,
@@ -85,6 +92,8 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
 
     let mut cases = Vec::new();
     for &mu_p in &raw.sweep.mu_p {
+        // −0.0 is 0.0 (validation treats them as duplicates): one case id, one key.
+        let mu_p = mu_p + 0.0;
         for &(sigma_n_pa, target) in &checked.targets {
             for &stiffness in &checked.stiffness {
                 let (youngs_pa, kappa) = match stiffness {

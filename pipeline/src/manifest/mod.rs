@@ -420,10 +420,10 @@ mod tests {
     fn smoke_expands_to_the_full_product() {
         let c = smoke();
         assert_eq!(c.name, "smoke");
-        assert_eq!(c.cases.len(), 16);
+        assert_eq!(c.cases.len(), 20);
         assert_eq!(c.cases[0].id, "mu0.001_I0.03_r0");
-        assert_eq!(c.cases[1].id, "mu0.001_I0.07_r0");
-        assert_eq!(c.cases[15].id, "mu0.4_I0.3_r0");
+        assert_eq!(c.cases[1].id, "mu0.001_I0.05_r0");
+        assert_eq!(c.cases[19].id, "mu0.4_I0.3_r0");
         // κ given: E = (1 − ν²) σ_n κ^{3/2} = 0.96 · 100 · 1e3 · √1e3 Pa.
         let e = c.cases[0].pack.contact.material.youngs_pa;
         assert!(
@@ -434,7 +434,7 @@ mod tests {
         // The pack stage uses the campaign's pack μ_p, the shear stage the case's μ_p.
         assert!(c.cases.iter().all(|k| k.pack == c.cases[0].pack));
         assert_eq!(c.cases[0].pack.contact.mu_p, 0.0);
-        assert_eq!(c.cases[4].mu_p, 0.03);
+        assert_eq!(c.cases[5].mu_p, 0.03);
         assert!(c.cases.iter().all(|k| k.pack_label == "s100_seed1"));
     }
 

@@ -91,6 +91,18 @@ pub struct RawGeometry {
     pub wall_mass_factor: f64,
     /// Top-wall damping as a fraction of critical.
     pub wall_damping_ratio: f64,
+    /// Which mass a glued sphere brings to a mobile–wall contact's m_eff (default `"body"`).
+    pub wall_contact_mass: Option<RawWallContactMass>,
+}
+
+/// `geometry.wall_contact_mass` as written in the manifest.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RawWallContactMass {
+    /// The wall body's mass (∞ for a prescribed wall, M_w for the pressure-controlled one).
+    Body,
+    /// The glued sphere's own mass (under-damps wall contacts; for measuring that bias).
+    GluedSphere,
 }
 
 /// `[sizes]`: diameters uniform in [d_min_m, d_max_m].

@@ -210,18 +210,52 @@ fn check_list(key: &str, values: &[f64], allowed: Interval) -> Check {
             Some(format!("one or more values in {allowed}")),
         );
     }
+    check_int(&format!("{key}.len"), values.len() as u64, 1, MAX_CASES)?;
     for (i, &v) in values.iter().enumerate() {
         check_range(&format!("{key}[{i}]"), v, allowed)?;
-        if let Some(j) = values[..i].iter().position(|&u| u == v) {
-            return fail(
-                format!("{key}[{i}]"),
-                format!("value {} repeats {key}[{j}]", fmt_num(v)),
-                Some("distinct values".to_owned()),
-            );
-        }
+    }
+    if let Some((i, j)) = first_repeat(values) {
+        return fail(
+            format!("{key}[{i}]"),
+            format!("value {} repeats {key}[{j}]", fmt_num(values[i])),
+            Some("distinct values".to_owned()),
+        );
     }
     Ok(())
 }
+
+/// The first index `i` whose value equals an earlier one, with that earlier index `j`
+/// (−0.0 equals 0.0). Sorting keeps a long list linear-logarithmic, not quadratic.
+fn first_repeat(values: &[f64]) -> Option<(usize, usize)> {
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]).then(a.cmp(&b)));
+    let canon = |v: f64| if v == 0.0 { 0.0 } else { v };
+    let mut best: Option<(usize, usize)> = None;
+    let mut k = 0;
+    while k < order.len() {
+        let mut end = k + 1;
+        while end < order.len() && canon(values[order[end]]) == canon(values[order[k]]) {
+            end += 1;
+        }
+        if end - k > 1 {
+            let mut group = order[k..end].to_vec();
+            group.sort_unstable();
+            if best.is_none_or(|(i, _)| group[1] < i) {
+                best = Some((group[1], group[0]));
+            }
+        }
+        k = end;
+    }
+    best
+}
+
+/// Most cases a manifest may expand to (the paper's own sweep is 63; a 10⁴-case study plans in
+/// well under a second). Larger sweeps are refused before they are expanded.
+pub const MAX_CASES: u64 = 20_000;
+
+/// Most total sheared strain (cases × (discard + sample)) a manifest may ask for: about 150 000
+/// cases of a standard protocol, or years of CPU time at the cell sizes the paper uses.
+pub const MAX_TOTAL_STRAIN: f64 = 1e6;
 
 /// How the stiffness is given.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -401,6 +435,18 @@ fn check_kappa(
     fail(key, message, Some(format!("κ ≥ {}", fmt_num(lowest))))
 }
 
+/// What a campaign name would collide with in the results directory, if anything. The results
+/// root holds the campaigns' export folders beside what the tool itself keeps there: the cache
+/// (`cache-v1`; `gc` removes every other `cache-v*` as an old layout) and the tracked
+/// `README.md`. Compared without case, for case-insensitive file systems.
+pub fn reserved_results_name(name: &str) -> Option<&'static str> {
+    let lower = name.to_ascii_lowercase();
+    if lower.starts_with("cache-v") {
+        return Some("a cache directory (`gc` removes every `cache-v*` but the current one)");
+    }
+    (lower == "readme.md").then_some("the results directory's README")
+}
+
 /// Checks everything; returns the resolved manifest or the first failure.
 pub fn validate(raw: &RawManifest) -> Check<Checked> {
     // [campaign]
@@ -419,6 +465,15 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
                 "1 to 64 characters of A–Z, a–z, 0–9, `-`, `_`, `.`, not starting with `.`"
                     .to_owned(),
             ),
+        );
+    }
+    if let Some(reserved) = reserved_results_name(name) {
+        return fail(
+            "campaign.name",
+            format!(
+                "value {name:?} is reserved: `<results>/{name}/` would be {reserved}, which the campaign's export would overwrite"
+            ),
+            Some("any name not starting with `cache-v` (any case) and not `README.md`".to_owned()),
         );
     }
 
@@ -607,7 +662,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         Interval::open_closed(0.0, 0.5),
     )?;
     // The engine's measured stability bound of the stuck tangential mode depends on α and on
-    // the overlap guard (at α = 0.9: ≈ 0.40 for 0.1, ≈ 0.48 for 0.05).
+    // the overlap guard (at α = 0.9: ≈ 0.336 for 0.1, ≈ 0.40 for 0.05).
     let dt_bound =
         granrheo_sim::validate::max_stable_dt_fraction(resolved_alpha, n.max_overlap_fraction);
     for (i, &dt) in dt_fractions.iter().enumerate() {
@@ -788,6 +843,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
                     Some("one or more {sigma_n_pa, wall_speed_m_s} pairs".to_owned()),
                 );
             }
+            check_int("sweep.pairs.len", pairs.len() as u64, 1, MAX_CASES)?;
             let mut out = Vec::with_capacity(pairs.len());
             for (i, pair) in pairs.iter().enumerate() {
                 check_range(
@@ -873,6 +929,48 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             (0..u64::from(replicas)).map(|r| base + r).collect()
         }
     };
+
+    // The sweep's size, before anything is expanded.
+    let cases = [
+        w.mu_p.len() as u64,
+        targets.len() as u64,
+        stiffness.len() as u64,
+        dt_fractions.len() as u64,
+        seeds.len() as u64,
+    ]
+    .iter()
+    .try_fold(1u64, |acc, &n| acc.checked_mul(n))
+    .unwrap_or(u64::MAX);
+    if cases > MAX_CASES {
+        return fail(
+            "sweep",
+            format!(
+                "{} μ_p × {} state points × {} κ × {} dt × {} seeds = {cases} cases, more than {MAX_CASES}",
+                w.mu_p.len(),
+                targets.len(),
+                stiffness.len(),
+                dt_fractions.len(),
+                seeds.len()
+            ),
+            Some(format!("at most {MAX_CASES} cases; split the study into several manifests")),
+        );
+    }
+    let total_strain = cases as f64 * (p.strain_discard + p.strain_sample);
+    if total_strain > MAX_TOTAL_STRAIN {
+        return fail(
+            "sweep",
+            format!(
+                "{cases} cases × {} strain each = {} units of strain, more than {}",
+                fmt_num(p.strain_discard + p.strain_sample),
+                fmt_approx(total_strain),
+                fmt_num(MAX_TOTAL_STRAIN)
+            ),
+            Some(format!(
+                "at most {} units of strain in all",
+                fmt_num(MAX_TOTAL_STRAIN)
+            )),
+        );
+    }
 
     // κ at every σ_n of the sweep.
     for &(sigma_n, _) in &targets {

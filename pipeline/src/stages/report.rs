@@ -25,6 +25,7 @@ use super::observe::{
 };
 use super::pack::{packing_from_table, PACKING_FILE};
 use super::shear::{snapshot_frames, wall_series, FrameParts, TIMESERIES_FILE};
+use crate::cache::exported::{self, ExportProblem};
 use crate::cache::Entry;
 use crate::dag::RunContext;
 use crate::error::{BoxedSource, Error, Result};
@@ -268,13 +269,35 @@ fn copy_dir_files(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// What [`export`] did.
+#[derive(Debug)]
+pub struct Exported {
+    /// Path of the exported `index.html`.
+    pub index_html: PathBuf,
+    /// Exported files that no longer matched their recorded checksum (or were missing) and
+    /// were rewritten from the cache.
+    pub restored: Vec<ExportProblem>,
+}
+
+/// Name of the artifact index written beside the report.
+pub const ARTIFACT_INDEX_FILE: &str = "artifacts.toml";
+
 /// Copies the report entry to `<results>/<campaign>/report/` (replacing an older report as a
-/// whole: written beside it, then renamed) and the campaign tables beside it. Returns the
-/// path of `index.html`.
-pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Result<PathBuf> {
+/// whole: written beside it, then renamed), the campaign tables and `artifact_index` beside it,
+/// then the checksum record of all of them ([`crate::cache::exported`]). Files of an earlier
+/// export that had been altered are reported in [`Exported::restored`].
+pub fn export(
+    results: &Path,
+    campaign: &str,
+    report: &Entry,
+    fit: &Entry,
+    artifact_index: &str,
+) -> Result<Exported> {
     let base = results.join(campaign);
     std::fs::create_dir_all(&base).map_err(|e| Error::io(&base, "create directory", e))?;
-    let staging = base.join(format!(".report-tmp-{}", std::process::id()));
+    let restored = exported::check(&base)?.unwrap_or_default();
+    remove_dead_staging(&base);
+    let staging = base.join(format!("{STAGING_PREFIX}{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&staging);
     copy_dir_files(&report.dir, &staging)?;
     let cpu_s = report
@@ -289,7 +312,7 @@ pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Re
             .map_err(|e| Error::io(&path, "write", e))?;
     }
     let dest = base.join("report");
-    let old = base.join(format!(".report-old-{}", std::process::id()));
+    let old = base.join(format!("{OLD_PREFIX}{}", std::process::id()));
     // Another process exporting at the same moment may win any of these renames; it exports
     // the same entry, so a lost race is retried a few times and then accepted.
     let mut placed = false;
@@ -323,5 +346,43 @@ pub fn export(results: &Path, campaign: &str, report: &Entry, fit: &Entry) -> Re
         let bytes = std::fs::read(&src).map_err(|e| Error::io(&src, "read", e))?;
         crate::cache::store::write_atomic(&base.join(name), &bytes)?;
     }
-    Ok(dest.join(INDEX_FILE))
+    crate::cache::store::write_atomic(&base.join(ARTIFACT_INDEX_FILE), artifact_index.as_bytes())?;
+    let mut files: Vec<String> = crate::cache::store::sorted_dir_names(&dest)?
+        .into_iter()
+        .map(|n| format!("report/{n}"))
+        .collect();
+    files.extend([FITS_FILE, OBSERVED_FILE, ARTIFACT_INDEX_FILE].map(String::from));
+    exported::write_record(&base, campaign, &report.meta.key, &fit.meta.key, &files)?;
+    Ok(Exported {
+        index_html: dest.join(INDEX_FILE),
+        restored,
+    })
+}
+
+/// Prefix of an export's staging folder (`<prefix><pid>`).
+pub const STAGING_PREFIX: &str = ".report-tmp-";
+/// Prefix of the folder an export moves the previous report to (`<prefix><pid>`).
+pub const OLD_PREFIX: &str = ".report-old-";
+
+/// Leftover staging and old-report folders in a campaign folder whose process is gone (a
+/// killed export, or one that ran out of disk).
+pub fn dead_staging(base: &Path) -> Vec<PathBuf> {
+    let names = crate::cache::store::sorted_dir_names(base).unwrap_or_default();
+    names
+        .into_iter()
+        .filter(|name| {
+            [STAGING_PREFIX, OLD_PREFIX].iter().any(|prefix| {
+                name.strip_prefix(prefix)
+                    .and_then(|pid| pid.parse::<u32>().ok())
+                    .is_some_and(|pid| !crate::cache::lock::process_alive(pid))
+            })
+        })
+        .map(|name| base.join(name))
+        .collect()
+}
+
+fn remove_dead_staging(base: &Path) {
+    for dir in dead_staging(base) {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
