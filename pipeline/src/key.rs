@@ -283,6 +283,15 @@ pub fn report_inputs(campaign: &Campaign, fit: &StageKey) -> CanonWriter {
     w
 }
 
+/// The key (hex) of canonical text `text` for the stage named `stage`; None for an unknown
+/// stage. What [`hash_inputs`] computes, from the recorded text.
+pub fn key_of_canonical(stage: &str, text: &str) -> Option<String> {
+    let stage = Stage::ALL.into_iter().find(|s| s.name() == stage)?;
+    let mut hasher = blake3::Hasher::new_derive_key(stage.context());
+    hasher.update(text.as_bytes());
+    Some(StageKey(*hasher.finalize().as_bytes()).hex())
+}
+
 /// Hashes a stage's canonical inputs.
 ///
 /// # Panics

@@ -160,4 +160,11 @@ impl ExecObserver for Progress {
     }
 
     fn busy_elsewhere(&self, _index: usize, _pid: u32) {}
+
+    fn halted(&self, _index: usize, error: &crate::error::Error) {
+        // Said even under --quiet: the run is cut short.
+        eprintln!(
+            "stopping: the cache could not be written ({error}); no new node will start, the nodes already running finish"
+        );
+    }
 }

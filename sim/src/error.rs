@@ -44,10 +44,18 @@ pub enum SimError {
     PackingNotSettled {
         /// Steps taken.
         steps: u64,
+        /// Which phase ran out of steps: the approach of the top wall or the settling.
+        phase: &'static str,
         /// Mobile kinetic energy per sphere at the end, in units of σ_n d̄³.
         kinetic_energy_per_sphere: f64,
-        /// The tolerance asked for, same units.
+        /// Top-wall kinetic energy per mobile sphere at the end, same units.
+        wall_kinetic_energy_per_sphere: f64,
+        /// The kinetic-energy tolerance asked for, same units.
         tolerance: f64,
+        /// |F_z − σ_n A| / (σ_n A) on the top wall at the end.
+        force_error: f64,
+        /// The force tolerance of the settling test.
+        force_tolerance: f64,
     },
 }
 
@@ -66,10 +74,43 @@ impl fmt::Display for SimError {
                 f,
                 "random insertion placed only {placed} of {requested} spheres in the dilute column"
             ),
-            SimError::PackingNotSettled { steps, kinetic_energy_per_sphere, tolerance } => write!(
-                f,
-                "compression not settled after {steps} steps: kinetic energy per sphere {kinetic_energy_per_sphere:e} σ_n d̄³ > tolerance {tolerance:e}"
-            ),
+            SimError::PackingNotSettled {
+                steps,
+                phase,
+                kinetic_energy_per_sphere: ke,
+                wall_kinetic_energy_per_sphere: wall_ke,
+                tolerance,
+                force_error,
+                force_tolerance,
+            } => {
+                // Name only the criteria that are still unmet, with their numbers (a NaN is
+                // unmet: `is_some_and(is_lt)` is false for it).
+                let below = |a: f64, b: f64| a.partial_cmp(&b).is_some_and(|o| o.is_lt());
+                let mut unmet = Vec::new();
+                if !below(*ke, *tolerance) {
+                    unmet.push(format!(
+                        "kinetic energy per sphere {ke:.3e} σ_n d̄³ ≥ tolerance {tolerance:e}"
+                    ));
+                }
+                if !below(*wall_ke, *tolerance) {
+                    unmet.push(format!(
+                        "top-wall kinetic energy per sphere {wall_ke:.3e} σ_n d̄³ ≥ tolerance {tolerance:e}"
+                    ));
+                }
+                if below(*force_tolerance, *force_error) || force_error.is_nan() {
+                    unmet.push(format!(
+                        "wall force off σ_n A by {force_error:.3e} > {force_tolerance:e}"
+                    ));
+                }
+                if unmet.is_empty() {
+                    unmet.push("every criterion met only at the last step".to_owned());
+                }
+                write!(
+                    f,
+                    "compression not settled after {steps} steps (step limit reached during the {phase}): {}",
+                    unmet.join("; ")
+                )
+            }
         }
     }
 }

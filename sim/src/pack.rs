@@ -326,7 +326,15 @@ pub fn pack_observed(
     let mut steps = 0u64;
     while hold < hold_steps {
         if steps >= spec.max_steps {
-            return Err(not_settled(&sys, steps, n, spec, d_mean));
+            return Err(not_settled(
+                &sys,
+                steps,
+                "approach of the top wall",
+                n,
+                wall_mass,
+                spec,
+                d_mean,
+            ));
         }
         sys.advance(1)?;
         steps += 1;
@@ -358,7 +366,9 @@ pub fn pack_observed(
     loop {
         let chunk = SETTLE_CHECK_EVERY.min(spec.max_steps.saturating_sub(steps));
         if chunk == 0 {
-            return Err(not_settled(&sys, steps, n, spec, d_mean));
+            return Err(not_settled(
+                &sys, steps, "settling", n, wall_mass, spec, d_mean,
+            ));
         }
         sys.advance(chunk)?;
         steps += chunk;
@@ -391,12 +401,26 @@ pub fn pack_observed(
     })
 }
 
-fn not_settled(sys: &System, steps: u64, n: usize, spec: &PackSpec, d_mean: f64) -> SimError {
+/// The typed error of a compression that ran out of steps, with every settling criterion.
+fn not_settled(
+    sys: &System,
+    steps: u64,
+    phase: &'static str,
+    n: usize,
+    wall_mass_kg: f64,
+    spec: &PackSpec,
+    d_mean: f64,
+) -> SimError {
+    let ke_scale = spec.sigma_n_pa * d_mean.powi(3) * n as f64;
+    let load = spec.sigma_n_pa * sys.config().lx_m * sys.config().ly_m;
     SimError::PackingNotSettled {
         steps,
-        kinetic_energy_per_sphere: sys.kinetic_energy_j().0
-            / n as f64
-            / (spec.sigma_n_pa * d_mean.powi(3)),
+        phase,
+        kinetic_energy_per_sphere: sys.kinetic_energy_j().0 / ke_scale,
+        wall_kinetic_energy_per_sphere: 0.5 * wall_mass_kg * sys.top_wall_vz_m_s().powi(2)
+            / ke_scale,
         tolerance: spec.ke_per_sphere_tolerance,
+        force_error: (sys.wall_force_n(SphereKind::TopWall)[2] - load).abs() / load,
+        force_tolerance: SETTLE_FORCE_TOLERANCE,
     }
 }

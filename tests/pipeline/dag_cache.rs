@@ -35,6 +35,8 @@ fn temp_results(tag: &str) -> PathBuf {
 #[derive(Clone, Copy, Debug)]
 struct Toy {
     fail: bool,
+    /// Fail as a full disk does.
+    disk_full: bool,
 }
 
 struct ToyRunner;
@@ -47,6 +49,13 @@ impl NodeRunner<Toy> for ToyRunner {
     ) -> Result<BTreeMap<String, String>, BoxedSource> {
         if node.job.fail {
             return Err("toy failure on purpose".into());
+        }
+        if node.job.disk_full {
+            return Err(Box::new(granrheo_pipeline::error::Error::io(
+                ctx.out.dir(),
+                "write",
+                std::io::Error::from(std::io::ErrorKind::StorageFull),
+            )));
         }
         let scale: f64 = node.inputs.get("scale").map_or(1.0, |s| s.parse().unwrap());
         let mut acc = 0.0;
@@ -93,8 +102,12 @@ fn toy_node(
         key: h.finalize().to_hex().to_string(),
         revision,
         inputs,
+        canonical: String::new(),
         deps,
-        job: Toy { fail: false },
+        job: Toy {
+            fail: false,
+            disk_full: false,
+        },
     }
 }
 
@@ -341,6 +354,34 @@ fn a_failed_node_skips_only_its_dependents() {
             .unwrap()
             .is_empty()
     );
+    std::fs::remove_dir_all(&results).unwrap();
+}
+
+#[test]
+fn reliability_a_full_disk_stops_scheduling_new_nodes() {
+    let results = temp_results("full");
+    let store = CacheStore::open(&results).unwrap();
+    let mut dag = toy_dag(2.0, 1);
+    dag.nodes[1].job.disk_full = true;
+    // One worker: node 2 (independent of node 1) would start after it, and must not.
+    let outcomes = run(&dag, &store, 1);
+    assert!(matches!(outcomes[0], NodeOutcome::Computed { .. }));
+    assert!(matches!(&outcomes[1], NodeOutcome::Failed(e)
+        if granrheo_pipeline::dag::is_storage_failure(e)));
+    assert!(
+        matches!(outcomes[2], NodeOutcome::Skipped { upstream: 1 }),
+        "{:?}",
+        outcomes[2]
+    );
+    assert!(matches!(outcomes[3], NodeOutcome::Skipped { upstream: 1 }));
+    // An ordinary failure does not stop independent work (see above).
+    assert!(!granrheo_pipeline::dag::is_storage_failure(
+        &granrheo_pipeline::error::Error::io(
+            &results,
+            "write",
+            std::io::Error::from(std::io::ErrorKind::PermissionDenied),
+        )
+    ));
     std::fs::remove_dir_all(&results).unwrap();
 }
 

@@ -364,7 +364,7 @@ fn adding_a_case_leaves_every_other_case_alone() {
 }
 
 #[test]
-fn threads_paths_formatting_and_outputs_never_enter_keys() {
+fn threads_paths_and_formatting_never_enter_keys() {
     let base = minimal();
     let (_, k0) = keys_of(&base);
     let threads = edit(&base, "skin_m = 2.5e-4", "skin_m = 2.5e-4\nthreads = 8");
@@ -380,9 +380,24 @@ fn threads_paths_formatting_and_outputs_never_enter_keys() {
         "name = \"minimal\"",
         "name = \"minimal\"\ndescription = \"x\"",
     );
-    let respelled = format!("{respelled}\n[outputs]\nkeep_snapshots = true\n");
     let c2 = parse_campaign(&respelled, Path::new("/elsewhere/other.toml")).unwrap();
     assert_eq!(campaign_keys(&c2), k0);
+}
+
+#[test]
+fn removed_output_keys_are_refused_with_the_reason() {
+    for key in ["keep_snapshots", "keep_contacts"] {
+        let text = format!("{}\n[outputs]\n{key} = false\n", minimal());
+        let err = parse_campaign(&text, Path::new("m.toml"))
+            .expect_err("removed key refused")
+            .to_string();
+        assert!(
+            err.contains(&format!("key `outputs.{key}`"))
+                && err.contains("was removed")
+                && err.contains("observe stage reads them"),
+            "{err}"
+        );
+    }
 }
 
 #[test]

@@ -68,7 +68,12 @@ pub struct EntryInfo {
     pub inputs: Vec<InputKey>,
     /// Small stage facts for status displays.
     pub summary: std::collections::BTreeMap<String, String>,
+    /// The canonical text the key hashes, written as [`INPUTS_FILE`] (None: keyed otherwise).
+    pub canonical: Option<String>,
 }
+
+/// The entry file holding the canonical inputs its key hashes.
+pub const INPUTS_FILE: &str = "inputs.canon";
 
 fn fsync_dir(path: &Path) -> Result<()> {
     let dir = std::fs::File::open(path).map_err(|e| Error::io(path, "open directory", e))?;
@@ -278,7 +283,50 @@ pub fn verify_entry(dir: &Path, expect: Option<(&str, &str)>) -> Result<EntryMet
             });
         }
     }
+    if meta.files.contains_key(INPUTS_FILE) {
+        check_inputs(dir, &meta)?;
+    }
     Ok(meta)
+}
+
+/// The entry's recorded canonical inputs must hash to its key and agree with `meta.toml` on
+/// the stage and physics revision: an edit of either in `meta.toml` (which is not itself
+/// hashed) is caught here.
+fn check_inputs(dir: &Path, meta: &EntryMeta) -> Result<()> {
+    let path = dir.join(INPUTS_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))?;
+    let bad = |message: String| Error::Meta {
+        path: dir.join(META_FILE),
+        message,
+    };
+    let field = |name: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(name)?.strip_prefix('='))
+            .map(|v| v.rsplit(':').next().unwrap_or(v).to_owned())
+    };
+    if field("stage").as_deref() != Some(meta.stage.as_str()) {
+        return Err(bad(format!(
+            "stage {} disagrees with the entry's {INPUTS_FILE} ({:?})",
+            meta.stage,
+            field("stage")
+        )));
+    }
+    let revision = meta.physics_revision.to_string();
+    if field("physics_revision").as_deref() != Some(revision.as_str()) {
+        return Err(bad(format!(
+            "physics_revision {revision} disagrees with the revision {} its {INPUTS_FILE} was keyed at",
+            field("physics_revision").unwrap_or_else(|| "?".into())
+        )));
+    }
+    match crate::key::key_of_canonical(&meta.stage, &text) {
+        Some(key) if key == meta.key => Ok(()),
+        other => Err(bad(format!(
+            "key {} is not the blake3 of its {INPUTS_FILE} ({})",
+            crate::error::short_key(&meta.key),
+            other.map_or("unknown stage".into(), |k| crate::error::short_key(&k)
+                .to_string())
+        ))),
+    }
 }
 
 fn check_digest(path: &Path, want: &FileDigest) -> Result<()> {
@@ -356,6 +404,9 @@ impl EntryWriter {
     /// Hashes every file, writes `meta.toml` last, and renames the directory into place
     /// (replacing an unusable old entry, if any).
     pub fn commit(mut self, info: EntryInfo) -> Result<Entry> {
+        if let Some(text) = &info.canonical {
+            write_atomic(&self.tmp.join(INPUTS_FILE), text.as_bytes())?;
+        }
         let mut files = std::collections::BTreeMap::new();
         for name in sorted_dir_names(&self.tmp)? {
             if name == META_FILE {

@@ -82,6 +82,8 @@ pub trait ExecObserver: Sync {
     }
     /// A key is locked by another process; we do other work meanwhile.
     fn busy_elsewhere(&self, _index: usize, _pid: u32) {}
+    /// Node `index` failed to write to storage (`error`); no new node will start.
+    fn halted(&self, _index: usize, _error: &Error) {}
 }
 
 /// An observer that shows nothing.
@@ -144,6 +146,27 @@ struct Shared {
     entries: Vec<Option<Entry>>,
     outcomes: Vec<Option<NodeOutcome>>,
     running: usize,
+    /// The node whose storage failure stopped the scheduling of new nodes.
+    halted: Option<usize>,
+}
+
+/// True when `e` (or an error it wraps) is a failure of the storage itself — a full disk, an
+/// exceeded quota, a read-only file system — which every later node would hit again.
+pub fn is_storage_failure(e: &Error) -> bool {
+    let mut cur: Option<&(dyn std::error::Error + 'static)> = Some(e);
+    while let Some(err) = cur {
+        if let Some(io) = err.downcast_ref::<std::io::Error>() {
+            use std::io::ErrorKind::*;
+            // ENOSPC 28, EROFS 30, EDQUOT 122 on Linux.
+            if matches!(io.kind(), StorageFull | QuotaExceeded | ReadOnlyFilesystem)
+                || matches!(io.raw_os_error(), Some(28 | 30 | 122))
+            {
+                return true;
+            }
+        }
+        cur = err.source();
+    }
+    false
 }
 
 enum Pick {
@@ -160,6 +183,11 @@ fn pick<J>(dag: &Dag<J>, s: &mut Shared) -> Pick {
         let Slot::Waiting { retry_after } = s.slots[i] else {
             continue;
         };
+        if let Some(h) = s.halted {
+            s.slots[i] = Slot::Failed;
+            s.outcomes[i] = Some(NodeOutcome::Skipped { upstream: h });
+            continue;
+        }
         // An upstream failure skips this node.
         if let Some(&bad) = dag.nodes[i]
             .deps
@@ -284,6 +312,7 @@ fn attempt<J>(
         physics_revision: node.revision,
         inputs: node_record(dag, i).upstream,
         summary,
+        canonical: (!node.canonical.is_empty()).then(|| node.canonical.clone()),
     };
     match writer.commit(info) {
         Ok(entry) => Attempt::Done(
@@ -315,6 +344,7 @@ pub fn execute<J: Sync>(
         entries: vec![None; n],
         outcomes: (0..n).map(|_| None).collect(),
         running: 0,
+        halted: None,
     });
     let wake = Condvar::new();
     let worker = || loop {
@@ -375,6 +405,10 @@ pub fn execute<J: Sync>(
                 };
             }
             Attempt::Failed(e) => {
+                if s.halted.is_none() && is_storage_failure(&e) {
+                    s.halted = Some(i);
+                    observer.halted(i, &e);
+                }
                 let outcome = NodeOutcome::Failed(e);
                 observer.finished(i, node.stage, &node.label, &node.key, &outcome, None);
                 s.slots[i] = Slot::Failed;

@@ -11,7 +11,9 @@ use std::collections::BTreeMap;
 pub mod exec;
 pub mod plan;
 
-pub use exec::{execute, ExecObserver, ExecReport, NodeOutcome, NodeRunner, RunContext};
+pub use exec::{
+    execute, is_storage_failure, ExecObserver, ExecReport, NodeOutcome, NodeRunner, RunContext,
+};
 pub use plan::{plan, DirtyReason, Force, NodeState};
 
 pub use crate::key::Stage;
@@ -35,6 +37,9 @@ pub struct Node<J> {
     pub revision: u32,
     /// The canonical inputs the key covers, flattened to `name → value` (for "why").
     pub inputs: BTreeMap<String, String>,
+    /// The full canonical text the key hashes (header and upstream keys included); kept in the
+    /// entry so that `verify` can recompute the key. Empty for nodes keyed otherwise.
+    pub canonical: String,
     /// Indices of upstream nodes (all smaller than this node's index), in reading order.
     pub deps: Vec<usize>,
     /// What the runner needs to compute the node.

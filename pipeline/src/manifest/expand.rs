@@ -14,9 +14,7 @@ use granrheo_sim::spec::{
 use super::raw::RawWallContactMass;
 
 use super::validate::{fmt_num, kappa_from_youngs, youngs_from_kappa, Checked, Stiffness};
-use super::{
-    AnalysisSettings, Campaign, Case, FitSettings, OutputSettings, ShearProtocol, ShearTarget,
-};
+use super::{AnalysisSettings, Campaign, Case, FitSettings, ShearProtocol, ShearTarget};
 
 /// The stable id of a case: `mu<μ_p>_I<I>_r<replica>` or `mu<μ_p>_s<σ_n>_U<U_w>_r<replica>`,
 /// numbers in shortest round-trip form (so distinct values give distinct ids).
@@ -184,10 +182,6 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
             verdict_tolerance_sigma: f.verdict_tolerance_sigma,
             max_iterations: f.max_iterations,
             relative_tolerance: f.relative_tolerance,
-        },
-        outputs: OutputSettings {
-            keep_snapshots: raw.outputs.keep_snapshots,
-            keep_contacts: raw.outputs.keep_contacts,
         },
         threads: numerics.threads,
     }

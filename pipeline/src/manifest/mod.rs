@@ -39,8 +39,6 @@ pub struct Campaign {
     pub analysis: AnalysisSettings,
     /// Settings of the fit stage.
     pub fit: FitSettings,
-    /// What to keep and export.
-    pub outputs: OutputSettings,
     /// Engine worker threads requested by the manifest (`numerics.threads`); the command
     /// line's `--threads` may override it. Never part of any key.
     pub threads: usize,
@@ -333,16 +331,6 @@ impl Default for FitSettings {
     }
 }
 
-/// What is kept and exported. Never part of a simulation key: what the engine records is
-/// decided by `[protocol]` (`snapshots`, `record_contacts`, `bulk_stress`).
-#[derive(Clone, Debug, PartialEq, Default)]
-pub struct OutputSettings {
-    /// Keep the shear stage's particle snapshots (Parquet) in the cache and export them.
-    pub keep_snapshots: bool,
-    /// Keep the shear stage's contact lists (Parquet) in the cache and export them.
-    pub keep_contacts: bool,
-}
-
 /// A manifest refused: where, which key, what is wrong, what would be allowed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ManifestError {
@@ -398,8 +386,15 @@ pub fn parse_campaign(text: &str, source: &Path) -> Result<Campaign, ManifestErr
     let raw: raw::RawManifest = toml::from_str(text).map_err(|e| index.serde_error(&e))?;
     let checked = validate::validate(&raw).map_err(|e| index.locate(e))?;
     let resolved_alpha = checked.resolved_alpha;
+    let origins = validate::KeyOrigins {
+        stiffness: match (raw.material.youngs_modulus_pa, raw.sweep.kappa.is_some()) {
+            (Some(_), _) => "material.youngs_modulus_pa",
+            (None, true) => "sweep.kappa",
+            (None, false) => "numerics.kappa",
+        },
+    };
     let campaign = expand::expand(checked, source);
-    validate::engine_backstop(&campaign, resolved_alpha).map_err(|e| index.locate(e))?;
+    validate::engine_backstop(&campaign, resolved_alpha, &origins).map_err(|e| index.locate(e))?;
     Ok(campaign)
 }
 

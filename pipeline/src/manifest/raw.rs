@@ -299,12 +299,14 @@ impl Default for RawFit {
     }
 }
 
-/// `[outputs]`; both default to false.
+/// `[outputs]`: its two keys were removed (they never worked: the shear entry must hold the
+/// contact lists and snapshots, which the observe stage reads). Parsed only to refuse them
+/// with that explanation.
 #[derive(Clone, Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct RawOutputs {
-    /// Keep particle snapshots.
-    pub keep_snapshots: bool,
-    /// Keep contact lists.
-    pub keep_contacts: bool,
+    /// Removed key.
+    pub keep_snapshots: Option<bool>,
+    /// Removed key.
+    pub keep_contacts: Option<bool>,
 }

@@ -26,6 +26,9 @@ pub const MAX_SIZE_RATIO: f64 = 4.0;
 pub const KAPPA_RIGID: f64 = 1e4;
 /// κ below which no run is allowed, even with `numerics.allow_soft`.
 pub const KAPPA_FLOOR: f64 = 1e2;
+/// Stiffest κ accepted: beyond it E, and the step count, leave any reasonable range (the paper's
+/// spheres at σ_n = 1 mPa are κ ≈ 1e9).
+pub const KAPPA_MAX: f64 = 1e10;
 /// Random close packing fraction, used to bound the cell's height from below.
 pub const PHI_RCP: f64 = 0.64;
 /// Thinnest mobile layer (in d̄) that counts as a shear cell.
@@ -100,7 +103,7 @@ pub struct Interval {
 
 impl Interval {
     /// (lo, hi]
-    pub fn open_closed(lo: f64, hi: f64) -> Self {
+    pub const fn open_closed(lo: f64, hi: f64) -> Self {
         Self {
             lo,
             lo_open: true,
@@ -109,7 +112,7 @@ impl Interval {
         }
     }
     /// [lo, hi]
-    pub fn closed(lo: f64, hi: f64) -> Self {
+    pub const fn closed(lo: f64, hi: f64) -> Self {
         Self {
             lo,
             lo_open: false,
@@ -118,7 +121,7 @@ impl Interval {
         }
     }
     /// (lo, hi)
-    pub fn open(lo: f64, hi: f64) -> Self {
+    pub const fn open(lo: f64, hi: f64) -> Self {
         Self {
             lo,
             lo_open: true,
@@ -127,7 +130,7 @@ impl Interval {
         }
     }
     /// [lo, hi)
-    pub fn closed_open(lo: f64, hi: f64) -> Self {
+    pub const fn closed_open(lo: f64, hi: f64) -> Self {
         Self {
             lo,
             lo_open: false,
@@ -249,6 +252,12 @@ fn first_repeat(values: &[f64]) -> Option<(usize, usize)> {
     best
 }
 
+/// Confining stresses the engine is run at, Pa: 1 mPa to 100 MPa. At a given κ the dynamics
+/// are the same in units of d̄, σ_n and ρ (tested at both ends), so the range only keeps every
+/// derived scale (E, forces, speeds, energies, time steps) tens of decades from f64 overflow
+/// and underflow; 100 MPa is already above the crushing strength of most grains.
+pub const SIGMA_N_RANGE_PA: Interval = Interval::closed(1e-3, 1e8);
+
 /// Most cases a manifest may expand to (the paper's own sweep is 63; a 10⁴-case study plans in
 /// well under a second). Larger sweeps are refused before they are expanded.
 pub const MAX_CASES: u64 = 20_000;
@@ -318,10 +327,24 @@ pub fn mean_sphere_volume_m3(d_min: f64, d_max: f64) -> f64 {
     std::f64::consts::PI / 6.0 * mean_d3
 }
 
-/// The manifest key an engine parameter comes from.
-fn manifest_key(parameter: &str, shear: bool) -> &'static str {
+/// Where the values that the engine checks came from in the manifest.
+#[derive(Clone, Copy, Debug)]
+pub struct KeyOrigins {
+    /// The key that set the stiffness: `material.youngs_modulus_pa`, `numerics.kappa` or
+    /// `sweep.kappa` (E is derived from κ at each σ_n).
+    pub stiffness: &'static str,
+}
+
+/// The manifest key an engine parameter comes from, for the stage (`shear`) and state point
+/// (`from_inertial`: U_w derived from a target I) it was checked for.
+fn manifest_key(
+    parameter: &str,
+    shear: bool,
+    from_inertial: bool,
+    origins: &KeyOrigins,
+) -> &'static str {
     match parameter {
-        "contact.material.youngs_pa" => "material.youngs_modulus_pa",
+        "contact.material.youngs_pa" => origins.stiffness,
         "contact.material.poisson" => "material.poisson",
         "contact.material.density_kg_m3" => "material.density_kg_m3",
         "contact.mu_p" if shear => "sweep.mu_p",
@@ -342,6 +365,7 @@ fn manifest_key(parameter: &str, shear: bool) -> &'static str {
         "sigma_n_pa" => "sweep.sigma_n_pa",
         "ke_per_sphere_tolerance" => "protocol.pack_ke_tolerance",
         "max_steps" => "protocol.pack_max_steps",
+        "wall_speed_m_s" if from_inertial => "sweep.inertial_number",
         "wall_speed_m_s" => "sweep.pairs",
         "strain_total" => "protocol.strain_sample",
         "record.bulk_stress" => "protocol.bulk_stress",
@@ -350,20 +374,38 @@ fn manifest_key(parameter: &str, shear: bool) -> &'static str {
     }
 }
 
-fn from_engine(e: granrheo_sim::SimError, shear: bool) -> ValidationError {
+fn from_engine(
+    e: granrheo_sim::SimError,
+    shear: bool,
+    from_inertial: bool,
+    origins: &KeyOrigins,
+) -> ValidationError {
     match e {
         granrheo_sim::SimError::InvalidParameter {
             parameter,
             value,
             allowed,
-        } => ValidationError {
-            key: manifest_key(parameter, shear).to_owned(),
-            message: format!(
-                "the engine refuses {parameter} = {} for this case",
-                fmt_num(value)
-            ),
-            allowed: Some(allowed),
-        },
+        } => {
+            let key = manifest_key(parameter, shear, from_inertial, origins);
+            // Say so when the engine's value is derived, not the one the user wrote.
+            let written = key
+                .rsplit('.')
+                .next()
+                .is_some_and(|k| parameter.ends_with(k));
+            let derived = if written || key.is_empty() {
+                String::new()
+            } else {
+                format!(" (derived from {key})")
+            };
+            ValidationError {
+                key: key.to_owned(),
+                message: format!(
+                    "the engine refuses {parameter} = {}{derived} for this case",
+                    fmt_num(value)
+                ),
+                allowed: Some(allowed),
+            }
+        }
         other => ValidationError {
             key: String::new(),
             message: format!("the engine refuses this case: {other}"),
@@ -378,19 +420,26 @@ fn from_engine(e: granrheo_sim::SimError, shear: bool) -> ValidationError {
 ///
 /// The engine validators solve for α again when e is given; they are handed the already
 /// resolved α instead (`resolved_alpha`), so that a restitution manifest costs one solve.
-pub fn engine_backstop(campaign: &super::Campaign, resolved_alpha: f64) -> Check {
+pub fn engine_backstop(
+    campaign: &super::Campaign,
+    resolved_alpha: f64,
+    origins: &KeyOrigins,
+) -> Check {
     let alpha = granrheo_sim::spec::Dissipation::Alpha(resolved_alpha);
     let mut checked_packs: Vec<&granrheo_sim::spec::PackSpec> = Vec::new();
     for case in &campaign.cases {
         if !checked_packs.contains(&&case.pack) {
             let mut pack = case.pack;
             pack.contact.dissipation = alpha;
-            granrheo_sim::validate_pack(&pack).map_err(|e| from_engine(e, false))?;
+            granrheo_sim::validate_pack(&pack)
+                .map_err(|e| from_engine(e, false, false, origins))?;
             checked_packs.push(&case.pack);
         }
         let mut spec = case.shear_spec_for_height(case.estimated_height_m());
         spec.contact.dissipation = alpha;
-        granrheo_sim::validate_shear(&spec).map_err(|e| from_engine(e, true))?;
+        let from_inertial = matches!(case.target, ShearTarget::InertialNumber(_));
+        granrheo_sim::validate_shear(&spec)
+            .map_err(|e| from_engine(e, true, from_inertial, origins))?;
     }
     Ok(())
 }
@@ -408,7 +457,7 @@ fn check_kappa(
         Stiffness::Kappa(k) => k,
     };
     let lowest = if allow_soft { KAPPA_FLOOR } else { KAPPA_RIGID };
-    if kappa >= lowest && kappa.is_finite() {
+    if kappa >= lowest && kappa <= KAPPA_MAX {
         return Ok(());
     }
     let given = match stiffness {
@@ -420,7 +469,12 @@ fn check_kappa(
         ),
         Stiffness::Kappa(k) => format!("value {} is", fmt_num(k)),
     };
-    let message = if allow_soft {
+    let message = if kappa > KAPPA_MAX || !kappa.is_finite() {
+        format!(
+            "{given} above κ = {} (the engine's steps per strain grow as κ^(3/4); real glass at 1 mPa is κ ≈ 1e9)",
+            fmt_num(KAPPA_MAX)
+        )
+    } else if allow_soft {
         format!(
             "{given} below the floor κ = {} (even with numerics.allow_soft)",
             fmt_num(KAPPA_FLOOR)
@@ -432,7 +486,11 @@ fn check_kappa(
             fmt_num(KAPPA_FLOOR)
         )
     };
-    fail(key, message, Some(format!("κ ≥ {}", fmt_num(lowest))))
+    fail(
+        key,
+        message,
+        Some(format!("{} ≤ κ ≤ {}", fmt_num(lowest), fmt_num(KAPPA_MAX))),
+    )
 }
 
 /// What a campaign name would collide with in the results directory, if anything. The results
@@ -820,7 +878,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
                     Some(Interval::positive().to_string()),
                 );
             };
-            check_range("sweep.sigma_n_pa", sigma_n, Interval::positive())?;
+            check_range("sweep.sigma_n_pa", sigma_n, SIGMA_N_RANGE_PA)?;
             list.iter()
                 .map(|&i| (sigma_n, ShearTarget::InertialNumber(i)))
                 .collect()
@@ -849,7 +907,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
                 check_range(
                     &format!("sweep.pairs[{i}].sigma_n_pa"),
                     pair.sigma_n_pa,
-                    Interval::positive(),
+                    SIGMA_N_RANGE_PA,
                 )?;
                 check_range(
                     &format!("sweep.pairs[{i}].wall_speed_m_s"),
@@ -1066,13 +1124,18 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         Interval::open_closed(0.0, 0.1),
     )?;
 
-    // [outputs]
-    if raw.outputs.keep_contacts && !p.record_contacts {
-        return fail(
-            "outputs.keep_contacts",
-            "value true, but protocol.record_contacts = false records none",
-            Some("false, or set protocol.record_contacts = true".to_owned()),
-        );
+    // [outputs]: removed keys.
+    for (key, given) in [
+        ("outputs.keep_snapshots", raw.outputs.keep_snapshots),
+        ("outputs.keep_contacts", raw.outputs.keep_contacts),
+    ] {
+        if given.is_some() {
+            return fail(
+                key,
+                "was removed: the shear entry always keeps its contact lists and snapshots, because the observe stage reads them (an analysis edit reruns no simulation); what the engine records is set by protocol.record_contacts and protocol.snapshots",
+                Some("delete the key (and the [outputs] table)".to_owned()),
+            );
+        }
     }
 
     Ok(Checked {
@@ -1096,20 +1159,55 @@ mod tests {
 
     #[test]
     fn engine_errors_map_to_manifest_keys() {
+        let kappa = KeyOrigins {
+            stiffness: "numerics.kappa",
+        };
         let e = granrheo_sim::SimError::InvalidParameter {
             parameter: "numerics.dt_fraction",
             value: 0.7,
             allowed: "in (0, 0.5]".into(),
         };
-        let v = from_engine(e, true);
+        let v = from_engine(e, true, true, &kappa);
         assert_eq!(v.key, "numerics.dt_fraction");
         assert_eq!(
             v.message,
             "the engine refuses numerics.dt_fraction = 0.7 for this case"
         );
-        assert_eq!(manifest_key("contact.mu_p", true), "sweep.mu_p");
-        assert_eq!(manifest_key("contact.mu_p", false), "protocol.pack_mu_p");
-        assert_eq!(manifest_key("cell.lx_m", false), "geometry.lx_m");
+        assert_eq!(
+            manifest_key("contact.mu_p", true, true, &kappa),
+            "sweep.mu_p"
+        );
+        assert_eq!(
+            manifest_key("contact.mu_p", false, false, &kappa),
+            "protocol.pack_mu_p"
+        );
+        assert_eq!(
+            manifest_key("cell.lx_m", false, false, &kappa),
+            "geometry.lx_m"
+        );
+        // A derived value names the key the user wrote, and says it is derived.
+        let e = granrheo_sim::SimError::InvalidParameter {
+            parameter: "contact.material.youngs_pa",
+            value: f64::INFINITY,
+            allowed: "> 0".into(),
+        };
+        let v = from_engine(e, true, true, &kappa);
+        assert_eq!(v.key, "numerics.kappa");
+        assert!(
+            v.message.contains("(derived from numerics.kappa)"),
+            "{}",
+            v.message
+        );
+        let e = granrheo_sim::SimError::InvalidParameter {
+            parameter: "wall_speed_m_s",
+            value: 0.0,
+            allowed: "> 0".into(),
+        };
+        assert_eq!(
+            from_engine(e.clone(), true, true, &kappa).key,
+            "sweep.inertial_number"
+        );
+        assert_eq!(from_engine(e, true, false, &kappa).key, "sweep.pairs");
     }
 
     #[test]

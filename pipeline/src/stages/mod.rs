@@ -67,6 +67,7 @@ fn node(
         key: k.hex(),
         revision: stage.physics_revision(),
         inputs: inputs_of(w),
+        canonical: w.as_str().to_owned(),
         deps,
         job,
     }

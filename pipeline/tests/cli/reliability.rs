@@ -190,3 +190,48 @@ fn reliability_help_thread_bounds_and_results_file() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Item 13: an edited `physics_revision` in an entry's meta.toml is caught by verify and plan.
+#[test]
+fn reliability_an_edited_physics_revision_is_caught() {
+    let dir = temp_dir("revision");
+    run_tiny(&dir, &["--quiet"]);
+    let shear = dir.join("cache-v1/shear");
+    let entry = std::fs::read_dir(&shear)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let meta = entry.join("meta.toml");
+    let meta_text = std::fs::read_to_string(&meta).unwrap();
+    let line = meta_text
+        .lines()
+        .find(|l| l.starts_with("physics_revision"))
+        .unwrap()
+        .to_owned();
+    std::fs::write(&meta, meta_text.replacen(&line, "physics_revision = 99", 1)).unwrap();
+    let v = run(&["verify", "--results", dir.to_str().unwrap()]);
+    assert_eq!(v.status.code(), Some(1), "{}", text(&v));
+    let err = String::from_utf8_lossy(&v.stderr);
+    assert!(
+        err.contains(&meta.display().to_string()) && err.contains("physics_revision 99"),
+        "{err}"
+    );
+    let p = run(&[
+        "plan",
+        tiny().to_str().unwrap(),
+        "--results",
+        dir.to_str().unwrap(),
+    ]);
+    let plan = String::from_utf8_lossy(&p.stdout);
+    assert!(
+        plan.contains(&format!("{} cached, 1 to run", TINY_NODES - 1)),
+        "{plan}"
+    );
+    // The rerun recomputes it and the cache is sound again.
+    run_tiny(&dir, &["--quiet"]);
+    let ok = run(&["verify", "--results", dir.to_str().unwrap()]);
+    assert_eq!(ok.status.code(), Some(0), "{}", text(&ok));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
