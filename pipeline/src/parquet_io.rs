@@ -9,8 +9,12 @@
 //!
 //! Column types map to Parquet as: `F64` → DOUBLE, `I64` → INT64, `U64` → INT64 with
 //! INTEGER(64, unsigned), `U32` → INT32 with INTEGER(32, unsigned), `U8` → INT32 with
-//! INTEGER(8, unsigned), `Bool` → BOOLEAN, `Utf8` → BYTE_ARRAY with STRING. All columns are
-//! REQUIRED (no nulls: a missing float is NaN).
+//! INTEGER(8, unsigned), `Bool` → BOOLEAN, `Utf8` → BYTE_ARRAY with STRING. Float columns are
+//! OPTIONAL: in memory a missing float ("no data": an empty profile bin, a standard error from
+//! too few blocks, a skipped fit) is NaN, and in the file it is a Parquet null, so that pandas,
+//! polars and DuckDB users see a null, never a NaN they could take for a blow-up (the engine
+//! stops on any non-finite state, so no NaN in a result means anything else). Every other
+//! column is REQUIRED.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -349,8 +353,13 @@ fn schema_of(table: &Table) -> std::result::Result<Type, parquet::errors::Parque
             ColumnValues::Bool(_) => (PhysicalType::BOOLEAN, None),
             ColumnValues::Utf8(_) => (PhysicalType::BYTE_ARRAY, Some(LogicalType::String)),
         };
+        let repetition = if matches!(c.values, ColumnValues::F64(_)) {
+            Repetition::OPTIONAL
+        } else {
+            Repetition::REQUIRED
+        };
         let field = Type::primitive_type_builder(&c.name, physical)
-            .with_repetition(Repetition::REQUIRED)
+            .with_repetition(repetition)
             .with_logical_type(logical)
             .build()?;
         fields.push(Arc::new(field));
@@ -377,8 +386,13 @@ pub fn table_bytes(table: &Table) -> std::result::Result<Vec<u8>, parquet::error
                 let mut col = rg.next_column()?.expect("schema has this column");
                 match &c.values {
                     ColumnValues::F64(v) => {
+                        let chunk = &v[start..end];
+                        let levels: Vec<i16> =
+                            chunk.iter().map(|x| i16::from(!x.is_nan())).collect();
+                        let present: Vec<f64> =
+                            chunk.iter().copied().filter(|x| !x.is_nan()).collect();
                         col.typed::<DoubleType>()
-                            .write_batch(&v[start..end], None, None)?;
+                            .write_batch(&present, Some(&levels), None)?;
                     }
                     ColumnValues::I64(v) => {
                         col.typed::<Int64Type>()
@@ -455,9 +469,11 @@ fn read_table_from(file: File) -> std::result::Result<Table, String> {
     let mut columns: Vec<Column> = Vec::with_capacity(schema.num_columns());
     for i in 0..schema.num_columns() {
         let desc = schema.column(i);
-        if desc.max_def_level() != 0 || desc.max_rep_level() != 0 {
+        let nullable_float =
+            desc.physical_type() == PhysicalType::DOUBLE && desc.max_def_level() == 1;
+        if (desc.max_def_level() != 0 && !nullable_float) || desc.max_rep_level() != 0 {
             return Err(format!(
-                "column `{}` is not a flat REQUIRED column",
+                "column `{}` is not a flat column (REQUIRED, or OPTIONAL for floats)",
                 desc.name()
             ));
         }
@@ -499,6 +515,42 @@ fn read_table_from(file: File) -> std::result::Result<Table, String> {
     Ok(table)
 }
 
+/// Reads `n_rows` of a DOUBLE column, REQUIRED or OPTIONAL; a null becomes NaN.
+fn all_nullable_f64(
+    mut r: parquet::column::reader::ColumnReaderImpl<DoubleType>,
+    n_rows: usize,
+) -> std::result::Result<Vec<f64>, String> {
+    let mut values = Vec::with_capacity(n_rows);
+    let mut levels = Vec::with_capacity(n_rows);
+    let mut rows = 0;
+    while rows < n_rows {
+        let (records, _, _) = r
+            .read_records(n_rows - rows, Some(&mut levels), None, &mut values)
+            .map_err(|e| e.to_string())?;
+        if records == 0 {
+            return Err(format!("ended after {rows} of {n_rows} rows"));
+        }
+        rows += records;
+    }
+    if levels.is_empty() {
+        // REQUIRED column: no levels, every value present.
+        return Ok(values);
+    }
+    let mut present = values.into_iter();
+    levels
+        .iter()
+        .map(|&l| {
+            if l == 0 {
+                Ok(f64::NAN)
+            } else {
+                present
+                    .next()
+                    .ok_or_else(|| "fewer values than levels".to_string())
+            }
+        })
+        .collect()
+}
+
 fn read_chunk(
     reader: ColumnReader,
     like: &ColumnValues,
@@ -521,7 +573,7 @@ fn read_chunk(
     }
     let out = match (reader, like.empty_like()) {
         (ColumnReader::DoubleColumnReader(r), ColumnValues::F64(_)) => {
-            ColumnValues::F64(all(r, n_rows)?)
+            ColumnValues::F64(all_nullable_f64(r, n_rows)?)
         }
         (ColumnReader::Int64ColumnReader(r), ColumnValues::I64(_)) => {
             ColumnValues::I64(all(r, n_rows)?)
@@ -638,5 +690,46 @@ mod tests {
         let text = String::from_utf8_lossy(&a);
         assert!(text.contains(CREATED_BY));
         assert!(!text.contains("parquet-rs"));
+    }
+
+    #[test]
+    fn a_missing_float_is_a_parquet_null_and_reads_back_as_nan() {
+        let n = ROW_GROUP_ROWS + 7;
+        let values: Vec<f64> = (0..n)
+            .map(|i| if i % 3 == 0 { f64::NAN } else { i as f64 })
+            .collect();
+        let t = Table::new().with("x_m", ColumnValues::F64(values.clone()));
+        let dir = std::env::temp_dir().join(format!("granrheo-pq-null-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.parquet");
+        write_table(&path, &t).unwrap();
+        let reader = SerializedFileReader::new(File::open(&path).unwrap()).unwrap();
+        let meta = reader.metadata();
+        let column = meta.file_metadata().schema_descr().column(0);
+        assert_eq!(column.max_def_level(), 1, "float columns are OPTIONAL");
+        // The nulls are in the file: fewer stored values than rows in every row group.
+        let mut stored = 0usize;
+        for rg in 0..reader.num_row_groups() {
+            let r = reader.get_row_group(rg).unwrap();
+            let values = match r.get_column_reader(0).unwrap() {
+                ColumnReader::DoubleColumnReader(mut c) => {
+                    let (mut v, mut levels) = (Vec::new(), Vec::new());
+                    let rows = r.metadata().num_rows() as usize;
+                    c.read_records(rows, Some(&mut levels), None, &mut v)
+                        .unwrap();
+                    v
+                }
+                _ => unreachable!(),
+            };
+            assert!(values.iter().all(|x| !x.is_nan()));
+            stored += values.len();
+        }
+        assert_eq!(stored, values.iter().filter(|x| !x.is_nan()).count());
+        let back = read_table(&path).unwrap();
+        let got = back.f64s("x_m").unwrap();
+        for (a, b) in got.iter().zip(&values) {
+            assert!(a == b || (a.is_nan() && b.is_nan()));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -57,4 +57,7 @@ pub(crate) fn capacity_bytes<T>(v: &Vec<T>) -> usize {
     v.capacity() * std::mem::size_of::<T>()
 }
 
-pub use validate::{max_stable_dt_fraction, validate_pack, validate_shear, MAX_DT_FRACTION};
+pub use validate::{
+    max_stable_dt_fraction, max_stable_dt_fraction_friction, validate_pack, validate_shear,
+    MAX_DT_FRACTION,
+};

@@ -64,6 +64,15 @@ fn check_packing(p: &Packing, skin: f64) -> Result<(f64, f64), SimError> {
 /// step the same cell by hand.
 pub fn shear_system(packing: &Packing, spec: &ShearSpec) -> Result<(System, u64), SimError> {
     validate_shear(spec)?;
+    shear_system_unchecked(packing, spec)
+}
+
+/// [`shear_system`] without the spec validation: only for the stability probes, which must
+/// run past the measured dt bounds to find them.
+pub(crate) fn shear_system_unchecked(
+    packing: &Packing,
+    spec: &ShearSpec,
+) -> Result<(System, u64), SimError> {
     let (d_min, n_top) = check_packing(packing, spec.numerics.skin_m)?;
     let c = &spec.contact;
     let alpha = resolve_alpha(c.dissipation, c.normal_floor).ok_or(SimError::InvalidParameter {

@@ -2,6 +2,9 @@
 //! between a bottom and a top glued sphere at overlap q d on each side, nudged tangentially. With
 //! a large μ_p it sticks, so the undamped-enough tangential spring is the fastest mode and the
 //! one that limits dt. Shared by the scan example and the test that re-measures the bound.
+//!
+//! Also the sheared-cell probe behind [`crate::validate::FRICTION_STABILITY_TABLE`]: a small
+//! dense cell sheared at I = 0.1, which at μ_p > 1 goes unstable below the squeezed-sphere bound.
 
 use crate::contact::ContactLaw;
 use crate::material::rayleigh_time_s;
@@ -57,4 +60,84 @@ pub fn stuck_contact_diverges(contact: &ContactSpec, alpha: f64, q: f64, dt_frac
         }
     }
     false
+}
+
+/// The sheared-cell probe's wall control and numerics (guard `q`).
+fn cell_numerics(dt_fraction: f64, q: f64) -> crate::spec::Numerics {
+    crate::spec::Numerics {
+        dt_fraction,
+        skin_m: 2.5e-4,
+        threads: 1,
+        max_overlap_fraction: q,
+    }
+}
+
+const CELL_WALL: crate::spec::WallControl = crate::spec::WallControl {
+    mass_factor: 1.0,
+    damping_ratio: 0.5,
+    contact_mass: WallContactMass::Body,
+};
+
+fn cell_contact(kappa: f64, mu_p: f64) -> ContactSpec {
+    ContactSpec {
+        material: crate::spec::Material {
+            youngs_pa: crate::material::youngs_from_kappa(kappa, 0.2, 100.0),
+            poisson: 0.2,
+            density_kg_m3: 2650.0,
+        },
+        dissipation: crate::spec::Dissipation::Alpha(0.9),
+        normal_floor: crate::spec::NormalFloor::Unclamped,
+        mu_p,
+    }
+}
+
+/// The sheared-cell probe's packing: 200 mobile spheres (2.0–2.5 mm) in a 7 × 7 d̄ footprint
+/// at σ_n = 100 Pa and stiffness number `kappa`, packed frictionless at dt 0.1 t_R.
+pub fn stability_cell_packing(kappa: f64) -> Result<crate::record::Packing, crate::SimError> {
+    crate::pack::pack(&crate::spec::PackSpec {
+        contact: cell_contact(kappa, 0.0),
+        sizes: crate::spec::SizeDistribution {
+            d_min_m: 2.0e-3,
+            d_max_m: 2.5e-3,
+        },
+        cell: crate::spec::CellSpec {
+            lx_m: 0.01575,
+            ly_m: 0.01575,
+            n_mobile: 200,
+        },
+        sigma_n_pa: 100.0,
+        seed: 1,
+        numerics: cell_numerics(0.1, 0.1),
+        wall: CELL_WALL,
+        ke_per_sphere_tolerance: 1e-6,
+        max_steps: 5_000_000,
+    })
+}
+
+/// True when `packing` (from [`stability_cell_packing`] at `kappa`) sheared at I ≈ 0.1 with
+/// friction `mu_p` and dt = `dt_fraction` t_R runs 1 strain without tripping the guard (overlap
+/// fraction `q`). The engine's own validation is bypassed for the probe's sake only where the
+/// dt is above the friction bound: that is what it measures.
+pub fn sheared_cell_survives(
+    packing: &crate::record::Packing,
+    kappa: f64,
+    q: f64,
+    mu_p: f64,
+    dt_fraction: f64,
+) -> bool {
+    let h = packing.z_top_m - packing.z_bottom_m;
+    let u_w = 0.1 * h * (100.0f64 / 2650.0).sqrt() / 2.25e-3;
+    let spec = crate::spec::ShearSpec {
+        contact: cell_contact(kappa, mu_p),
+        sigma_n_pa: 100.0,
+        wall_speed_m_s: u_w,
+        numerics: cell_numerics(dt_fraction, q),
+        wall: CELL_WALL,
+        strain_total: 1.0,
+        record: crate::spec::RecordRequest::default(),
+    };
+    let Ok((mut sys, steps)) = crate::shear::shear_system_unchecked(packing, &spec) else {
+        return false;
+    };
+    sys.advance(steps).is_ok()
 }

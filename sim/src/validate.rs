@@ -27,6 +27,45 @@ pub const TANGENTIAL_STABILITY_TABLE: [(f64, f64); 7] = [
     (2.2, 0.1238),
 ];
 
+/// Measured stability of a sheared dense cell against μ_p (`sim/examples/
+/// friction_stability_scan.rs`: 200 spheres, α = 0.9, σ_n = 100 Pa, I = 0.1, 1 strain, bisected
+/// dt): (μ_p, largest stable dt/t_R at κ = 1e4). Up to μ_p = 1 the cell was stable at the scan's
+/// limit 0.5; above, contacts stick and couple the spheres' rotations into modes faster than the
+/// squeezed-sphere probe's. The typical overlap, not the guard's, sets them, so the bound grows
+/// with κ: measured ∝ κ^0.19–0.22 between κ = 1e3 and 1e4 (κ^{1/4} for a Hertz contact at the
+/// mean force), used as [`FRICTION_KAPPA_EXPONENT`].
+pub const FRICTION_STABILITY_TABLE: [(f64, f64); 6] = [
+    (1.0, 0.5),
+    (1.5, 0.4231),
+    (2.0, 0.3088),
+    (3.0, 0.2712),
+    (5.0, 0.2600),
+    (10.0, 0.2506),
+];
+
+/// Exponent of the κ scaling of [`FRICTION_STABILITY_TABLE`] (the largest measured).
+pub const FRICTION_KAPPA_EXPONENT: f64 = 0.22;
+
+/// Largest accepted `numerics.dt_fraction` for friction μ_p at stiffness number κ (from
+/// [`FRICTION_STABILITY_TABLE`], linear in μ_p, × (κ/1e4)^[`FRICTION_KAPPA_EXPONENT`], ×
+/// [`STABILITY_SAFETY`]); infinite up to μ_p = 1, where the probe bound of
+/// [`max_stable_dt_fraction`] is the tighter one. At κ = 1e3: 0.15 for μ_p = 2 (where dt 0.2 blew up).
+pub fn max_stable_dt_fraction_friction(mu_p: f64, kappa: f64) -> f64 {
+    let t = &FRICTION_STABILITY_TABLE;
+    if mu_p.is_nan() || mu_p <= t[0].0 {
+        return f64::INFINITY;
+    }
+    let mut d = t[t.len() - 1].1;
+    for w in t.windows(2) {
+        if mu_p <= w[1].0 {
+            let s = (mu_p - w[0].0) / (w[1].0 - w[0].0);
+            d = w[0].1 + s * (w[1].1 - w[0].1);
+            break;
+        }
+    }
+    STABILITY_SAFETY * d * (kappa / 1e4).powf(FRICTION_KAPPA_EXPONENT)
+}
+
 /// Absolute cap on `numerics.dt_fraction`, whatever α and the overlap guard; the bound that
 /// applies is the smaller of this and [`max_stable_dt_fraction`].
 pub const MAX_DT_FRACTION: f64 = 0.5;
@@ -227,6 +266,17 @@ pub fn validate_shear(spec: &ShearSpec) -> Result<(), SimError> {
     validate_numerics(&spec.numerics, &spec.contact, None)?;
     validate_wall(&spec.wall)?;
     check("sigma_n_pa", spec.sigma_n_pa, spec.sigma_n_pa > 0.0, "> 0")?;
+    let kappa = crate::material::kappa_from_youngs(&spec.contact.material, spec.sigma_n_pa);
+    let bound = max_stable_dt_fraction_friction(spec.contact.mu_p, kappa);
+    check(
+        "numerics.dt_fraction",
+        spec.numerics.dt_fraction,
+        spec.numerics.dt_fraction <= bound,
+        &format!(
+            "in (0, {bound:.4}] (measured stability bound of a sheared cell at μ_p = {} and κ = {kappa:.3e})",
+            spec.contact.mu_p
+        ),
+    )?;
     check(
         "wall_speed_m_s",
         spec.wall_speed_m_s,

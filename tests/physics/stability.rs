@@ -34,3 +34,30 @@ fn tangential_mode_bound_is_measured_and_enforced_with_margin() {
         }
     }
 }
+
+/// The friction bound of validation (sim::validate::FRICTION_STABILITY_TABLE) is below the
+/// measured divergence of the sheared probe cell, and the cell does diverge a little above the
+/// table value, at the κ it was measured at (1e4) and at the κ the scaling carries it to (1e3).
+#[test]
+fn friction_bound_is_measured_and_enforced_with_margin() {
+    use granrheo_sim::max_stable_dt_fraction_friction;
+    use granrheo_sim::stability::{sheared_cell_survives, stability_cell_packing};
+    for (kappa, q) in [(1e3, 0.05), (1e4, 0.01)] {
+        let packing = stability_cell_packing(kappa).expect("packing");
+        for mu_p in [2.0, 10.0] {
+            let bound = max_stable_dt_fraction_friction(mu_p, kappa);
+            let measured = bound / granrheo_sim::validate::STABILITY_SAFETY;
+            assert!(
+                sheared_cell_survives(&packing, kappa, q, mu_p, bound),
+                "κ = {kappa}, μ_p = {mu_p}: unstable at the bound {bound}"
+            );
+            assert!(
+                !sheared_cell_survives(&packing, kappa, q, mu_p, 1.15 * measured),
+                "κ = {kappa}, μ_p = {mu_p}: stable at 1.15 × the table's {measured}"
+            );
+        }
+    }
+    // Below μ_p = 1 the squeezed-sphere bound is the one that applies.
+    assert!(max_stable_dt_fraction_friction(1.0, 1e4).is_infinite());
+    assert!(max_stable_dt_fraction_friction(0.4, 1e3).is_infinite());
+}

@@ -1030,10 +1030,41 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         );
     }
 
-    // κ at every σ_n of the sweep.
+    // κ at every σ_n of the sweep, then the dt bound of a sheared cell at high μ_p, which
+    // depends on μ_p and κ (sim::validate::FRICTION_STABILITY_TABLE).
     for &(sigma_n, _) in &targets {
         for (stiff, key) in &stiffness {
             check_kappa(*stiff, key, m.poisson, sigma_n, n.allow_soft)?;
+        }
+    }
+    let mu_max = w.mu_p.iter().copied().fold(0.0f64, f64::max);
+    for &(sigma_n, _) in &targets {
+        for (stiff, _) in &stiffness {
+            let kappa = match *stiff {
+                Stiffness::Youngs(e) => kappa_from_youngs(e, m.poisson, sigma_n),
+                Stiffness::Kappa(k) => k,
+            };
+            let bound = granrheo_sim::max_stable_dt_fraction_friction(mu_max, kappa);
+            for (i, &dt) in dt_fractions.iter().enumerate() {
+                if dt > bound {
+                    let key = if w.dt_fraction.is_some() {
+                        format!("sweep.dt_fraction[{i}]")
+                    } else {
+                        "numerics.dt_fraction".to_owned()
+                    };
+                    return fail(
+                        key,
+                        format!(
+                            "value {} is above the measured stability bound {} of a sheared cell at sweep.mu_p = {} and κ = {} (sticking contacts at μ_p > 1 couple the spheres' rotations)",
+                            fmt_num(dt),
+                            fmt_approx(bound),
+                            fmt_num(mu_max),
+                            fmt_approx(kappa)
+                        ),
+                        Some(format!("(0, {}]", fmt_approx_down(bound))),
+                    );
+                }
+            }
         }
     }
 

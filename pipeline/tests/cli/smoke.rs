@@ -26,6 +26,7 @@ fn smoke_reproduction_fits_every_equation_group() {
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", text(&o));
+    assert_no_infinite_floats(&dir);
     let fits: toml::Table = std::fs::read_to_string(dir.join("smoke/report/fits.toml"))
         .unwrap()
         .parse()
@@ -51,4 +52,31 @@ fn smoke_reproduction_fits_every_equation_group() {
         low > 0.05 && high < 0.6 && high > low + 0.1,
         "mu_s(0.001) = {low}, mu_s(0.4) = {high}"
     );
+}
+
+/// Issue 14 item 15: no artifact holds a non-finite float. "No data" is a Parquet null (read
+/// back as NaN by the pipeline's reader, never stored as one), so every value read that is not
+/// NaN must be finite, and a stored NaN is impossible by construction of the writer.
+fn assert_no_infinite_floats(results: &Path) {
+    let mut stack = vec![results.to_path_buf()];
+    let mut checked = 0usize;
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e == "parquet") {
+                let table = granrheo_pipeline::parquet_io::read_table(&path).unwrap();
+                for name in table.names() {
+                    if let Ok(values) = table.f64s(name) {
+                        if let Some(bad) = values.iter().find(|v| v.is_infinite()) {
+                            panic!("{}: column {name} holds {bad}", path.display());
+                        }
+                    }
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 50, "only {checked} Parquet files");
 }
