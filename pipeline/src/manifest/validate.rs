@@ -723,15 +723,18 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
     // the overlap guard (at α = 0.9: ≈ 0.336 for 0.1, ≈ 0.40 for 0.05).
     let dt_bound =
         granrheo_sim::validate::max_stable_dt_fraction(resolved_alpha, n.max_overlap_fraction);
+    // The key a dt came from: the sweep's list entry or the single value.
+    let dt_key = |i: usize| {
+        if w.dt_fraction.is_some() {
+            format!("sweep.dt_fraction[{i}]")
+        } else {
+            "numerics.dt_fraction".to_owned()
+        }
+    };
     for (i, &dt) in dt_fractions.iter().enumerate() {
         if dt > dt_bound {
-            let key = if w.dt_fraction.is_some() {
-                format!("sweep.dt_fraction[{i}]")
-            } else {
-                "numerics.dt_fraction".to_owned()
-            };
             return fail(
-                key,
+                dt_key(i),
                 format!(
                     "value {} is above the engine's measured stability bound {} for α = {} and numerics.max_overlap_fraction = {}",
                     fmt_num(dt),
@@ -1047,13 +1050,8 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             let bound = granrheo_sim::max_stable_dt_fraction_friction(mu_max, kappa);
             for (i, &dt) in dt_fractions.iter().enumerate() {
                 if dt > bound {
-                    let key = if w.dt_fraction.is_some() {
-                        format!("sweep.dt_fraction[{i}]")
-                    } else {
-                        "numerics.dt_fraction".to_owned()
-                    };
                     return fail(
-                        key,
+                        dt_key(i),
                         format!(
                             "value {} is above the measured stability bound {} of a sheared cell at sweep.mu_p = {} and κ = {} (sticking contacts at μ_p > 1 couple the spheres' rotations)",
                             fmt_num(dt),
