@@ -324,8 +324,29 @@ pub fn pack_observed(
     let hold_steps = (2.0 * t_c / dt).ceil() as u64;
     let mut hold = 0u64;
     let mut steps = 0u64;
-    while hold < hold_steps {
-        if steps >= spec.max_steps {
+    if hold_steps > 0 {
+        let mut out_of_steps = false;
+        steps = sys.advance_each(|sys| {
+            if steps + 1 >= spec.max_steps {
+                out_of_steps = true;
+            }
+            steps += 1;
+            if steps % SETTLE_CHECK_EVERY == 0 {
+                observe(PackProgress::Approach {
+                    steps,
+                    gap_fraction: (sys.z_top_m() - z_bottom) / (z_top - z_bottom),
+                });
+            }
+            if sys.wall_force_n(SphereKind::TopWall)[2] >= load {
+                hold += 1;
+                sys.set_fixed_top_wall_vz(0.0);
+            } else {
+                hold = 0;
+                sys.set_fixed_top_wall_vz(-v_app);
+            }
+            Ok(hold < hold_steps && !out_of_steps)
+        })?;
+        if hold < hold_steps {
             return Err(not_settled(
                 &sys,
                 steps,
@@ -335,21 +356,6 @@ pub fn pack_observed(
                 spec,
                 d_mean,
             ));
-        }
-        sys.advance(1)?;
-        steps += 1;
-        if steps % SETTLE_CHECK_EVERY == 0 {
-            observe(PackProgress::Approach {
-                steps,
-                gap_fraction: (sys.z_top_m() - z_bottom) / (z_top - z_bottom),
-            });
-        }
-        if sys.wall_force_n(SphereKind::TopWall)[2] >= load {
-            hold += 1;
-            sys.set_fixed_top_wall_vz(0.0);
-        } else {
-            hold = 0;
-            sys.set_fixed_top_wall_vz(-v_app);
         }
     }
     // Pressure control from rest.

@@ -336,9 +336,35 @@ impl System {
         if steps == 0 {
             return Ok(());
         }
+        self.with_pool(|sys, pool| sys.advance_with(steps, pool))
+    }
+
+    /// Advances one step at a time, calling `after_step` with the synchronised system after
+    /// each, until it returns `Ok(false)` or an error; returns the steps taken. The worker
+    /// threads start once for the whole loop, not once per step (a per-step start made a
+    /// two-thread packing many times slower than one thread on a loaded machine). Each step is
+    /// exactly `advance(1)`, so the result is bitwise that of calling it in a loop.
+    pub fn advance_each(
+        &mut self,
+        mut after_step: impl FnMut(&mut System) -> Result<bool, SimError>,
+    ) -> Result<u64, SimError> {
+        self.with_pool(|sys, pool| {
+            let mut steps = 0u64;
+            loop {
+                sys.advance_with(1, pool)?;
+                steps += 1;
+                if !after_step(sys)? {
+                    return Ok(steps);
+                }
+            }
+        })
+    }
+
+    /// Runs `f` with this system's worker pool (threads started and stopped around it).
+    fn with_pool<R>(&mut self, f: impl FnOnce(&mut System, &Pool) -> R) -> R {
         let threads = self.cfg.threads.max(1);
         if threads == 1 {
-            return self.advance_with(steps, &Pool::new(1));
+            return f(self, &Pool::new(1));
         }
         let pool = Pool::new(threads);
         struct Shutdown<'a>(&'a Pool);
@@ -353,7 +379,7 @@ impl System {
                 s.spawn(move || p.worker(k));
             }
             let _stop = Shutdown(&pool);
-            self.advance_with(steps, &pool)
+            f(self, &pool)
         })
     }
 
