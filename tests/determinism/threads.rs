@@ -130,3 +130,28 @@ fn shear_records_are_identical_at_one_and_two_threads() {
     assert_eq!(a.1, b.1);
     assert_eq!(a.2, b.2);
 }
+
+/// The packing (whose approach phase steps with `advance_each`, one pool for the whole loop) is
+/// the same at 1 and 2 threads, and `advance_each` is bitwise `advance(1)` in a loop.
+#[test]
+fn packing_and_advance_each_are_the_one_thread_bytes() {
+    let one = pack(&small_pack_spec(150, 12e-3, 11e-3, 0.4, 3, 1)).expect("pack");
+    let two = pack(&small_pack_spec(150, 12e-3, 11e-3, 0.4, 3, 2)).expect("pack");
+    assert_eq!(one.spheres, two.spheres);
+    assert_eq!(one.steps, two.steps);
+    let spec = small_shear_spec(0.4, 0.1, 1.0, 2, RecordRequest::default());
+    let (mut a, _) = shear_system(&one, &spec).unwrap();
+    let (mut b, _) = shear_system(&one, &spec).unwrap();
+    for _ in 0..300 {
+        a.advance(1).unwrap();
+    }
+    let mut left = 300;
+    let taken = b
+        .advance_each(|_| {
+            left -= 1;
+            Ok(left > 0)
+        })
+        .unwrap();
+    assert_eq!(taken, 300);
+    assert_eq!(a.spheres(false), b.spheres(false));
+}
