@@ -53,6 +53,9 @@ pub struct Dag<J> {
     pub campaign: String,
     /// Nodes; `deps` of node `i` are all `< i`.
     pub nodes: Vec<Node<J>>,
+    /// (stage, key) → node index, so that merging a node is a lookup, not a scan (a 10⁴-case
+    /// campaign has 2·10⁴ nodes).
+    index: BTreeMap<(Stage, String), usize>,
 }
 
 impl<J> Dag<J> {
@@ -61,23 +64,27 @@ impl<J> Dag<J> {
         Self {
             campaign: campaign.to_string(),
             nodes: Vec::new(),
+            index: BTreeMap::new(),
         }
+    }
+
+    /// The index of the node of `stage` with `key`, if added.
+    pub fn find(&self, stage: Stage, key: &str) -> Option<usize> {
+        self.index.get(&(stage, key.to_owned())).copied()
     }
 
     /// Adds a node and returns its index; a node with the same stage and key as an existing
     /// one is merged into it (the existing index is returned).
     pub fn add(&mut self, node: Node<J>) -> usize {
-        if let Some(i) = self
-            .nodes
-            .iter()
-            .position(|n| n.stage == node.stage && n.key == node.key)
-        {
+        if let Some(&i) = self.index.get(&(node.stage, node.key.clone())) {
             return i;
         }
         assert!(
             node.deps.iter().all(|&d| d < self.nodes.len()),
             "dependencies must be added first"
         );
+        self.index
+            .insert((node.stage, node.key.clone()), self.nodes.len());
         self.nodes.push(node);
         self.nodes.len() - 1
     }

@@ -199,13 +199,14 @@ pub fn plan<J>(dag: &Dag<J>, store: Option<&CacheStore>, force: &Force) -> Vec<N
                 if let Some(record) =
                     store.node_record(&dag.campaign, node.stage.name(), &node.label)
                 {
+                    let recorded: std::collections::BTreeSet<(&str, &str)> = record
+                        .upstream
+                        .iter()
+                        .map(|u| (u.stage.as_str(), u.key.as_str()))
+                        .collect();
                     for &d in &node.deps {
                         let dep = &dag.nodes[d];
-                        let same = record
-                            .upstream
-                            .iter()
-                            .any(|u| u.stage == dep.stage.name() && u.key == dep.key);
-                        if !same {
+                        if !recorded.contains(&(dep.stage.name(), dep.key.as_str())) {
                             state = NodeState::Dirty(DirtyReason::UpstreamChanged {
                                 stage: dep.stage.name().into(),
                             });

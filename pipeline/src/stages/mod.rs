@@ -85,22 +85,27 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
     let mut shear_nodes = Vec::new();
     let mut pack_nodes: Vec<usize> = Vec::new();
     let mut observe_keys = Vec::new();
+    // Each key is hashed from the canonical inputs already built (key::*_key would build them
+    // again); a shared packing is looked up before its node is built.
     for (i, case) in campaign.cases.iter().enumerate() {
         let w = key::pack_inputs(case);
-        let pk = key::pack_key(case);
-        let p = dag.add(node(
-            Stage::Pack,
-            pack_label(case),
-            pk,
-            &w,
-            vec![],
-            Job::Pack { case: i },
-        ));
+        let pk = key::hash_inputs(Stage::Pack, w.clone());
+        let p = match dag.find(Stage::Pack, &pk.hex()) {
+            Some(p) => p,
+            None => dag.add(node(
+                Stage::Pack,
+                pack_label(case),
+                pk,
+                &w,
+                vec![],
+                Job::Pack { case: i },
+            )),
+        };
         if !pack_nodes.contains(&p) {
             pack_nodes.push(p);
         }
         let w = key::shear_inputs(case, &pk);
-        let sk = key::shear_key(case, &pk);
+        let sk = key::hash_inputs(Stage::Shear, w.clone());
         let s = dag.add(node(
             Stage::Shear,
             case.id.clone(),
@@ -110,7 +115,7 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
             Job::Shear { case: i },
         ));
         let w = key::observe_inputs(campaign, case, &sk);
-        let ok = key::observe_key(campaign, case, &sk);
+        let ok = key::hash_inputs(Stage::Observe, w.clone());
         let o = dag.add(node(
             Stage::Observe,
             case.id.clone(),
@@ -124,7 +129,7 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
         observe_keys.push(ok);
     }
     let w = key::fit_inputs(campaign, &observe_keys);
-    let fk = key::fit_key(campaign, &observe_keys);
+    let fk = key::hash_inputs(Stage::Fit, w.clone());
     let f = dag.add(node(
         Stage::Fit,
         campaign.name.clone(),
@@ -134,7 +139,7 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
         Job::Fit,
     ));
     let w = key::report_inputs(campaign, &fk);
-    let rk = key::report_key(campaign, &fk);
+    let rk = key::hash_inputs(Stage::Report, w.clone());
     let mut deps = vec![f];
     deps.extend(&observe_nodes);
     deps.extend(&shear_nodes);
