@@ -45,6 +45,7 @@ fn main() {
             steps,
             json,
         } => commands::bench(*threads, *steps, *json),
+        Command::BenchPlan { manifest, json } => commands::bench_plan(manifest, *json),
     };
     if let Err(e) = result {
         let mut text = format!("granrheo: error: {e}");

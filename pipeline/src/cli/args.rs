@@ -19,6 +19,7 @@ Usage:
   granrheo verify [--results DIR]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
   granrheo bench engine [--threads N] [--steps N] [--json]
+  granrheo bench plan MANIFEST [--json]
   granrheo help | --help | --version
 
 Options:
@@ -76,6 +77,13 @@ pub enum Command {
         results: PathBuf,
         /// Only list what would be removed.
         dry_run: bool,
+    },
+    /// `bench plan MANIFEST`: times expansion, DAG building and planning.
+    BenchPlan {
+        /// Manifest.
+        manifest: PathBuf,
+        /// JSON output.
+        json: bool,
     },
     /// `bench engine`.
     Bench {
@@ -201,8 +209,8 @@ pub fn command_help(command: &str) -> Option<String> {
             &["--results", "--dry-run"],
         ),
         "bench" => (
-            "Times the engine on the reference cell: particle-steps per second and more.",
-            "granrheo bench engine [--threads N] [--steps N] [--json]",
+            "Times the engine on the reference cell (particle-steps per second and more), or the\nexpansion, DAG and plan of a manifest (seconds per stage, to check they grow linearly).",
+            "granrheo bench engine [--threads N] [--steps N] [--json]\n  granrheo bench plan MANIFEST [--json]",
             &["--threads", "--steps", "--json"],
         ),
         _ => return None,
@@ -411,12 +419,23 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             })
         }
         "bench" => {
+            if o.positional.first().is_some_and(|p| p == "plan") {
+                only(command, &o, &["--json"])?;
+                positionals(command, &o, 2, 2, "MANIFEST (bench plan MANIFEST)")?;
+                return Ok(Command::BenchPlan {
+                    manifest: PathBuf::from(&o.positional[1]),
+                    json: o.json,
+                });
+            }
             only(command, &o, &["--threads", "--steps", "--json"])?;
-            positionals(command, &o, 1, 1, "what to benchmark (`engine`)")?;
+            positionals(command, &o, 1, 1, "what to benchmark (`engine` or `plan`)")?;
             if o.positional[0] != "engine" {
                 return Err(usage_error(
                     command,
-                    format!("unknown benchmark `{}` (known: engine)", o.positional[0]),
+                    format!(
+                        "unknown benchmark `{}` (known: engine, plan)",
+                        o.positional[0]
+                    ),
                 ));
             }
             Ok(Command::Bench {

@@ -436,6 +436,38 @@ pub fn bench(threads: Option<usize>, steps: Option<u64>, json: bool) -> Result<(
     Ok(())
 }
 
+/// `granrheo bench plan MANIFEST`: wall seconds of loading (parse, validate, expand), building
+/// the DAG (keys included) and planning against an empty cache.
+pub fn bench_plan(manifest: &Path, json: bool) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let campaign = load_campaign(manifest)?;
+    let t1 = std::time::Instant::now();
+    let dag = campaign_dag(&campaign);
+    let t2 = std::time::Instant::now();
+    let states = plan(&dag, None, &Force::default());
+    let t3 = std::time::Instant::now();
+    let (load_s, dag_s, plan_s) = (
+        (t1 - t0).as_secs_f64(),
+        (t2 - t1).as_secs_f64(),
+        (t3 - t2).as_secs_f64(),
+    );
+    let cases = campaign.cases.len();
+    out(if json {
+        format!(
+            "{{\"benchmark\":\"plan\",\"cases\":{cases},\"nodes\":{},\"load_s\":{load_s:.6},\"dag_s\":{dag_s:.6},\"plan_s\":{plan_s:.6},\"us_per_case\":{:.3}}}",
+            states.len(),
+            1e6 * (load_s + dag_s + plan_s) / cases.max(1) as f64
+        )
+    } else {
+        format!(
+            "{cases} cases, {} nodes: load {load_s:.3} s, DAG {dag_s:.3} s, plan {plan_s:.3} s ({:.1} µs per case)",
+            states.len(),
+            1e6 * (load_s + dag_s + plan_s) / cases.max(1) as f64
+        )
+    });
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::pack_threads;
