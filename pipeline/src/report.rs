@@ -546,19 +546,16 @@ pub const INDEX_FILE: &str = "index.html";
 /// The report as Markdown.
 pub const REPORT_MD_FILE: &str = "report.md";
 
-/// The fidelity block's CPU-time cell in a report whose time is filled in at export.
-pub const CPU_TIME_SLOT: &str = "(measured; filled in when the report is exported)";
+/// The fidelity block's CPU-time cell: the measured time is kept out of the report (which is
+/// the same bytes on every run) and written beside it at export.
+pub const CPU_TIME_SLOT: &str =
+    "see timings.toml beside this report (measured, differs between runs)";
 
 /// A CPU time for the fidelity block ("—" when unknown).
 pub fn format_cpu_time(cpu_s: Option<f64>) -> String {
     cpu_s.map_or("—".into(), |s| {
         format!("{:.1} s ({:.2} h)", s, s / 3600.0)
     })
-}
-
-/// `text` (index.html or report.md) with its [`CPU_TIME_SLOT`] replaced by `cpu_s`.
-pub fn fill_cpu_time(text: &str, cpu_s: Option<f64>) -> String {
-    text.replacen(CPU_TIME_SLOT, &format_cpu_time(cpu_s), 1)
 }
 
 fn html_escape(s: &str) -> String {

@@ -9,8 +9,8 @@
 //! use the logarithmic bins when the observe stage made them, else the linear ones. The
 //! fidelity block's CPU time is the sum of the pack and shear wall times in the entries'
 //! `meta.toml`: the one measured, not reproducible, number, so it goes into this entry's
-//! `meta.toml` summary (`total_cpu_s`) and [`export`] writes it into the exported index.html
-//! and report.md; the cached files themselves are the same bytes on every run.
+//! `meta.toml` summary (`total_cpu_s`) and [`export`] writes it to `report/timings.toml`,
+//! which the report names; every other exported file is the same bytes on every run.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -32,7 +32,7 @@ use crate::error::{BoxedSource, Error, Result};
 use crate::manifest::Campaign;
 use crate::report::{
     write_report, CaseHistograms, CaseProfile, Fidelity, Pdf, ReportInputs, ShearStressSeries,
-    SideView, SideViewSphere, INDEX_FILE, REPORT_MD_FILE,
+    SideView, SideViewSphere, INDEX_FILE,
 };
 
 /// The paper's Fig. 1(b) shear rate, 1/s.
@@ -279,6 +279,9 @@ pub struct Exported {
     pub restored: Vec<ExportProblem>,
 }
 
+/// The measured times beside the exported report (`report/timings.toml`).
+pub const TIMINGS_FILE: &str = "timings.toml";
+
 /// Name of the artifact index written beside the report.
 pub const ARTIFACT_INDEX_FILE: &str = "artifacts.toml";
 
@@ -305,12 +308,18 @@ pub fn export(
         .summary
         .get(CPU_SUMMARY_KEY)
         .and_then(|v| v.parse::<f64>().ok());
-    for name in [INDEX_FILE, REPORT_MD_FILE] {
-        let path = staging.join(name);
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))?;
-        std::fs::write(&path, crate::report::fill_cpu_time(&text, cpu_s))
-            .map_err(|e| Error::io(&path, "write", e))?;
-    }
+    // The one measured number lives beside the report, so that every other exported file is
+    // the same bytes on every run and at every thread count.
+    let timings = format!(
+        "# Measured times of this campaign's computation (they differ between runs and machines;\n\
+         # nothing else in the export does). Not part of export.toml.\n\
+         campaign = {campaign:?}\n\
+         total_cpu_s = {}\n\
+         total_cpu = {:?}\n",
+        cpu_s.map_or("nan".into(), |s| format!("{s:.3}")),
+        crate::report::format_cpu_time(cpu_s)
+    );
+    crate::cache::store::write_atomic(&staging.join(TIMINGS_FILE), timings.as_bytes())?;
     let dest = base.join("report");
     let old = base.join(format!("{OLD_PREFIX}{}", std::process::id()));
     // Another process exporting at the same moment may win any of these renames; it exports
@@ -349,6 +358,7 @@ pub fn export(
     crate::cache::store::write_atomic(&base.join(ARTIFACT_INDEX_FILE), artifact_index.as_bytes())?;
     let mut files: Vec<String> = crate::cache::store::sorted_dir_names(&dest)?
         .into_iter()
+        .filter(|n| n != TIMINGS_FILE)
         .map(|n| format!("report/{n}"))
         .collect();
     files.extend([FITS_FILE, OBSERVED_FILE, ARTIFACT_INDEX_FILE].map(String::from));

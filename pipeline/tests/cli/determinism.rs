@@ -20,3 +20,48 @@ fn same_bytes_at_any_job_and_thread_count() {
     assert_eq!(&digests, reference_digests());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every file a run writes (cache, node records, export) is the same bytes at 1 and 2 engine
+/// threads, except the entries' `meta.toml` (wall times) and the export's `timings.toml`.
+#[test]
+fn every_written_file_is_the_same_at_one_and_two_threads() {
+    let files = |dir: &std::path::Path| {
+        let mut out = std::collections::BTreeMap::new();
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for entry in std::fs::read_dir(&d).unwrap() {
+                let path = entry.unwrap().path();
+                let name = path.file_name().unwrap().to_string_lossy().into_owned();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if name != "meta.toml" && name != "timings.toml" {
+                    let rel = path
+                        .strip_prefix(dir)
+                        .unwrap()
+                        .to_string_lossy()
+                        .into_owned();
+                    out.insert(rel, std::fs::read(&path).unwrap());
+                }
+            }
+        }
+        out
+    };
+    let one = temp_dir("t1");
+    let two = temp_dir("t2");
+    run_tiny(&one, &["-j", "1", "--threads", "1", "--quiet"]);
+    run_tiny(&two, &["-j", "1", "--threads", "2", "--quiet"]);
+    let (a, b) = (files(&one), files(&two));
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "same file list"
+    );
+    for (name, bytes) in &a {
+        assert!(&b[name] == bytes, "{name} differs between 1 and 2 threads");
+    }
+    assert!(a.keys().any(|k| k.ends_with("tiny/report/index.html")));
+    assert!(a.keys().any(|k| k.ends_with("tiny/export.toml")));
+    assert!(one.join("tiny/report/timings.toml").is_file());
+    std::fs::remove_dir_all(&one).unwrap();
+    std::fs::remove_dir_all(&two).unwrap();
+}
