@@ -116,3 +116,39 @@ impl fmt::Display for SimError {
 }
 
 impl std::error::Error for SimError {}
+
+#[cfg(test)]
+mod tests {
+    use super::SimError;
+
+    fn not_settled(ke: f64, wall_ke: f64, force_error: f64) -> String {
+        SimError::PackingNotSettled {
+            steps: 50_000,
+            phase: "settling",
+            kinetic_energy_per_sphere: ke,
+            wall_kinetic_energy_per_sphere: wall_ke,
+            tolerance: 1e-6,
+            force_error,
+            force_tolerance: 0.05,
+        }
+        .to_string()
+    }
+
+    /// Issue 14 item 8: the message names the criterion that failed, never a satisfied one as
+    /// if it had failed ("1.62e-9 > tolerance 1e-6").
+    #[test]
+    fn not_settled_names_only_the_unmet_criteria() {
+        let m = not_settled(1.62e-9, 1e-12, 0.2);
+        assert!(m.contains("wall force off σ_n A by 2.000e-1 > 5e-2"), "{m}");
+        assert!(!m.contains("kinetic energy per sphere"), "{m}");
+        assert!(m.contains("during the settling"), "{m}");
+        let m = not_settled(3e-5, 1e-12, 0.01);
+        assert!(
+            m.contains("kinetic energy per sphere 3.000e-5 σ_n d̄³ ≥ tolerance 1e-6"),
+            "{m}"
+        );
+        assert!(!m.contains("wall force"), "{m}");
+        let m = not_settled(f64::NAN, 1e-12, 0.01);
+        assert!(m.contains("kinetic energy per sphere NaN"), "{m}");
+    }
+}
