@@ -29,6 +29,18 @@ const STRAGGLER_MARGIN: Duration = Duration::from_micros(200);
 /// See [`STRAGGLER_MARGIN`].
 const SOLO_REGIONS: u32 = 256;
 
+/// Fewest spheres per engine thread worth a thread. Measured on the 2-core build machine
+/// (docs/measurements.md §10): quick's packing (≈ 850 spheres) ran 1.12× faster at 2 threads on
+/// an idle machine but 1.75× slower with one core taken by another process; the 2 544-sphere
+/// reference cell ran 1.5–1.85× faster idle and 0.8× as fast with that load.
+pub const MIN_SPHERES_PER_THREAD: usize = 1000;
+
+/// The engine threads a run of `spheres` spheres gets when `requested` are asked for: no more
+/// than one per [`MIN_SPHERES_PER_THREAD`], at least one. Results never depend on it.
+pub fn threads_for(requested: usize, spheres: usize) -> usize {
+    requested.min(spheres / MIN_SPHERES_PER_THREAD).max(1)
+}
+
 type Job = dyn Fn(usize) + Sync + 'static;
 
 #[derive(Clone, Copy)]

@@ -155,3 +155,17 @@ fn packing_and_advance_each_are_the_one_thread_bytes() {
     assert_eq!(taken, 300);
     assert_eq!(a.spheres(false), b.spheres(false));
 }
+
+/// Small runs get fewer engine threads than asked for (never a result change): one per
+/// `MIN_SPHERES_PER_THREAD` spheres, at least one.
+#[test]
+fn small_runs_get_at_most_one_thread_per_thousand_spheres() {
+    use granrheo_sim::parallel::{threads_for, MIN_SPHERES_PER_THREAD};
+    assert_eq!(MIN_SPHERES_PER_THREAD, 1000);
+    assert_eq!(threads_for(2, 278), 1);
+    assert_eq!(threads_for(2, 850), 1);
+    assert_eq!(threads_for(2, 2544), 2);
+    assert_eq!(threads_for(8, 2544), 2);
+    assert_eq!(threads_for(1, 100_000), 1);
+    assert_eq!(threads_for(4, 0), 1);
+}

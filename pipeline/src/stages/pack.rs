@@ -163,7 +163,7 @@ pub fn run(
     ctx: &crate::dag::RunContext<'_>,
 ) -> std::result::Result<BTreeMap<String, String>, crate::error::BoxedSource> {
     let mut spec = case.pack;
-    spec.numerics.threads = threads;
+    spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, spec.cell.n_mobile);
     (ctx.progress)(0.0);
     let mut first_ke: Option<f64> = None;
     let packing = granrheo_sim::pack_observed(&spec, &mut |p| {

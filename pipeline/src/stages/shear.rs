@@ -398,7 +398,7 @@ pub fn run(
         &super::single_upstream(ctx).read_table(super::pack::PACKING_FILE)?,
     )?;
     let mut spec = case.shear_spec(&packing);
-    spec.numerics.threads = threads;
+    spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, packing.spheres.len());
     let mut recorder = ColumnRecorder::new(spec.strain_total, ctx.progress);
     let summary = granrheo_sim::shear(&packing, &spec, &mut recorder)?;
     let info = ShearRunInfo {
