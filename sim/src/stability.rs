@@ -116,8 +116,8 @@ pub fn stability_cell_packing(kappa: f64) -> Result<crate::record::Packing, crat
 
 /// True when `packing` (from [`stability_cell_packing`] at `kappa`) sheared at I ≈ 0.1 with
 /// friction `mu_p` and dt = `dt_fraction` t_R runs 1 strain without tripping the guard (overlap
-/// fraction `q`). The engine's own validation is bypassed for the probe's sake only where the
-/// dt is above the friction bound: that is what it measures.
+/// fraction `q`). The shear spec's validation is skipped (the probe must run above the dt
+/// bounds it measures); the engine's guard still stops a diverging run.
 pub fn sheared_cell_survives(
     packing: &crate::record::Packing,
     kappa: f64,
