@@ -51,18 +51,10 @@ pub const FRICTION_KAPPA_EXPONENT: f64 = 0.22;
 /// [`STABILITY_SAFETY`]); infinite up to μ_p = 1, where the probe bound of
 /// [`max_stable_dt_fraction`] is the tighter one. At κ = 1e3: 0.15 for μ_p = 2 (where dt 0.2 blew up).
 pub fn max_stable_dt_fraction_friction(mu_p: f64, kappa: f64) -> f64 {
-    let t = &FRICTION_STABILITY_TABLE;
-    if mu_p.is_nan() || mu_p <= t[0].0 {
+    if mu_p.is_nan() || mu_p <= FRICTION_STABILITY_TABLE[0].0 {
         return f64::INFINITY;
     }
-    let mut d = t[t.len() - 1].1;
-    for w in t.windows(2) {
-        if mu_p <= w[1].0 {
-            let s = (mu_p - w[0].0) / (w[1].0 - w[0].0);
-            d = w[0].1 + s * (w[1].1 - w[0].1);
-            break;
-        }
-    }
+    let d = interpolate(&FRICTION_STABILITY_TABLE, mu_p);
     STABILITY_SAFETY * d * (kappa / 1e4).powf(FRICTION_KAPPA_EXPONENT)
 }
 
@@ -78,16 +70,22 @@ pub const STABILITY_SAFETY: f64 = 0.8;
 /// interpolated linearly in [`TANGENTIAL_STABILITY_TABLE`], capped at [`MAX_DT_FRACTION`].
 /// At α = 0.9, q = 0.1 it is ≈ 0.336.
 pub fn max_stable_dt_fraction(alpha: f64, max_overlap_fraction: f64) -> f64 {
-    let t = &TANGENTIAL_STABILITY_TABLE;
-    let mut c = t[t.len() - 1].1;
-    for w in t.windows(2) {
-        if alpha <= w[1].0 {
-            let s = ((alpha - w[0].0) / (w[1].0 - w[0].0)).clamp(0.0, 1.0);
-            c = w[0].1 + s * (w[1].1 - w[0].1);
+    let c = interpolate(&TANGENTIAL_STABILITY_TABLE, alpha);
+    (STABILITY_SAFETY * c / max_overlap_fraction.sqrt().sqrt()).min(MAX_DT_FRACTION)
+}
+
+/// Linear interpolation in a measured table of (x, y) with increasing x, held at the end values
+/// outside it.
+fn interpolate(table: &[(f64, f64)], x: f64) -> f64 {
+    let mut y = table[table.len() - 1].1;
+    for w in table.windows(2) {
+        if x <= w[1].0 {
+            let s = ((x - w[0].0) / (w[1].0 - w[0].0)).clamp(0.0, 1.0);
+            y = w[0].1 + s * (w[1].1 - w[0].1);
             break;
         }
     }
-    (STABILITY_SAFETY * c / max_overlap_fraction.sqrt().sqrt()).min(MAX_DT_FRACTION)
+    y
 }
 
 fn check(parameter: &'static str, value: f64, ok: bool, allowed: &str) -> Result<(), SimError> {

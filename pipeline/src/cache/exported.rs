@@ -114,9 +114,13 @@ pub fn read_record(campaign_dir: &Path) -> Result<Option<ExportRecord>> {
 
 /// Re-hashes every file the record of `campaign_dir` lists. `Ok(None)` when there is no record.
 pub fn check(campaign_dir: &Path) -> Result<Option<Vec<ExportProblem>>> {
-    let Some(record) = read_record(campaign_dir)? else {
-        return Ok(None);
-    };
+    read_record(campaign_dir)?
+        .map(|record| check_record(campaign_dir, &record))
+        .transpose()
+}
+
+/// Re-hashes every file `record` (of `campaign_dir`) lists.
+pub fn check_record(campaign_dir: &Path, record: &ExportRecord) -> Result<Vec<ExportProblem>> {
     let mut problems = Vec::new();
     for (rel, want) in &record.files {
         let path = campaign_dir.join(rel);
@@ -126,7 +130,7 @@ pub fn check(campaign_dir: &Path) -> Result<Option<Vec<ExportProblem>>> {
             problems.push(ExportProblem::Altered(path));
         }
     }
-    Ok(Some(problems))
+    Ok(problems)
 }
 
 /// The campaign folders of a results directory that carry an export record (sorted).

@@ -62,15 +62,16 @@ pub fn verify_all(store: &CacheStore) -> Result<VerifyReport> {
     }
     for dir in exported_campaigns(store.results_dir())? {
         report.exports += 1;
-        match exported::read_record(&dir) {
-            Ok(Some(record)) => report.export_files += record.files.len(),
-            Ok(None) => {}
+        let record = match exported::read_record(&dir) {
+            Ok(Some(record)) => record,
+            Ok(None) => continue,
             Err(e) => {
                 report.problems.push(e.to_string());
                 continue;
             }
-        }
-        for problem in exported::check(&dir)?.unwrap_or_default() {
+        };
+        report.export_files += record.files.len();
+        for problem in exported::check_record(&dir, &record)? {
             report.problems.push(problem.to_string());
         }
     }
