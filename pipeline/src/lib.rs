@@ -18,3 +18,4 @@ pub mod progress;
 pub mod reference;
 pub mod report;
 pub mod stages;
+pub mod work;

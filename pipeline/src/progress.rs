@@ -1,4 +1,5 @@
-//! Progress display (indicatif): a campaign bar (nodes done of those that run, with ETA) and
+//! Progress display (indicatif): a campaign bar (work done of the work to run, in
+//! particle-steps, so that its ETA weighs a node at I = 0.005 sixty times one at I = 0.3) and
 //! one bar per running shear case (strain reached). Bars draw on stderr only when it is a
 //! terminal and `--quiet` is off; a one-line summary per finished node is printed on stderr
 //! either way unless `--quiet` (through `suspend`, so lines and bars never interleave).
@@ -17,19 +18,35 @@ use crate::error::short_key;
 /// Resolution of per-case bars (positions per unit fraction).
 const CASE_BAR_STEPS: u64 = 1000;
 
+/// The weight, in particle-steps, of a node that steps no engine (observe, fit, report): about
+/// what a fraction of a second of engine work costs, so that they move the bar a little.
+pub const NON_ENGINE_WEIGHT: u64 = 1_000_000;
+
+/// Work done so far: finished nodes in full, running ones by their reported fraction.
+#[derive(Default)]
+struct Done {
+    finished: u64,
+    running: BTreeMap<usize, u64>,
+    nodes: usize,
+}
+
 /// The progress display of one `run`.
 pub struct Progress {
     multi: MultiProgress,
     campaign: ProgressBar,
     cases: Mutex<BTreeMap<usize, ProgressBar>>,
+    weights: Vec<u64>,
+    done: Mutex<Done>,
+    to_run: usize,
     quiet: bool,
     bars: bool,
     case_style: ProgressStyle,
 }
 
 impl Progress {
-    /// A display for `to_run` nodes (the rest are cached). Bars only on a terminal.
-    pub fn new(to_run: usize, quiet: bool) -> Self {
+    /// A display for a run in which node `i` weighs `weights[i]` particle-steps (0 for a
+    /// cached node; see [`NON_ENGINE_WEIGHT`]). Bars only on a terminal.
+    pub fn new(weights: Vec<u64>, quiet: bool) -> Self {
         let bars = !quiet && std::io::stderr().is_terminal() && std::env::var_os("CI").is_none();
         let target = if bars {
             ProgressDrawTarget::stderr()
@@ -37,10 +54,12 @@ impl Progress {
             ProgressDrawTarget::hidden()
         };
         let multi = MultiProgress::with_draw_target(target);
-        let campaign = multi.add(ProgressBar::new(to_run as u64));
+        let total: u64 = weights.iter().fold(0, |a, &w| a.saturating_add(w));
+        let to_run = weights.iter().filter(|&&w| w > 0).count();
+        let campaign = multi.add(ProgressBar::new(total.max(1)));
         campaign.set_style(
             ProgressStyle::with_template(
-                "{prefix:>8} [{bar:30}] {pos}/{len} nodes  {msg}  ETA {eta}",
+                "{prefix:>8} [{bar:30}] {percent:>3}% of the work  {msg}  ETA {eta}",
             )
             .expect("valid template")
             .progress_chars("=> "),
@@ -57,6 +76,9 @@ impl Progress {
             multi,
             campaign,
             cases: Mutex::new(BTreeMap::new()),
+            weights,
+            done: Mutex::new(Done::default()),
+            to_run,
             quiet,
             bars,
             case_style,
@@ -73,6 +95,33 @@ impl Progress {
         } else {
             eprintln!("{text}");
         }
+    }
+
+    fn weight(&self, index: usize) -> u64 {
+        self.weights.get(index).copied().unwrap_or(0)
+    }
+
+    /// Moves the campaign bar to the work done; `update` changes the tally first.
+    fn advance(&self, update: impl FnOnce(&mut Done)) {
+        let mut done = self.done.lock().expect("progress lock");
+        update(&mut done);
+        let position = done
+            .running
+            .values()
+            .fold(done.finished, |a, &w| a.saturating_add(w));
+        self.campaign.set_position(position);
+        self.campaign
+            .set_message(format!("{}/{} nodes", done.nodes, self.to_run));
+    }
+
+    /// A node ended: its whole weight counts as done.
+    fn node_done(&self, index: usize) {
+        let w = self.weight(index);
+        self.advance(|d| {
+            d.running.remove(&index);
+            d.finished = d.finished.saturating_add(w);
+            d.nodes += 1;
+        });
     }
 
     /// Removes the bars.
@@ -104,7 +153,6 @@ fn summary_text(entry: Option<&Entry>) -> String {
 
 impl ExecObserver for Progress {
     fn started(&self, index: usize, stage: Stage, label: &str) {
-        self.campaign.set_message(format!("{stage} {label}"));
         if stage == Stage::Shear && self.bars {
             let bar = self.multi.add(ProgressBar::new(CASE_BAR_STEPS));
             bar.set_style(self.case_style.clone());
@@ -115,6 +163,10 @@ impl ExecObserver for Progress {
     }
 
     fn progress(&self, index: usize, fraction: f64) {
+        let part = (fraction.clamp(0.0, 1.0) * self.weight(index) as f64) as u64;
+        self.advance(|d| {
+            d.running.insert(index, part);
+        });
         if let Some(bar) = self.cases.lock().expect("progress lock").get(&index) {
             bar.set_position((fraction.clamp(0.0, 1.0) * CASE_BAR_STEPS as f64) as u64);
         }
@@ -137,22 +189,22 @@ impl ExecObserver for Progress {
         let text = match outcome {
             NodeOutcome::Cached => return,
             NodeOutcome::Computed { wall_s } => {
-                self.campaign.inc(1);
+                self.node_done(index);
                 format!(
                     "{stage:>7} {label}: computed in {wall_s:.2} s (key {key}){}",
                     summary_text(entry)
                 )
             }
             NodeOutcome::CachedByOther => {
-                self.campaign.inc(1);
+                self.node_done(index);
                 format!("{stage:>7} {label}: computed by another process (key {key})")
             }
             NodeOutcome::Failed(e) => {
-                self.campaign.inc(1);
+                self.node_done(index);
                 format!("{stage:>7} {label}: FAILED: {e}")
             }
             NodeOutcome::Skipped { .. } => {
-                self.campaign.inc(1);
+                self.node_done(index);
                 format!("{stage:>7} {label}: skipped (an upstream node failed)")
             }
         };

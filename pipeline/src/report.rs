@@ -22,6 +22,9 @@ pub use crate::figures::{
 };
 use crate::reference::{quoted_half_unit, PaperReference};
 
+mod headline;
+pub use headline::{headline_rows, verdict_sentence, HeadlineConstant, HeadlineRow, HEADLINE};
+
 /// The equation groups fits.toml always has (the section names of paper.toml; `theta` holds
 /// the granular-temperature fits).
 pub const REQUIRED_GROUPS: [&str; 9] = [
@@ -61,8 +64,9 @@ pub struct Fidelity {
     pub dt_reference: String,
     /// Strain discarded before sampling.
     pub strain_discarded: f64,
-    /// Strain sampled.
-    pub strain_sampled: f64,
+    /// Strain sampled: the smallest and largest over the cases (they differ when
+    /// `protocol.strain_sample` gives one value per state point).
+    pub strain_sampled: (f64, f64),
     /// Restitution coefficient measured from a binary collision at the production dt, if run.
     pub restitution_measured: Option<f64>,
     /// Number of cases.
@@ -393,6 +397,26 @@ fn value_se(value: f64, se: f64) -> String {
     }
 }
 
+/// A headline row's paper value, ours ± se and d/σ, as shown.
+fn headline_cells(r: &HeadlineRow) -> (String, String, String) {
+    match &r.comparison {
+        Some(c) => (
+            paper_number(c.paper),
+            value_se(c.value, c.se),
+            opt_num(c.diff_sigma, 2),
+        ),
+        None => ("—".into(), "not fitted".into(), "—".into()),
+    }
+}
+
+/// A paper value as the paper prints it (shortest round-trip form: 0.13, 3.5).
+fn paper_number(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{v}"),
+        _ => "—".into(),
+    }
+}
+
 fn opt_num(v: Option<f64>, decimals: usize) -> String {
     match v {
         Some(v) if v.is_finite() => format!("{v:.decimals$}"),
@@ -401,7 +425,7 @@ fn opt_num(v: Option<f64>, decimals: usize) -> String {
 }
 
 /// Comparisons of the campaign-wide fits that have a paper value (the terminal table's rows).
-fn headline(fits: &CampaignFits, paper: &PaperReference) -> Vec<Comparison> {
+fn terminal_rows(fits: &CampaignFits, paper: &PaperReference) -> Vec<Comparison> {
     fits.fits
         .iter()
         .flat_map(|f| compare(f, paper))
@@ -409,15 +433,37 @@ fn headline(fits: &CampaignFits, paper: &PaperReference) -> Vec<Comparison> {
         .collect()
 }
 
-/// The short paper-vs-ours table printed on the terminal.
+/// The paper-vs-ours tables printed on the terminal: the headline constants with the
+/// verdict first, then every compared parameter.
 pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
     let mut out = String::new();
+    let rows = headline_rows(fits, paper);
+    let _ = writeln!(out, "{}\n", verdict_sentence(&rows));
+    let _ = writeln!(
+        out,
+        "{:<20} {:<9} {:>10} {:>24} {:>8}  verdict",
+        "constant", "from", "paper", "ours ± se", "d/σ"
+    );
+    for r in &rows {
+        let (paper_v, ours, d) = headline_cells(r);
+        let _ = writeln!(
+            out,
+            "{:<20} {:<9} {:>10} {:>24} {:>8}  {}",
+            r.constant.symbol,
+            r.constant.equation,
+            paper_v,
+            ours,
+            d,
+            r.verdict().as_str()
+        );
+    }
+    let _ = writeln!(out, "\nEvery compared parameter:");
     let _ = writeln!(
         out,
         "{:<18} {:<22} {:<16} {:>10} {:>24} {:>8}  verdict",
         "group", "label", "param", "paper", "ours ± se", "d/σ"
     );
-    for c in headline(fits, paper) {
+    for c in terminal_rows(fits, paper) {
         let label: String = c.label.chars().take(22).collect();
         let _ = writeln!(
             out,
@@ -467,7 +513,8 @@ fn equations(fits: &[EquationFit], group: &str) -> Vec<(String, String)> {
 }
 
 /// What limits the numbers, stated from the fidelity block and the rows: the rigid-limit
-/// threshold κ ≳ 1e4, a cell height of ≳ 15 d̄ (a ~6 d̄ cell reads μ_eff 7–11 % low), untrusted
+/// threshold κ ≳ 1e4, a cell height of ≳ 15 d̄ (our measured height bias, docs/measurements.md
+/// §1), untrusted
 /// cases, and the restitution against the paper's "around 0.20".
 pub fn caveats(inputs: &ReportInputs) -> Vec<String> {
     let f = inputs.fidelity;
@@ -482,7 +529,7 @@ pub fn caveats(inputs: &ReportInputs) -> Vec<String> {
         let ratio = h / f.mean_diameter_m;
         if ratio.is_finite() && ratio < 15.0 {
             out.push(format!(
-                "Caveat: the cell is {ratio:.1} d̄ tall; below ≈ 15 d̄ the walls bias μ_eff low (a ~6 d̄ cell reads 7–11 % low)."
+                "Caveat: the cell is {ratio:.1} d̄ tall; below ≈ 15 d̄ the walls bias μ_eff low (measured with the corrected wall law, docs/measurements.md §1: a ≈ 7 d̄ cell reads 2–5 % below a 21 d̄ cell at I ≤ 0.1, a 13 d̄ cell within ≈ 1 %)."
             ));
         }
     }
@@ -529,7 +576,10 @@ fn fidelity_rows(f: &Fidelity) -> Vec<(&'static str, String)> {
         ),
         (
             "strain discarded / sampled",
-            format!("{} / {}", f.strain_discarded, f.strain_sampled),
+            match f.strain_sampled {
+                (lo, hi) if lo == hi => format!("{} / {lo}", f.strain_discarded),
+                (lo, hi) => format!("{} / {lo}–{hi} (by state point)", f.strain_discarded),
+            },
         ),
         ("measured restitution e", opt_num(f.restitution_measured, 4)),
         ("cases", f.n_cases.to_string()),
@@ -570,6 +620,178 @@ fn inline_svg(svg: &str) -> &str {
     }
 }
 
+/// The figures drawn next to an equation group's section (figures 2–5, the paper's main
+/// results, also open the report after the headline).
+fn figures_of_group(group: &str) -> &'static [u8] {
+    match group {
+        "mu_of_I" | "phi_of_I" => &[2],
+        "mu_s_of_mu_p" => &[3],
+        "phi_m_of_mu_p" => &[4],
+        "frictional_number" | "mu_of_M" | "phi_of_M" => &[5],
+        "viscosity" => &[6],
+        "theta" => &[7, 8, 9],
+        _ => &[],
+    }
+}
+
+/// The paper's main results, shown right after the headline and the fidelity block.
+const MAIN_FIGURES: [u8; 4] = [2, 3, 4, 5];
+
+/// The figures drawn at the end of `group`'s section: its own figures that are not main
+/// results, each after the last group of `order` that claims it.
+fn section_figures<'f>(
+    order: &[String],
+    group: &str,
+    figures: &'f [FigureOutput],
+) -> Vec<&'f FigureOutput> {
+    let later = |n: u8| {
+        order
+            .iter()
+            .skip_while(|g| *g != group)
+            .skip(1)
+            .any(|g| figures_of_group(g).contains(&n))
+    };
+    figures
+        .iter()
+        .filter(|f| {
+            figures_of_group(group).contains(&f.number)
+                && !MAIN_FIGURES.contains(&f.number)
+                && !later(f.number)
+        })
+        .collect()
+}
+
+/// The figures no section claims (the set-up and the force histograms), drawn last.
+fn unsectioned_figures<'f>(order: &[String], figures: &'f [FigureOutput]) -> Vec<&'f FigureOutput> {
+    figures
+        .iter()
+        .filter(|f| {
+            !MAIN_FIGURES.contains(&f.number)
+                && !order
+                    .iter()
+                    .any(|g| figures_of_group(g).contains(&f.number))
+        })
+        .collect()
+}
+
+fn figure_html(h: &mut String, f: &FigureOutput) {
+    let _ = writeln!(h, "<figure id=\"{}\">", f.stem);
+    let _ = writeln!(h, "{}", inline_svg(&f.svg()));
+    let _ = writeln!(
+        h,
+        "<figcaption><p><strong>What to look for.</strong> {}</p>",
+        html_escape(&f.look_for)
+    );
+    for n in &f.notes {
+        let _ = writeln!(
+            h,
+            "<p class=\"note\">{}</p>",
+            html_escape(&crate::figures::svg::plain(n))
+        );
+    }
+    let _ = writeln!(
+        h,
+        "<p class=\"note\">Full size: <a href=\"{0}.svg\">{0}.svg</a>; data behind it: <a href=\"{0}.csv\">{0}.csv</a></p></figcaption>\n</figure>",
+        f.stem
+    );
+}
+
+fn figure_md(m: &mut String, f: &FigureOutput) {
+    let _ = writeln!(m, "#### {}\n", crate::figures::svg::plain(&f.figure.title));
+    let _ = writeln!(m, "![{0}]({0}.svg)\n", f.stem);
+    let _ = writeln!(m, "**What to look for.** {}\n", f.look_for);
+    for n in &f.notes {
+        let _ = writeln!(m, "- {}", crate::figures::svg::plain(n));
+    }
+    let _ = writeln!(m, "\nData: [{0}.csv]({0}.csv)\n", f.stem);
+}
+
+fn figure_link(figures: &[FigureOutput], number: u8) -> Option<String> {
+    figures
+        .iter()
+        .find(|f| f.number == number)
+        .map(|f| format!("<a href=\"#{}\">Figure {}</a>", f.stem, f.number))
+}
+
+fn headline_html(h: &mut String, inputs: &ReportInputs, paper: &PaperReference) {
+    let rows = headline_rows(inputs.fits, paper);
+    let _ = writeln!(h, "<section id=\"headline\">");
+    let _ = writeln!(
+        h,
+        "<h2>Does the paper's law hold? Its constants, paper vs ours</h2>"
+    );
+    let _ = writeln!(
+        h,
+        "<p class=\"verdict\">{}</p>",
+        html_escape(&verdict_sentence(&rows))
+    );
+    let _ = writeln!(
+        h,
+        "<table class=\"headline\"><tr><th>constant</th><th>from</th><th>paper</th><th>ours ± se</th><th>d/σ</th><th>verdict</th></tr>"
+    );
+    for r in &rows {
+        let k = r.constant;
+        let (paper_v, ours, d) = headline_cells(r);
+        let v = r.verdict().as_str();
+        let _ = writeln!(
+            h,
+            "<tr><th>{}</th><td>{}</td><td>{paper_v}</td><td>{}</td><td>{d}</td><td class=\"{v}\">{v}</td></tr>",
+            html_escape(k.symbol),
+            html_escape(k.equation),
+            html_escape(&ours),
+        );
+    }
+    let _ = writeln!(h, "</table>");
+    let _ = writeln!(
+        h,
+        "<p class=\"note\">Verdict rule: {}. The fidelity block below says what limits these numbers.</p>\n</section>",
+        html_escape(TOLERANCE_RULE)
+    );
+}
+
+fn headline_md(m: &mut String, inputs: &ReportInputs, paper: &PaperReference) {
+    let rows = headline_rows(inputs.fits, paper);
+    let _ = writeln!(
+        m,
+        "## Does the paper's law hold? Its constants, paper vs ours\n\n**{}**\n",
+        verdict_sentence(&rows)
+    );
+    let _ = writeln!(m, "| constant | from | paper | ours ± se | d/σ | verdict |");
+    let _ = writeln!(m, "|---|---|---|---|---|---|");
+    for r in &rows {
+        let k = r.constant;
+        let (paper_v, ours, d) = headline_cells(r);
+        let _ = writeln!(
+            m,
+            "| {} | {} | {paper_v} | {ours} | {d} | {} |",
+            k.symbol,
+            k.equation,
+            r.verdict().as_str()
+        );
+    }
+    let _ = writeln!(m, "\nVerdict rule: {TOLERANCE_RULE}.\n");
+}
+
+/// The long status sentence of each fit of a group, each once with the labels sharing it.
+fn fit_notes(members: &[&EquationFit]) -> Vec<(String, String)> {
+    let mut out: Vec<(Vec<String>, String)> = Vec::new();
+    for f in members {
+        let (word, detail) = status_word(&f.status);
+        if detail.is_empty() {
+            continue;
+        }
+        let text = format!("{word}: {detail}");
+        let label = label_or_all(&f.label);
+        match out.iter_mut().find(|(_, t)| *t == text) {
+            Some((labels, _)) => labels.push(label),
+            None => out.push((vec![label], text)),
+        }
+    }
+    out.into_iter()
+        .map(|(labels, t)| (labels.join(", "), t))
+        .collect()
+}
+
 fn index_html(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperReference) -> String {
     let mut h = String::new();
     let campaign = html_escape(inputs.campaign);
@@ -583,7 +805,10 @@ fn index_html(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefe
         "<style>body{{font-family:sans-serif;max-width:1300px;margin:1em auto;padding:0 1em;color:#222}}\
 table{{border-collapse:collapse;margin:0.5em 0 1.5em}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}\
 th{{background:#f3f3f3}}.agrees{{color:#060}}.tension{{color:#a60}}.disagrees{{color:#b00}}\
+table.headline td.agrees{{background:#e6f4e6;font-weight:bold}}table.headline td.tension{{background:#fff3d6;font-weight:bold}}\
+table.headline td.disagrees{{background:#fbe3e3;font-weight:bold}}.verdict{{font-size:115%}}\
 figure{{margin:1em 0 2.5em}}figure svg{{width:100%;max-width:720px;height:auto;border:1px solid #eee}}\
+details{{margin:0 0 1.5em}}summary{{cursor:pointer;color:#555}}\
 .note{{color:#555;font-size:90%}}</style>\n</head>\n<body>"
     );
     let _ = writeln!(h, "<h1>granrheo report: {campaign}</h1>");
@@ -592,11 +817,8 @@ figure{{margin:1em 0 2.5em}}figure svg{{width:100%;max-width:720px;height:auto;b
         "<p>Reproduction of <em>friction-dependent rheology of dry granular systems</em>: every equation refitted, \
 figures 1–10 redrawn from our own simulations. Our fits are solid lines, the paper's published curves dashed red.</p>"
     );
-    let _ = writeln!(h, "<p>Figures:");
-    for f in figures {
-        let _ = write!(h, " <a href=\"#{}\">{}</a>", f.stem, f.number);
-    }
-    let _ = writeln!(h, "</p>");
+    headline_html(&mut h, inputs, paper);
+
     let _ = writeln!(h, "<h2>Fidelity</h2>\n<table>");
     for (k, v) in fidelity_rows(inputs.fidelity) {
         let _ = writeln!(
@@ -610,13 +832,15 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
     for n in inputs.fidelity.notes.iter().chain(&caveats(inputs)) {
         let _ = writeln!(h, "<p class=\"note\">{}</p>", html_escape(n));
     }
-    let _ = writeln!(h, "<h2>Paper vs ours, equation by equation</h2>");
-    let _ = writeln!(
-        h,
-        "<p class=\"note\">Verdict rule: {}.</p>",
-        html_escape(TOLERANCE_RULE)
-    );
-    for group in &group_order(inputs.fits) {
+
+    let _ = writeln!(h, "<h2>Main results (figures 2–5)</h2>");
+    for f in figures.iter().filter(|f| MAIN_FIGURES.contains(&f.number)) {
+        figure_html(&mut h, f);
+    }
+
+    let _ = writeln!(h, "<h2>Equation by equation</h2>");
+    let order = group_order(inputs.fits);
+    for group in &order {
         let _ = writeln!(
             h,
             "<h3>{} <small>[{}]</small></h3>",
@@ -631,26 +855,36 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
             );
             continue;
         }
+        let shown: Vec<String> = figures_of_group(group)
+            .iter()
+            .filter(|n| MAIN_FIGURES.contains(n))
+            .filter_map(|&n| figure_link(figures, n))
+            .collect();
+        if !shown.is_empty() {
+            let _ = writeln!(
+                h,
+                "<p class=\"note\">Drawn in {} above.</p>",
+                shown.join(", ")
+            );
+        }
         let _ = writeln!(
             h,
             "<table><tr><th>label</th><th>parameter</th><th>paper</th><th>ours ± se</th><th>d/σ</th><th>verdict</th><th>R²</th><th>χ²_red</th><th>n</th><th>status</th></tr>"
         );
-        for fit in members {
-            let (word, detail) = status_word(&fit.status);
+        for fit in &members {
+            let (word, _) = status_word(&fit.status);
             let comps = compare(fit, paper);
             if comps.is_empty() {
                 let _ = writeln!(
                     h,
-                    "<tr><td>{}</td><td colspan=\"8\">—</td><td>{} {}</td></tr>",
+                    "<tr><td>{}</td><td colspan=\"8\">—</td><td>{word}</td></tr>",
                     html_escape(&fit.label),
-                    word,
-                    html_escape(detail)
                 );
             }
             for c in comps {
                 let _ = writeln!(
                     h,
-                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{word}</td></tr>",
                     html_escape(&fit.label),
                     html_escape(&c.param),
                     opt_num(c.paper, 4),
@@ -661,11 +895,14 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
                     opt_num(Some(fit.r_squared), 4),
                     opt_num(Some(fit.reduced_chi2), 3),
                     fit.n_points,
-                    html_escape(&format!("{word}: {detail}"))
                 );
             }
         }
-        let _ = writeln!(h, "</table>\n<ul class=\"note\">");
+        let _ = writeln!(h, "</table>");
+        let _ = writeln!(
+            h,
+            "<details><summary>Equations fitted and fit notes</summary>\n<ul class=\"note\">"
+        );
         for (label, equation) in equations(&inputs.fits.fits, group) {
             let _ = writeln!(
                 h,
@@ -674,29 +911,25 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
                 html_escape(&equation)
             );
         }
-        let _ = writeln!(h, "</ul>");
-    }
-    let _ = writeln!(h, "<h2>Figures</h2>");
-    for f in figures {
-        let _ = writeln!(h, "<figure id=\"{}\">", f.stem);
-        let _ = writeln!(h, "{}", inline_svg(&f.svg()));
-        let _ = writeln!(
-            h,
-            "<figcaption><p><strong>What to look for.</strong> {}</p>",
-            html_escape(&f.look_for)
-        );
-        for n in &f.notes {
+        for (label, note) in fit_notes(&members) {
             let _ = writeln!(
                 h,
-                "<p class=\"note\">{}</p>",
-                html_escape(&crate::figures::svg::plain(n))
+                "<li><code>{}</code> — {}</li>",
+                html_escape(&label),
+                html_escape(&note)
             );
         }
-        let _ = writeln!(
-            h,
-            "<p class=\"note\">Full size: <a href=\"{0}.svg\">{0}.svg</a>; data behind it: <a href=\"{0}.csv\">{0}.csv</a></p></figcaption>\n</figure>",
-            f.stem
-        );
+        let _ = writeln!(h, "</ul></details>");
+        for f in section_figures(&order, group, figures) {
+            figure_html(&mut h, f);
+        }
+    }
+    let others = unsectioned_figures(&order, figures);
+    if !others.is_empty() {
+        let _ = writeln!(h, "<h2>Setup and force distributions</h2>");
+        for f in others {
+            figure_html(&mut h, f);
+        }
     }
     let _ = writeln!(h, "</body>\n</html>");
     h
@@ -709,6 +942,7 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
         m,
         "Our fits are solid lines, the paper's published curves dashed red.\n"
     );
+    headline_md(&mut m, inputs, paper);
     let _ = writeln!(m, "## Fidelity\n\n| quantity | value |\n|---|---|");
     for (k, v) in fidelity_rows(inputs.fidelity) {
         let _ = writeln!(m, "| {k} | {v} |");
@@ -716,8 +950,13 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
     for n in inputs.fidelity.notes.iter().chain(&caveats(inputs)) {
         let _ = writeln!(m, "\n{n}");
     }
-    let _ = writeln!(m, "\n## Paper vs ours\n\nVerdict rule: {TOLERANCE_RULE}.\n");
-    for group in &group_order(inputs.fits) {
+    let _ = writeln!(m, "\n## Main results (figures 2–5)\n");
+    for f in figures.iter().filter(|f| MAIN_FIGURES.contains(&f.number)) {
+        figure_md(&mut m, f);
+    }
+    let _ = writeln!(m, "## Equation by equation\n");
+    let order = group_order(inputs.fits);
+    for group in &order {
         let _ = writeln!(m, "### {} (`{group}`)\n", group_title(group));
         let members = group_members(inputs.fits, group);
         if members.is_empty() {
@@ -729,20 +968,20 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
             "| label | parameter | paper | ours ± se | d/σ | verdict | R² | χ²_red | n | status |"
         );
         let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|");
-        for fit in members {
-            let (word, detail) = status_word(&fit.status);
+        for fit in &members {
+            let (word, _) = status_word(&fit.status);
             let comps = compare(fit, paper);
             if comps.is_empty() {
                 let _ = writeln!(
                     m,
-                    "| {} | — | — | — | — | — | — | — | {} | {word}: {detail} |",
+                    "| {} | — | — | — | — | — | — | — | {} | {word} |",
                     fit.label, fit.n_points
                 );
             }
             for c in comps {
                 let _ = writeln!(
                     m,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {word}: {detail} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {word} |",
                     fit.label,
                     c.param,
                     opt_num(c.paper, 4),
@@ -759,17 +998,20 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
         for (label, equation) in equations(&inputs.fits.fits, group) {
             let _ = writeln!(m, "- `{label}`: {equation}");
         }
-        m.push('\n');
-    }
-    let _ = writeln!(m, "## Figures\n");
-    for f in figures {
-        let _ = writeln!(m, "### {}\n", crate::figures::svg::plain(&f.figure.title));
-        let _ = writeln!(m, "![{0}]({0}.svg)\n", f.stem);
-        let _ = writeln!(m, "**What to look for.** {}\n", f.look_for);
-        for n in &f.notes {
-            let _ = writeln!(m, "- {}", crate::figures::svg::plain(n));
+        for (label, note) in fit_notes(&members) {
+            let _ = writeln!(m, "- `{label}` — {note}");
         }
-        let _ = writeln!(m, "\nData: [{0}.csv]({0}.csv)\n", f.stem);
+        m.push('\n');
+        for f in section_figures(&order, group, figures) {
+            figure_md(&mut m, f);
+        }
+    }
+    let others = unsectioned_figures(&order, figures);
+    if !others.is_empty() {
+        let _ = writeln!(m, "## Setup and force distributions\n");
+        for f in others {
+            figure_md(&mut m, f);
+        }
     }
     m
 }

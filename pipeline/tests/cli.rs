@@ -15,4 +15,5 @@ mod cli {
     mod reliability;
     mod smoke;
     mod usage;
+    mod work;
 }

@@ -225,6 +225,47 @@ pub enum PackProgress {
     },
 }
 
+/// Settle-phase steps per approach step assumed by [`estimated_steps`]. The settle phase ends
+/// on a kinetic-energy criterion, so its length is only known afterwards; measured on quick's
+/// packing (700 mobile spheres, κ = 2e3): 46 384 steps in all against an approach estimate of
+/// 12 062, i.e. a settle phase ≈ 2.8 approaches.
+pub const SETTLE_STEPS_PER_APPROACH_STEP: f64 = 2.8;
+
+/// The number of spheres [`pack`] builds for `spec` (bottom wall, mobile, top wall): the walls
+/// are the first draws of the case's stream, so drawing them alone gives the exact count.
+pub fn sphere_count(spec: &PackSpec) -> usize {
+    let mut rng = CaseRng::new(spec.seed);
+    let (lx, ly) = (spec.cell.lx_m, spec.cell.ly_m);
+    let bottom = rough_monolayer(&mut rng, &spec.sizes, lx, ly).len();
+    let top = rough_monolayer(&mut rng, &spec.sizes, lx, ly).len();
+    bottom + spec.cell.n_mobile + top
+}
+
+/// A planning estimate of the steps [`pack`] takes: the approach at [`approach_speed_m_s`]
+/// from the insertion column down to the gap at solid fraction 0.6, the two-contact-time hold,
+/// and a settle phase of [`SETTLE_STEPS_PER_APPROACH_STEP`] approaches; capped at
+/// `max_steps`. `None` when the spec has no valid contact law.
+pub fn estimated_steps(spec: &PackSpec) -> Option<u64> {
+    let c = &spec.contact;
+    let law = ContactLaw::new(c, resolve_alpha(c.dissipation, c.normal_floor)?);
+    let sizes = spec.sizes;
+    let material = c.material;
+    let area = spec.cell.lx_m * spec.cell.ly_m;
+    let d_mean = mean_diameter_m(&sizes);
+    let h_solid = spec.cell.n_mobile as f64 * mean_sphere_volume_m3(&sizes) / area;
+    // Wall planes at insertion and (about) at the end.
+    let gap_start = h_solid / INSERT_SOLID_FRACTION + 2.0 * sizes.d_max_m;
+    let gap_end = h_solid / 0.6 + d_mean;
+    let dt = spec.numerics.dt_fraction * rayleigh_time_s(&material, sizes.d_min_m);
+    let v_app = approach_speed_m_s(&law, &material, &sizes);
+    let t_c =
+        crate::collision::hertz_contact_time_s(&law, &material, 0.5 * d_mean, 0.5 * d_mean, v_app);
+    let approach = ((gap_start - gap_end).max(0.0) / (v_app * dt)).ceil();
+    let hold = (2.0 * t_c / dt).ceil();
+    let total = approach * (1.0 + SETTLE_STEPS_PER_APPROACH_STEP) + hold;
+    (total.is_finite() && total >= 0.0).then(|| (total as u64).min(spec.max_steps))
+}
+
 /// Builds walls, inserts the mobile spheres and compresses them at σ_n (module docs).
 pub fn pack(spec: &PackSpec) -> Result<Packing, SimError> {
     pack_observed(spec, &mut |_| {})

@@ -199,6 +199,21 @@ fn shipped_manifests_promise_what_the_issue_asks() {
     let quick = load("quick");
     let (mu, i) = distinct(&quick);
     assert!(mu.len() >= 4 && i.len() >= 4, "quick: {mu:?} × {i:?}");
+    // Its sampled strain is given per I (a list parallel to sweep.inertial_number): every
+    // case at the lowest I samples 3 strains, every case at I ≥ 0.06 samples 5.
+    for c in &quick.cases {
+        let ShearTarget::InertialNumber(i) = c.target else {
+            panic!("quick sweeps I")
+        };
+        let expected = if i < 0.02 {
+            3.0
+        } else if i < 0.05 {
+            4.0
+        } else {
+            5.0
+        };
+        assert_eq!(c.protocol.strain_sample, expected, "{}", c.id);
+    }
 }
 
 // ---- golden keys -------------------------------------------------------------------------

@@ -14,7 +14,7 @@ granrheo — cached, verifiable reproduction of friction-dependent granular rheo
 Usage:
   granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force STAGE|CASE]...
   granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet]
-  granrheo plan MANIFEST [--results DIR] [--force STAGE|CASE]...
+  granrheo plan MANIFEST [--results DIR] [-j N] [--force STAGE|CASE]...
   granrheo status [MANIFEST] [--results DIR] [--why]
   granrheo verify [--results DIR]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
@@ -58,6 +58,8 @@ pub enum Command {
         results: PathBuf,
         /// `--force` values.
         force: Vec<String>,
+        /// Parallel nodes assumed by the wall-time estimate.
+        jobs: usize,
     },
     /// `status`.
     Status {
@@ -189,9 +191,9 @@ pub fn command_help(command: &str) -> Option<String> {
             &["--results", "-j", "--threads", "--quiet", "--force"],
         ),
         "plan" => (
-            "Dry run: every node, and why it would run or that it is cached; the export's state.",
-            "granrheo plan MANIFEST [--results DIR] [--force X]...",
-            &["--results", "--force"],
+            "Dry run: every node, why it would run or that it is cached, and its work in particle-steps;\nthe export's state; an estimated wall time (speed from the cached entries, or a short\ncalibration run); last, the node counts and the total work.",
+            "granrheo plan MANIFEST [--results DIR] [-j N] [--force X]...",
+            &["--results", "-j", "--force"],
         ),
         "status" => (
             "What the cache holds: for a manifest, each node's state; without, the cache's entries.",
@@ -389,12 +391,13 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             })
         }
         "plan" => {
-            only(command, &o, &["--results", "--force"])?;
+            only(command, &o, &["--results", "--force", "-j"])?;
             positionals(command, &o, 1, 1, "MANIFEST")?;
             Ok(Command::Plan {
                 manifest: PathBuf::from(&o.positional[0]),
                 results,
                 force: o.force,
+                jobs: o.jobs.unwrap_or_else(default_jobs),
             })
         }
         "status" => {

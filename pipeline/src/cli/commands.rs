@@ -7,11 +7,16 @@ use std::time::Instant;
 
 use granrheo_pipeline::cache::verify::{gc, verify_all};
 use granrheo_pipeline::cache::{CacheStore, Entry};
+use granrheo_pipeline::dag::Dag;
 use granrheo_pipeline::dag::{execute, plan, DirtyReason, Force, Node, NodeState, Stage};
 use granrheo_pipeline::error::{short_key, Error, Result};
 use granrheo_pipeline::manifest::{load_campaign, Campaign};
-use granrheo_pipeline::progress::Progress;
+use granrheo_pipeline::progress::{Progress, NON_ENGINE_WEIGHT};
 use granrheo_pipeline::stages::{campaign_dag, report, CampaignRunner, Job};
+use granrheo_pipeline::work::{
+    calibrate, estimated_wall_s, human_duration, node_work, sci, speed_from_cache,
+    total_particle_steps, Work,
+};
 
 use super::args::RunArgs;
 
@@ -87,6 +92,72 @@ fn count_summary(states: &[NodeState]) -> String {
     }
 }
 
+/// The work of a plan: per node, the total and what is left to run.
+struct PlanWork {
+    per_node: Vec<Option<Work>>,
+    total: u64,
+    to_run: u64,
+}
+
+fn plan_work(campaign: &Campaign, dag: &Dag<Job>, states: &[NodeState]) -> PlanWork {
+    let per_node = node_work(campaign, dag);
+    let total = total_particle_steps(&per_node, |_| true);
+    let to_run = total_particle_steps(&per_node, |i| states[i].is_dirty());
+    PlanWork {
+        per_node,
+        total,
+        to_run,
+    }
+}
+
+impl PlanWork {
+    /// `work 2.79e9 particle-steps in all, 2.79e9 to run` (the total first: scripts read it).
+    fn summary(&self) -> String {
+        format!(
+            "work {} particle-steps in all, {} to run",
+            sci(self.total as f64),
+            sci(self.to_run as f64)
+        )
+    }
+
+    /// The estimated wall time of the nodes left to run, with the speed it assumes: measured
+    /// from this campaign's cached engine entries, or else by a short calibration run.
+    fn estimate_line(
+        &self,
+        campaign: &Campaign,
+        dag: &Dag<Job>,
+        states: &[NodeState],
+        store: Option<&CacheStore>,
+        jobs: usize,
+    ) -> String {
+        let remaining: Vec<Work> = self
+            .per_node
+            .iter()
+            .zip(states)
+            .filter(|(_, s)| s.is_dirty())
+            .filter_map(|(w, _)| *w)
+            .collect();
+        if remaining.is_empty() {
+            return "estimate: no engine work left to run".to_string();
+        }
+        let speed = match store.and_then(|st| speed_from_cache(dag, &self.per_node, st)) {
+            Some(speed) => Ok(speed),
+            None => match campaign.cases.first() {
+                Some(case) => calibrate(case),
+                None => Err("no cases".to_string()),
+            },
+        };
+        match speed {
+            Ok(speed) => format!(
+                "estimate: ≈ {} wall at -j {jobs} ({})",
+                human_duration(estimated_wall_s(&remaining, jobs, &speed)),
+                speed.describe()
+            ),
+            Err(e) => format!("estimate: none (the calibration run failed: {e})"),
+        }
+    }
+}
+
 /// What a finished run produced.
 pub struct RunResult {
     /// Path of the exported index.html.
@@ -118,17 +189,31 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
         .filter(|n| matches!(n.job, Job::Pack { .. }))
         .count();
     let pack_threads = pack_threads(args.jobs, threads, packs);
-    let progress = Progress::new(states.iter().filter(|s| s.is_dirty()).count(), args.quiet);
+    let work = plan_work(&campaign, &dag, &states);
+    let weights: Vec<u64> = states
+        .iter()
+        .zip(&work.per_node)
+        .map(|(s, w)| match (s.is_dirty(), w) {
+            (false, _) => 0,
+            (true, Some(w)) => w.particle_steps().max(1),
+            (true, None) => NON_ENGINE_WEIGHT,
+        })
+        .collect();
+    let progress = Progress::new(weights, args.quiet);
     progress.line(&format!(
-        "campaign {} ({} cases) in {}: {}; -j {}, {} engine thread(s) per shear run, {} per pack run",
+        "campaign {} ({} cases) in {}: {}; {}; -j {}, {} engine thread(s) per shear run, {} per pack run",
         campaign.name,
         campaign.cases.len(),
         args.results.display(),
         count_summary(&states),
+        work.summary(),
         args.jobs,
         threads,
         pack_threads
     ));
+    if work.to_run > 0 && !args.quiet {
+        progress.line(&work.estimate_line(&campaign, &dag, &states, Some(&store), args.jobs));
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if args.jobs * threads > cores {
         progress.line(&format!(
@@ -206,23 +291,32 @@ pub fn reproduce_paper(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// `granrheo plan`.
-pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String]) -> Result<()> {
+/// `granrheo plan`: every node's state and work, the export's state, a wall-time estimate,
+/// and last the node counts with the total work.
+pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String], jobs: usize) -> Result<()> {
     let campaign = load_campaign(manifest)?;
     let force = resolve_force(&campaign, force)?;
     let dag = campaign_dag(&campaign);
     let store = CacheStore::open_existing(results)?;
     let states = plan(&dag, store.as_ref(), &force);
+    let work = plan_work(&campaign, &dag, &states);
     out(campaign_line(&campaign, results));
-    for (node, state) in dag.nodes.iter().zip(&states) {
-        let what = match state {
-            NodeState::Cached => "cached".to_string(),
-            NodeState::Dirty(r) => format!("run: {r}"),
+    for ((node, state), w) in dag.nodes.iter().zip(&states).zip(&work.per_node) {
+        let what = match (state, w) {
+            (NodeState::Cached, _) => "cached".to_string(),
+            (NodeState::Dirty(r), Some(w)) => format!(
+                "run: {r}  ({} particle-steps: {} spheres × {} steps)",
+                sci(w.particle_steps() as f64),
+                w.spheres,
+                w.steps
+            ),
+            (NodeState::Dirty(r), None) => format!("run: {r}"),
         };
         out(node_line(node, &what));
     }
     out(export_line(results, &campaign.name)?);
-    out(count_summary(&states));
+    out(work.estimate_line(&campaign, &dag, &states, store.as_ref(), jobs));
+    out(format!("{}; {}", count_summary(&states), work.summary()));
     Ok(())
 }
 

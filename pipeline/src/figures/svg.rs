@@ -1067,12 +1067,44 @@ fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: b
             .map(|s| plain(&s.label).chars().count() as f64 * font * 0.55 + 30.0)
             .fold(0.0, f64::max);
         let height = row * entries.len() as f64 + 6.0;
-        let (lx, ly) = match panel.legend {
+        let corner = |pos: LegendPos| match pos {
             LegendPos::UpperLeft | LegendPos::Hidden => (x0 + 5.0, y0 + 5.0),
             LegendPos::UpperRight => (x1 - 5.0 - width, y0 + 5.0),
             LegendPos::LowerLeft => (x0 + 5.0, y1 - 5.0 - height),
             LegendPos::LowerRight => (x1 - 5.0 - width, y1 - 5.0 - height),
         };
+        // The panel's corner is a preference: a legend never hides data when another corner
+        // covers fewer drawn points (markers and curve vertices, a marker's size around each).
+        let drawn: Vec<(f64, f64)> = panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| mx.ok(p.x) && my.ok(p.y))
+            .map(|p| (mx.map(p.x), my.map(p.y)))
+            .collect();
+        let covered = |(lx, ly): (f64, f64)| {
+            drawn
+                .iter()
+                .filter(|&&(x, y)| {
+                    x >= lx - msize
+                        && x <= lx + width + msize
+                        && y >= ly - msize
+                        && y <= ly + height + msize
+                })
+                .count()
+        };
+        let mut best = panel.legend;
+        for pos in [
+            LegendPos::UpperLeft,
+            LegendPos::UpperRight,
+            LegendPos::LowerRight,
+            LegendPos::LowerLeft,
+        ] {
+            if covered(corner(pos)) < covered(corner(best)) {
+                best = pos;
+            }
+        }
+        let (lx, ly) = corner(best);
         let _ = writeln!(
             out,
             "<g font-family=\"{FONT}\" font-size=\"{}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#bbbbbb\" stroke-width=\"0.6\"/>",

@@ -81,7 +81,7 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
     };
     let protocol = ShearProtocol {
         strain_discard: raw.protocol.strain_discard,
-        strain_sample: raw.protocol.strain_sample,
+        strain_sample: checked.strain_samples[0],
         sample_every: checked.sample_every,
         snapshots: raw.protocol.snapshots,
         record_contacts: raw.protocol.record_contacts,
@@ -92,7 +92,13 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
     for &mu_p in &raw.sweep.mu_p {
         // −0.0 is 0.0 (validation treats them as duplicates): one case id, one key.
         let mu_p = mu_p + 0.0;
-        for &(sigma_n_pa, target) in &checked.targets {
+        for (&(sigma_n_pa, target), &strain_sample) in
+            checked.targets.iter().zip(&checked.strain_samples)
+        {
+            let protocol = ShearProtocol {
+                strain_sample,
+                ..protocol
+            };
             for &stiffness in &checked.stiffness {
                 let (youngs_pa, kappa) = match stiffness {
                     Stiffness::Youngs(e) => (e, kappa_from_youngs(e, m.poisson, sigma_n_pa)),

@@ -105,6 +105,16 @@ pub enum RawWallContactMass {
     GluedSphere,
 }
 
+/// `protocol.strain_sample`: one strain, or one per state point.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum RawStrainSample {
+    /// The same sampled strain at every state point.
+    One(f64),
+    /// One sampled strain per state point, in sweep order.
+    PerStatePoint(Vec<f64>),
+}
+
 /// `[sizes]`: diameters uniform in [d_min_m, d_max_m].
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -161,8 +171,10 @@ pub struct RawProtocol {
     pub pack_max_steps: u64,
     /// Strain discarded as transient.
     pub strain_discard: f64,
-    /// Strain sampled after the discarded part.
-    pub strain_sample: f64,
+    /// Strain sampled after the discarded part: one value for every state point, or one per
+    /// state point (`sweep.inertial_number` or `sweep.pairs`, in order), so that each I gets
+    /// the strain it needs (low I costs ∝ 1/I per unit strain and settles sooner).
+    pub strain_sample: RawStrainSample,
     /// Scalar sample interval in strain; exactly one of this and `sample_every_steps`.
     #[serde(default)]
     pub sample_every_strain: Option<f64>,

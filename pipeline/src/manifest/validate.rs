@@ -12,7 +12,7 @@
 //! - a mobile layer at least [`MIN_LAYER_D`] d̄ deep, and a bulk slab left between the walls'
 //!   bands.
 
-use super::raw::{RawManifest, RawNormalFloor};
+use super::raw::{RawManifest, RawNormalFloor, RawStrainSample};
 use super::{SampleInterval, ShearTarget};
 
 /// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
@@ -296,6 +296,8 @@ pub struct Checked {
     pub normal_floor: granrheo_sim::spec::NormalFloor,
     /// State points: (σ_n in Pa, target), in manifest order.
     pub targets: Vec<(f64, ShearTarget)>,
+    /// Sampled strain of each state point (same order as `targets`).
+    pub strain_samples: Vec<f64>,
     /// One seed per replica.
     pub seeds: Vec<u64>,
     /// Scalar sample interval.
@@ -814,11 +816,28 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         p.strain_discard,
         Interval::closed(0.0, 1e4),
     )?;
-    check_range(
-        "protocol.strain_sample",
-        p.strain_sample,
-        Interval::open_closed(0.0, 1e4),
-    )?;
+    let strain_allowed = Interval::open_closed(0.0, 1e4);
+    let strain_sample_min = match &p.strain_sample {
+        RawStrainSample::One(s) => {
+            check_range("protocol.strain_sample", *s, strain_allowed)?;
+            *s
+        }
+        RawStrainSample::PerStatePoint(list) => {
+            if list.is_empty() {
+                return fail(
+                    "protocol.strain_sample",
+                    "the list is empty",
+                    Some(format!(
+                        "one value in {strain_allowed}, or one per state point"
+                    )),
+                );
+            }
+            for (i, &s) in list.iter().enumerate() {
+                check_range(&format!("protocol.strain_sample[{i}]"), s, strain_allowed)?;
+            }
+            list.iter().copied().fold(f64::INFINITY, f64::min)
+        }
+    };
     let sample_every =
         match (p.sample_every_strain, p.sample_every_steps) {
             (Some(_), Some(_)) => {
@@ -840,7 +859,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
                 check_range(
                     "protocol.sample_every_strain",
                     strain,
-                    Interval::open_closed(0.0, p.strain_sample),
+                    Interval::open_closed(0.0, strain_sample_min),
                 )?;
                 SampleInterval::Strain(strain)
             }
@@ -936,6 +955,27 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             out
         }
     };
+    let strain_samples: Vec<f64> = match &p.strain_sample {
+        RawStrainSample::One(s) => vec![*s; targets.len()],
+        RawStrainSample::PerStatePoint(list) => {
+            if list.len() != targets.len() {
+                return fail(
+                    "protocol.strain_sample",
+                    format!("{} values for {} state points", list.len(), targets.len()),
+                    Some(format!(
+                        "one value, or exactly {} (one per entry of {}, in order)",
+                        targets.len(),
+                        if w.pairs.is_some() {
+                            "sweep.pairs"
+                        } else {
+                            "sweep.inertial_number"
+                        }
+                    )),
+                );
+            }
+            list.clone()
+        }
+    };
     let seeds: Vec<u64> = match (&w.seeds, w.replicas) {
         (Some(_), Some(_)) => {
             return fail(
@@ -1016,13 +1056,14 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             Some(format!("at most {MAX_CASES} cases; split the study into several manifests")),
         );
     }
-    let total_strain = cases as f64 * (p.strain_discard + p.strain_sample);
+    let per_state_point: f64 = strain_samples.iter().map(|s| p.strain_discard + s).sum();
+    let total_strain = (cases / targets.len().max(1) as u64) as f64 * per_state_point;
     if total_strain > MAX_TOTAL_STRAIN {
         return fail(
             "sweep",
             format!(
-                "{cases} cases × {} strain each = {} units of strain, more than {}",
-                fmt_num(p.strain_discard + p.strain_sample),
+                "{cases} cases × {} strain each on average = {} units of strain, more than {}",
+                fmt_approx(total_strain / cases.max(1) as f64),
                 fmt_approx(total_strain),
                 fmt_num(MAX_TOTAL_STRAIN)
             ),
@@ -1068,7 +1109,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     // [analysis]
     let a = &raw.analysis;
-    let strain_total = p.strain_discard + p.strain_sample;
+    let strain_total = p.strain_discard + strain_sample_min;
     if let Some(onset) = a.steady_onset_strain {
         check_range(
             "analysis.steady_onset_strain",
@@ -1177,6 +1218,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         dissipation,
         normal_floor,
         targets,
+        strain_samples,
         seeds,
         sample_every,
     })

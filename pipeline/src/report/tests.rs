@@ -246,7 +246,7 @@ fn synthetic() -> Synthetic {
         dt_fraction: 0.2,
         dt_reference: "Rayleigh time".into(),
         strain_discarded: 2.0,
-        strain_sampled: 5.0,
+        strain_sampled: (5.0, 5.0),
         restitution_measured: Some(0.247),
         n_cases: 24,
         total_cpu_s: Some(5400.0),
@@ -582,6 +582,40 @@ fn report_draws_the_fit_stage_output() {
         (mu_c["value"].as_float().unwrap() - 0.13).abs() < 0.01,
         "{mu_c}"
     );
+    // The headline finds every constant among the fit stage's real labels (μ_p 1e-5 and 0.4
+    // are in the campaign, so both ξ rows exist too), and leads the page.
+    let paper = PaperReference::embedded();
+    let rows = headline_rows(&s.fits, &paper);
+    for r in &rows {
+        assert!(
+            r.comparison.is_some(),
+            "{} ({} / {} / {}) not found in the fit output",
+            r.constant.symbol,
+            r.constant.group,
+            r.constant.label,
+            r.constant.param
+        );
+    }
+    let mu_c_row = rows.iter().find(|r| r.constant.param == "mu_c").unwrap();
+    assert_eq!(mu_c_row.verdict(), Verdict::Agrees);
+    let html = std::fs::read_to_string(&summary.index_html).unwrap();
+    check_well_formed(&html).unwrap();
+    let headline = html.find("id=\"headline\"").expect("headline section");
+    let first_group_table = html.find("<h3>").expect("per-equation sections");
+    assert!(headline < first_group_table);
+    assert!(html[headline..first_group_table].contains("<td class=\"agrees\">agrees</td>"));
+    let fidelity = html.find("<h2>Fidelity</h2>").unwrap();
+    let main = html.find("<h2>Main results (figures 2–5)</h2>").unwrap();
+    assert!(headline < fidelity && fidelity < main && main < first_group_table);
+    // Long status sentences sit in collapsed details, not in the tables.
+    assert!(!html.contains("<td>converged: "));
+    assert!(html.contains("<details><summary>Equations fitted and fit notes</summary>"));
+    // Every figure once, inline.
+    assert_eq!(html.matches("<svg ").count(), 10);
+    let md = std::fs::read_to_string(&summary.report_md).unwrap();
+    assert!(md.starts_with("# granrheo report"));
+    assert!(md.find("## Does the paper's law hold?").unwrap() < md.find("## Fidelity").unwrap());
+    assert_eq!(md.matches("![fig").count(), 10);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

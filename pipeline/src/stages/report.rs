@@ -179,7 +179,15 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
         dt_fraction: first.pack.numerics.dt_fraction,
         dt_reference: "Rayleigh time of a d_min sphere".into(),
         strain_discarded: first.protocol.strain_discard,
-        strain_sampled: first.protocol.strain_sample,
+        strain_sampled: campaign.cases.iter().fold(
+            (f64::INFINITY, f64::NEG_INFINITY),
+            |(lo, hi), c| {
+                (
+                    lo.min(c.protocol.strain_sample),
+                    hi.max(c.protocol.strain_sample),
+                )
+            },
+        ),
         restitution_measured: if restitution.is_finite() {
             Some(restitution)
         } else {

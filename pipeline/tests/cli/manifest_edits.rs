@@ -2,20 +2,6 @@
 
 use super::support::*;
 
-fn plan_lines(manifest: &std::path::Path, results: &std::path::Path) -> Vec<String> {
-    let o = run(&[
-        "plan",
-        manifest.to_str().unwrap(),
-        "--results",
-        results.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .map(String::from)
-        .collect()
-}
-
 fn lines_of<'a>(lines: &'a [String], stage: &str) -> Vec<&'a String> {
     lines
         .iter()

@@ -149,3 +149,18 @@ pub fn edited_tiny(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
     std::fs::write(&path, edit(text)).unwrap();
     path
 }
+
+/// `granrheo plan MANIFEST --results RESULTS`'s stdout lines (the command must succeed).
+pub fn plan_lines(manifest: &Path, results: &Path) -> Vec<String> {
+    let o = run(&[
+        "plan",
+        manifest.to_str().unwrap(),
+        "--results",
+        results.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(String::from)
+        .collect()
+}
