@@ -1,9 +1,10 @@
 //! granrheo-pipeline: manifests, content-addressed DAG and cache, Parquet I/O, progress,
 //! figures, the report, and the `granrheo` binary.
 //!
-//! Module owners during the founding sprint: manifest/canon/key (manifests and keys),
-//! error/cache/dag/parquet_io/stages/progress (the DAG and its cache), bench (engine benchmark),
-//! figures/report/reference (figures and the report).
+//! - manifest, canon, key: manifests, canonical bytes and stage keys;
+//! - error, cache, dag, parquet_io, stages, progress, work: the DAG, its cache and its budget;
+//! - bench: the engine benchmark;
+//! - figures, report, reference: figures (which know nothing of the report) and the report.
 
 pub mod bench;
 pub mod cache;

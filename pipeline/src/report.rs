@@ -13,13 +13,9 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use granrheo_analysis::case::ObservedCase;
 use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
 
-use crate::figures::{paper_figures, FigureOutput};
-pub use crate::figures::{
-    CaseHistograms, CaseProfile, Pdf, ShearStressSeries, SideView, SideViewSphere,
-};
+use crate::figures::{paper_figures, FigureInputs, FigureOutput};
 use crate::reference::{quoted_half_unit, PaperReference};
 
 mod headline;
@@ -84,18 +80,8 @@ pub struct Fidelity {
 pub struct ReportInputs<'a> {
     /// Campaign name (the report directory's parent name).
     pub campaign: &'a str,
-    /// One steady-state row per case.
-    pub rows: &'a [ObservedCase],
-    /// Every fit of the campaign.
-    pub fits: &'a CampaignFits,
-    /// Contact-force histograms per case (Fig. 10); may be empty.
-    pub histograms: &'a [CaseHistograms],
-    /// Mean velocity profiles per case (Fig. 1a); may be empty.
-    pub profiles: &'a [CaseProfile],
-    /// A snapshot slice for the side view (Fig. 1a).
-    pub side_view: Option<&'a SideView>,
-    /// τ(t) of one case (Fig. 1b).
-    pub tau_series: Option<&'a ShearStressSeries>,
+    /// What the figures draw (rows, fits, histograms, profiles, side view, τ series).
+    pub figures: FigureInputs<'a>,
     /// Fidelity block.
     pub fidelity: &'a Fidelity,
 }
@@ -533,11 +519,11 @@ pub fn caveats(inputs: &ReportInputs) -> Vec<String> {
             ));
         }
     }
-    let untrusted = inputs.rows.iter().filter(|r| !r.trusted).count();
+    let untrusted = inputs.figures.rows.iter().filter(|r| !r.trusted).count();
     if untrusted > 0 {
         out.push(format!(
             "Caveat: {untrusted} of {} cases were not trusted by the observe stage (block means still drifting); the fits leave them out and the figures draw them with open markers.",
-            inputs.rows.len()
+            inputs.figures.rows.len()
         ));
     }
     if let Some(e) = f.restitution_measured {
@@ -714,7 +700,7 @@ fn figure_link(figures: &[FigureOutput], number: u8) -> Option<String> {
 }
 
 fn headline_html(h: &mut String, inputs: &ReportInputs, paper: &PaperReference) {
-    let rows = headline_rows(inputs.fits, paper);
+    let rows = headline_rows(inputs.figures.fits, paper);
     let _ = writeln!(h, "<section id=\"headline\">");
     let _ = writeln!(
         h,
@@ -750,7 +736,7 @@ fn headline_html(h: &mut String, inputs: &ReportInputs, paper: &PaperReference) 
 }
 
 fn headline_md(m: &mut String, inputs: &ReportInputs, paper: &PaperReference) {
-    let rows = headline_rows(inputs.fits, paper);
+    let rows = headline_rows(inputs.figures.fits, paper);
     let _ = writeln!(
         m,
         "## Does the paper's law hold? Its constants, paper vs ours\n\n**{}**\n",
@@ -839,7 +825,7 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
     }
 
     let _ = writeln!(h, "<h2>Equation by equation</h2>");
-    let order = group_order(inputs.fits);
+    let order = group_order(inputs.figures.fits);
     for group in &order {
         let _ = writeln!(
             h,
@@ -847,7 +833,7 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
             html_escape(group_title(group)),
             html_escape(group)
         );
-        let members = group_members(inputs.fits, group);
+        let members = group_members(inputs.figures.fits, group);
         if members.is_empty() {
             let _ = writeln!(
                 h,
@@ -903,7 +889,7 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
             h,
             "<details><summary>Equations fitted and fit notes</summary>\n<ul class=\"note\">"
         );
-        for (label, equation) in equations(&inputs.fits.fits, group) {
+        for (label, equation) in equations(&inputs.figures.fits.fits, group) {
             let _ = writeln!(
                 h,
                 "<li><code>{}</code>: {}</li>",
@@ -955,10 +941,10 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
         figure_md(&mut m, f);
     }
     let _ = writeln!(m, "## Equation by equation\n");
-    let order = group_order(inputs.fits);
+    let order = group_order(inputs.figures.fits);
     for group in &order {
         let _ = writeln!(m, "### {} (`{group}`)\n", group_title(group));
-        let members = group_members(inputs.fits, group);
+        let members = group_members(inputs.figures.fits, group);
         if members.is_empty() {
             let _ = writeln!(m, "Skipped: the fit stage produced no fit of this group.\n");
             continue;
@@ -995,7 +981,7 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
             }
         }
         m.push('\n');
-        for (label, equation) in equations(&inputs.fits.fits, group) {
+        for (label, equation) in equations(&inputs.figures.fits.fits, group) {
             let _ = writeln!(m, "- `{label}`: {equation}");
         }
         for (label, note) in fit_notes(&members) {
@@ -1037,7 +1023,7 @@ fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<PathBuf
 pub fn write_report(dir: &Path, inputs: &ReportInputs) -> std::io::Result<ReportSummary> {
     std::fs::create_dir_all(dir)?;
     let paper = PaperReference::embedded();
-    let figures = paper_figures(inputs);
+    let figures = paper_figures(&inputs.figures);
     let mut svgs = Vec::new();
     let mut csvs = Vec::new();
     for f in &figures {
@@ -1055,7 +1041,7 @@ pub fn write_report(dir: &Path, inputs: &ReportInputs) -> std::io::Result<Report
     let fits_toml_path = write_atomic(
         dir,
         "fits.toml",
-        fits_toml(inputs.campaign, inputs.fits, &paper).as_bytes(),
+        fits_toml(inputs.campaign, inputs.figures.fits, &paper).as_bytes(),
     )?;
     let report_md_path = write_atomic(
         dir,
@@ -1074,7 +1060,7 @@ pub fn write_report(dir: &Path, inputs: &ReportInputs) -> std::io::Result<Report
         fits_toml: fits_toml_path,
         figures: svgs,
         figure_data: csvs,
-        table: terminal_table(inputs.fits, &paper),
+        table: terminal_table(inputs.figures.fits, &paper),
     })
 }
 

@@ -66,8 +66,9 @@ fn run_back(c: u64) -> u64 {
     c & 0xffff
 }
 
-/// A team of `threads` (the caller is member 0) executing one job at a time.
-pub struct Pool {
+/// A team of `threads` (the caller is member 0) executing one job at a time. Crate-private:
+/// the engine is its only user.
+pub(crate) struct Pool {
     threads: usize,
     /// Epoch of the current job; workers wait for it to change.
     announce: Padded<AtomicU64>,
@@ -91,6 +92,8 @@ pub struct Pool {
 // done, and once all chunks are claimed no claim of that epoch can succeed, so no worker
 // touches the job after `run` returns.
 unsafe impl Sync for Pool {}
+// SAFETY: the job pointer is only dereferenced under the protocol above; the rest is atomics
+// and mutexes.
 unsafe impl Send for Pool {}
 
 impl std::fmt::Debug for Pool {
@@ -138,11 +141,6 @@ impl Pool {
         }
     }
 
-    /// Members, the caller included.
-    pub fn threads(&self) -> usize {
-        self.threads
-    }
-
     /// Claims one chunk of the job of `epoch` from member `owner`'s run: its front when
     /// `front` (the owner working through its own run), else its back (a thief).
     fn claim(&self, owner: usize, epoch: u64, front: bool) -> Option<usize> {
@@ -170,8 +168,13 @@ impl Pool {
         let mut finished_last = false;
         let chunks = self.chunks.load(Ordering::Acquire);
         let mut run_chunk = |chunk: usize| {
-            // SAFETY: see the `Sync` impl.
+            // SAFETY: this member has claimed a chunk of the current epoch (Acquire CAS in
+            // `claim`), which happens after the caller wrote `job` and before `run` returns, so
+            // the read sees the caller's write and races with no other write (see the `Sync`
+            // impl).
             let job = unsafe { (*self.job.get()).expect("job set before epoch") };
+            // SAFETY: `run` keeps the closure behind the pointer alive until every claimed
+            // chunk has reported done, and this chunk has not reported yet.
             let f = unsafe { &*job.0 };
             // A panic is caught so that no member leaves while others still use the job; the
             // caller re-raises it once every chunk is done.
@@ -241,10 +244,14 @@ impl Pool {
             return;
         }
         self.done.0.store(0, Ordering::Relaxed);
+        self.panicked.store(false, Ordering::Relaxed);
         // SAFETY: the lifetime is erased only for the duration of this call, which waits for
-        // every claimed chunk to finish before returning (see the `Sync` impl).
+        // every claimed chunk to finish before returning (see the `Sync` impl); no member
+        // dereferences the pointer after that.
         let ptr: *const Job =
             unsafe { std::mem::transmute::<&'a (dyn Fn(usize) + Sync + 'a), &'static Job>(job) };
+        // SAFETY: no member reads `job` now: the previous job's chunks have all reported done
+        // and the new epoch is not yet announced (the Release stores below publish this write).
         unsafe { *self.job.get() = Some(JobPtr(ptr)) };
         {
             let mut c = self.caller.lock().expect("pool lock");
@@ -312,8 +319,8 @@ impl Pool {
 
 /// A slice that members borrow from in disjoint pieces at the same time: the caller of
 /// [`Disjoint::range`] / [`Disjoint::get`] promises that no live mutable borrow overlaps any
-/// other live borrow.
-pub struct Disjoint<'a, T> {
+/// other live borrow. Crate-private, like [`Pool`].
+pub(crate) struct Disjoint<'a, T> {
     ptr: *mut T,
     len: usize,
     _borrow: std::marker::PhantomData<&'a mut [T]>,
@@ -340,6 +347,8 @@ impl<'a, T> Disjoint<'a, T> {
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn range(&self, lo: usize, hi: usize) -> &'a mut [T] {
         assert!(lo <= hi && hi <= self.len, "Disjoint::range out of bounds");
+        // SAFETY: in bounds (asserted) of the exclusively borrowed slice; the caller
+        // guarantees no overlapping live borrow.
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
     }
 
@@ -352,6 +361,7 @@ impl<'a, T> Disjoint<'a, T> {
             lo <= hi && hi <= self.len,
             "Disjoint::range_ref out of bounds"
         );
+        // SAFETY: in bounds (asserted); the caller guarantees no overlapping mutable borrow.
         unsafe { std::slice::from_raw_parts(self.ptr.add(lo), hi - lo) }
     }
 
@@ -361,6 +371,7 @@ impl<'a, T> Disjoint<'a, T> {
     /// No live mutable borrow from this `Disjoint` may include `k`.
     pub unsafe fn get_ref(&self, k: usize) -> &'a T {
         assert!(k < self.len, "Disjoint::get_ref out of bounds");
+        // SAFETY: in bounds (asserted); the caller guarantees no mutable borrow of `k`.
         unsafe { &*self.ptr.add(k) }
     }
 
@@ -371,16 +382,189 @@ impl<'a, T> Disjoint<'a, T> {
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn get(&self, k: usize) -> &'a mut T {
         assert!(k < self.len, "Disjoint::get out of bounds");
+        // SAFETY: in bounds (asserted); the caller guarantees no other live borrow of `k`.
         unsafe { &mut *self.ptr.add(k) }
     }
 }
 
 struct SyncPtr<T>(*mut T);
-// SAFETY: used only for disjoint chunks handed to distinct members (see `chunks2`).
+// SAFETY: used only by `Pool::for_each`, which writes each result slot from the one member
+// that claimed its chunk (each chunk is claimed exactly once), so no two threads touch a slot.
 unsafe impl<T> Sync for SyncPtr<T> {}
+// SAFETY: as for `Sync`: the pointer is only used for those disjoint slot writes.
 unsafe impl<T> Send for SyncPtr<T> {}
 impl<T> SyncPtr<T> {
     fn get(&self) -> *mut T {
         self.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Direct tests of the pool (also run under Miri: `cargo +nightly miri test -p
+    //! granrheo-sim --lib parallel`, see .ci/run).
+
+    use super::*;
+    use std::sync::atomic::AtomicUsize;
+    use std::thread::ThreadId;
+
+    /// Shuts the pool down when dropped, so that a panicking test body does not leave the
+    /// scoped workers waiting forever.
+    struct Shutdown<'a>(&'a Pool);
+    impl Drop for Shutdown<'_> {
+        fn drop(&mut self) {
+            self.0.shutdown();
+        }
+    }
+
+    /// Runs `body` on a pool of `threads` members (workers spawned in a scope, as the engine
+    /// does).
+    fn with_pool<R>(threads: usize, body: impl FnOnce(&Pool) -> R) -> R {
+        let pool = Pool::new(threads);
+        std::thread::scope(|s| {
+            for k in 1..threads {
+                let p = &pool;
+                s.spawn(move || p.worker(k));
+            }
+            let _guard = Shutdown(&pool);
+            body(&pool)
+        })
+    }
+
+    fn wait_for(flag: &AtomicBool) {
+        let t0 = Instant::now();
+        while !flag.load(Ordering::Acquire) && t0.elapsed() < Duration::from_secs(10) {
+            std::thread::yield_now();
+        }
+    }
+
+    #[test]
+    fn every_chunk_runs_once_and_results_come_in_chunk_order() {
+        for threads in [1, 2, 3] {
+            with_pool(threads, |pool| {
+                for chunks in [0usize, 1, 2, 7, 40] {
+                    let runs: Vec<AtomicUsize> = (0..chunks).map(|_| AtomicUsize::new(0)).collect();
+                    let out = pool.for_each(chunks, |k| {
+                        runs[k].fetch_add(1, Ordering::Relaxed);
+                        k * k
+                    });
+                    assert_eq!(out, (0..chunks).map(|k| k * k).collect::<Vec<_>>());
+                    assert!(runs.iter().all(|r| r.load(Ordering::Relaxed) == 1));
+                }
+            });
+        }
+    }
+
+    #[test]
+    fn members_steal_from_a_member_held_up_in_its_own_run() {
+        with_pool(2, |pool| {
+            let caller = std::thread::current().id();
+            let worker_done = AtomicBool::new(false);
+            let ran_by: Vec<Mutex<Option<ThreadId>>> = (0..8).map(|_| Mutex::new(None)).collect();
+            // The caller owns chunks 0..4 and is held in chunk 0 until the worker has finished
+            // its own run 4..8 and taken the rest of the caller's run from the back.
+            pool.for_each(8, |k| {
+                *ran_by[k].lock().unwrap() = Some(std::thread::current().id());
+                if k == 0 {
+                    wait_for(&worker_done);
+                }
+                if k == 1 {
+                    worker_done.store(true, Ordering::Release);
+                }
+            });
+            let by = |k: usize| ran_by[k].lock().unwrap().unwrap();
+            assert_eq!(by(0), caller);
+            assert!((4..8).all(|k| by(k) != caller), "the worker's own run");
+            assert!(
+                (1..4).all(|k| by(k) != caller),
+                "stolen from the caller's run"
+            );
+        });
+    }
+
+    #[test]
+    fn a_straggling_member_makes_the_caller_run_the_next_regions_alone() {
+        with_pool(2, |pool| {
+            let caller = std::thread::current().id();
+            let started = AtomicBool::new(false);
+            // Chunk 1 is the worker's: the caller waits in chunk 0 until the worker holds it, so
+            // the caller cannot take it over, then waits far longer than it worked (however late
+            // the worker woke on a loaded machine: the sleep grows with that delay).
+            let begun = Instant::now();
+            pool.for_each(2, |k| {
+                if k == 0 {
+                    wait_for(&started);
+                } else {
+                    let late = begun.elapsed();
+                    started.store(true, Ordering::Release);
+                    std::thread::sleep(Duration::from_millis(30) + 2 * late);
+                }
+            });
+            assert_eq!(pool.solo.load(Ordering::Relaxed), SOLO_REGIONS);
+            let ids = pool.for_each(6, |_| std::thread::current().id());
+            assert!(ids.iter().all(|&id| id == caller), "{ids:?}");
+            assert_eq!(pool.solo.load(Ordering::Relaxed), SOLO_REGIONS - 1);
+        });
+    }
+
+    #[test]
+    fn a_panic_in_a_worker_reaches_the_caller_and_the_pool_still_works() {
+        with_pool(2, |pool| {
+            let caller = std::thread::current().id();
+            let started = AtomicBool::new(false);
+            let panicked_on = Mutex::new(None);
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                pool.for_each(2, |k| {
+                    if k == 0 {
+                        wait_for(&started);
+                    } else {
+                        started.store(true, Ordering::Release);
+                        *panicked_on.lock().unwrap() = Some(std::thread::current().id());
+                        panic!("chunk 1 fails");
+                    }
+                })
+            }));
+            assert_ne!(
+                panicked_on.lock().unwrap().unwrap(),
+                caller,
+                "a worker's chunk"
+            );
+            let message = result.expect_err("the panic reaches the caller");
+            assert_eq!(
+                message.downcast_ref::<&str>().copied(),
+                Some("a parallel chunk panicked")
+            );
+            assert_eq!(pool.for_each(5, |k| k + 1), vec![1, 2, 3, 4, 5]);
+        });
+    }
+
+    #[test]
+    fn disjoint_pieces_write_through_to_the_slice() {
+        let mut v = vec![0u32; 10];
+        {
+            let d = Disjoint::new(&mut v);
+            with_pool(2, |pool| {
+                pool.for_each(2, |k| {
+                    // SAFETY: chunk k takes elements 5k..5k+5 only; the chunks are disjoint.
+                    let piece = unsafe { d.range(5 * k, 5 * k + 5) };
+                    for (i, x) in piece.iter_mut().enumerate() {
+                        *x = (5 * k + i) as u32;
+                    }
+                });
+            });
+            // SAFETY: no mutable borrow is live any more.
+            assert_eq!(unsafe { *d.get_ref(7) }, 7);
+            // SAFETY: the only live borrow.
+            unsafe { *d.get(9) = 90 };
+        }
+        assert_eq!(v, vec![0, 1, 2, 3, 4, 5, 6, 7, 8, 90]);
+    }
+
+    #[test]
+    fn threads_for_gives_one_thread_per_thousand_spheres() {
+        assert_eq!(threads_for(4, 999), 1);
+        assert_eq!(threads_for(4, 2544), 2);
+        assert_eq!(threads_for(2, 12_000), 2);
+        assert_eq!(threads_for(0, 5000), 1);
     }
 }

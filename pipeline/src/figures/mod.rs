@@ -28,8 +28,25 @@ use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
 use granrheo_analysis::models;
 
 use crate::reference::{label_mu_p, PaperReference};
-use crate::report::ReportInputs;
 use svg::{Dash, MarkerShape, MarkerStyle, Point, Scale, Series, SeriesStyle};
+
+/// What the figures draw: the campaign's rows and fits and the per-case series. The report
+/// embeds it; the figures know nothing of the report.
+#[derive(Clone, Copy, Debug)]
+pub struct FigureInputs<'a> {
+    /// One steady-state row per case.
+    pub rows: &'a [ObservedCase],
+    /// Every fit of the campaign.
+    pub fits: &'a CampaignFits,
+    /// Contact-force histograms per case (Fig. 10); may be empty.
+    pub histograms: &'a [CaseHistograms],
+    /// Mean velocity profiles per case (Fig. 1a); may be empty.
+    pub profiles: &'a [CaseProfile],
+    /// A snapshot slice for the side view (Fig. 1a).
+    pub side_view: Option<&'a SideView>,
+    /// τ(t) of one case (Fig. 1b).
+    pub tau_series: Option<&'a ShearStressSeries>,
+}
 
 /// A probability density over bins: bin centres and densities (∫ density dx = 1).
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -276,7 +293,7 @@ pub(crate) struct MuPGroup<'a> {
 
 /// Everything the figure functions share.
 pub(crate) struct Context<'a> {
-    pub inputs: &'a ReportInputs<'a>,
+    pub inputs: &'a FigureInputs<'a>,
     pub paper: PaperReference,
     pub groups: Vec<MuPGroup<'a>>,
     /// (μ_fl, β) used for M, and where they came from.
@@ -334,7 +351,7 @@ fn same_mu_p(a: f64, b: f64) -> bool {
 }
 
 impl<'a> Context<'a> {
-    pub fn new(inputs: &'a ReportInputs<'a>) -> Self {
+    pub fn new(inputs: &'a FigureInputs<'a>) -> Self {
         let paper = PaperReference::embedded();
         let mut mu_ps: Vec<f64> = inputs
             .rows
@@ -721,7 +738,7 @@ fn transition_width(equation: &str) -> Option<f64> {
 }
 
 /// Every paper figure, in order.
-pub fn paper_figures(inputs: &ReportInputs) -> Vec<FigureOutput> {
+pub fn paper_figures(inputs: &FigureInputs) -> Vec<FigureOutput> {
     let ctx = Context::new(inputs);
     vec![
         setup::figure_1(&ctx),

@@ -2,7 +2,10 @@
 
 use super::*;
 use crate::figures::svg::tests::check_well_formed;
-use granrheo_analysis::case::{Estimate, FlowRegime};
+use crate::figures::{
+    CaseHistograms, CaseProfile, Pdf, ShearStressSeries, SideView, SideViewSphere,
+};
+use granrheo_analysis::case::{Estimate, FlowRegime, ObservedCase};
 use granrheo_analysis::fits::FittedParam;
 use granrheo_analysis::models;
 
@@ -266,12 +269,14 @@ fn synthetic() -> Synthetic {
 fn inputs(s: &Synthetic) -> ReportInputs<'_> {
     ReportInputs {
         campaign: "synthetic",
-        rows: &s.rows,
-        fits: &s.fits,
-        histograms: &s.histograms,
-        profiles: &s.profiles,
-        side_view: Some(&s.side_view),
-        tau_series: Some(&s.tau),
+        figures: FigureInputs {
+            rows: &s.rows,
+            fits: &s.fits,
+            histograms: &s.histograms,
+            profiles: &s.profiles,
+            side_view: Some(&s.side_view),
+            tau_series: Some(&s.tau),
+        },
         fidelity: &s.fidelity,
     }
 }
@@ -341,7 +346,7 @@ fn report_from_synthetic_rows_writes_every_figure_and_index() {
 #[test]
 fn figure_data_carry_the_synthetic_values() {
     let s = synthetic();
-    let figs = crate::figures::paper_figures(&inputs(&s));
+    let figs = crate::figures::paper_figures(&inputs(&s).figures);
     // Fig. 2(a): every row's (I, μ_eff) is a point.
     let csv2 = figs[1].csv();
     let fig2a_points = csv2
@@ -499,12 +504,14 @@ fn empty_campaign_still_writes_a_report_saying_no_data() {
     let fits = CampaignFits::default();
     let inputs = ReportInputs {
         campaign: "empty",
-        rows: &[],
-        fits: &fits,
-        histograms: &[],
-        profiles: &[],
-        side_view: None,
-        tau_series: None,
+        figures: FigureInputs {
+            rows: &[],
+            fits: &fits,
+            histograms: &[],
+            profiles: &[],
+            side_view: None,
+            tau_series: None,
+        },
         fidelity: &fidelity,
     };
     let dir = temp_dir("empty");
@@ -529,7 +536,7 @@ fn report_draws_the_fit_stage_output() {
     use granrheo_analysis::campaign::{campaign_fits, CampaignFitSettings};
     let mut s = synthetic();
     s.fits = campaign_fits(&s.rows, &CampaignFitSettings::default());
-    let figs = crate::figures::paper_figures(&inputs(&s));
+    let figs = crate::figures::paper_figures(&inputs(&s).figures);
     let has_curve = |fig: usize, tag: &str, series: &str| {
         figs[fig]
             .csv()

@@ -29,11 +29,11 @@ use crate::cache::exported::{self, ExportProblem};
 use crate::cache::Entry;
 use crate::dag::RunContext;
 use crate::error::{BoxedSource, Error, Result};
-use crate::manifest::Campaign;
-use crate::report::{
-    write_report, CaseHistograms, CaseProfile, Fidelity, Pdf, ReportInputs, ShearStressSeries,
-    SideView, SideViewSphere, INDEX_FILE,
+use crate::figures::{
+    CaseHistograms, CaseProfile, FigureInputs, Pdf, ShearStressSeries, SideView, SideViewSphere,
 };
+use crate::manifest::Campaign;
+use crate::report::{write_report, Fidelity, ReportInputs, INDEX_FILE};
 
 /// The paper's Fig. 1(b) shear rate, 1/s.
 const FIG1B_SHEAR_RATE_PER_S: f64 = 0.56;
@@ -245,12 +245,14 @@ pub fn run(
     let fid = fidelity(campaign, &packs)?;
     let inputs = ReportInputs {
         campaign: &campaign.name,
-        rows: &rows,
-        fits: &fits,
-        histograms: &histograms,
-        profiles: &profiles,
-        side_view: side.as_ref(),
-        tau_series: tau.as_ref(),
+        figures: FigureInputs {
+            rows: &rows,
+            fits: &fits,
+            histograms: &histograms,
+            profiles: &profiles,
+            side_view: side.as_ref(),
+            tau_series: tau.as_ref(),
+        },
         fidelity: &fid,
     };
     let summary = write_report(ctx.out.dir(), &inputs)
