@@ -40,6 +40,20 @@ fn main() {
         } => commands::plan_cmd(manifest, results, force, *jobs),
         Command::Status { manifest, results } => commands::status(manifest.as_deref(), results),
         Command::Verify { results } => commands::verify(results),
+        Command::Export {
+            manifest,
+            results,
+            output,
+            stages,
+        } => cli::share::export_cmd(manifest, results, output, stages),
+        Command::Import { bundle, results } => cli::share::import_cmd(bundle, results),
+        Command::Slurm {
+            manifest,
+            results,
+            output,
+            threads,
+            max_parallel,
+        } => cli::share::slurm_cmd(manifest, results, output, *threads, *max_parallel),
         Command::Gc { results, dry_run } => commands::gc_cmd(results, *dry_run),
         Command::Bench {
             threads,

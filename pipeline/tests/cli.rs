@@ -13,6 +13,7 @@ mod cli {
     mod determinism;
     mod manifest_edits;
     mod reliability;
+    mod share;
     mod smoke;
     mod usage;
     mod work;

@@ -1,7 +1,9 @@
 //! The content-addressed cache (DESIGN §6): one directory per stage key with Parquet files
 //! and `meta.toml`, atomic writes, blake3 verification on every read, per-key locks between
-//! processes, verification and garbage collection of a whole results directory.
+//! processes, verification and garbage collection of a whole results directory, and bundles
+//! that carry entries to another machine checksum-verified.
 
+pub mod bundle;
 pub mod exported;
 pub mod lock;
 pub mod meta;

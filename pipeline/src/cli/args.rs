@@ -13,10 +13,14 @@ granrheo — cached, verifiable reproduction of friction-dependent granular rheo
 
 Usage:
   granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force STAGE|CASE]...
+               [--case ID]... | [--shard i/n]
   granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet]
   granrheo plan MANIFEST [--results DIR] [-j N] [--force STAGE|CASE]...
   granrheo status [MANIFEST] [--results DIR] [--why]
   granrheo verify [--results DIR]
+  granrheo export MANIFEST [--results DIR] -o FILE [--stages pack,shear,observe,fit,report]
+  granrheo import FILE [--results DIR]
+  granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
   granrheo bench engine [--threads N] [--steps N] [--json]
   granrheo bench plan MANIFEST [--json]
@@ -80,6 +84,37 @@ pub enum Command {
         /// Only list what would be removed.
         dry_run: bool,
     },
+    /// `export MANIFEST -o FILE`: a checksum-verified bundle of the campaign's cache entries.
+    Export {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Results directory.
+        results: PathBuf,
+        /// Bundle file to write.
+        output: PathBuf,
+        /// Stages to include (all when empty).
+        stages: Vec<String>,
+    },
+    /// `import FILE`: verify a bundle and add its entries to the cache.
+    Import {
+        /// Bundle file.
+        bundle: PathBuf,
+        /// Results directory.
+        results: PathBuf,
+    },
+    /// `slurm MANIFEST -o job.sh`: an sbatch job-array script for the pending cases.
+    Slurm {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Shared results directory.
+        results: PathBuf,
+        /// Script to write.
+        output: PathBuf,
+        /// Engine threads per task (`--cpus-per-task`).
+        threads: Option<usize>,
+        /// Array throttle: tasks running at once.
+        max_parallel: Option<usize>,
+    },
     /// `bench plan MANIFEST`: times expansion, DAG building and planning.
     BenchPlan {
         /// Manifest.
@@ -119,6 +154,27 @@ pub struct RunArgs {
     pub quiet: bool,
     /// `--force` values.
     pub force: Vec<String>,
+    /// Which cases' nodes to compute (`--case`, `--shard`); all, with fit and report, when
+    /// empty.
+    pub select: Selection,
+}
+
+/// `run --case ID…` or `run --shard i/n`: compute only these cases' pack, shear and observe
+/// nodes (for job arrays and shell loops); the aggregates need a run of the whole campaign.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum Selection {
+    /// Every node.
+    #[default]
+    All,
+    /// The named cases.
+    Cases(Vec<String>),
+    /// Cases i, i + n, i + 2n, … in manifest order.
+    Shard {
+        /// This shard, 0-based.
+        index: usize,
+        /// Shards in all.
+        count: usize,
+    },
 }
 
 /// Options seen on the command line (before checking which the command accepts).
@@ -133,6 +189,11 @@ struct Options {
     json: bool,
     dry_run: bool,
     force: Vec<String>,
+    output: Option<PathBuf>,
+    stages: Option<String>,
+    cases: Vec<String>,
+    shard: Option<(usize, usize)>,
+    max_parallel: Option<usize>,
     seen: Vec<&'static str>,
 }
 
@@ -156,6 +217,20 @@ fn number<T: std::str::FromStr + PartialOrd + std::fmt::Display>(
     }
 }
 
+/// `--shard i/n`: 0 ≤ i < n ≤ 100 000.
+fn shard(command: &str, value: &str) -> Result<(usize, usize), String> {
+    let parsed = value
+        .split_once('/')
+        .and_then(|(i, n)| Some((i.parse::<usize>().ok()?, n.parse::<usize>().ok()?)));
+    match parsed {
+        Some((i, n)) if (1..=100_000).contains(&n) && i < n => Ok((i, n)),
+        _ => Err(usage_error(
+            command,
+            format!("--shard expects i/n with 0 ≤ i < n ≤ 100000 (e.g. 0/4), got {value:?}"),
+        )),
+    }
+}
+
 /// Most engine threads per run (the engine's own bound, `numerics.threads`).
 pub const MAX_THREADS: usize = 256;
 /// Most nodes computed side by side.
@@ -173,6 +248,11 @@ fn option_help(option: &str) -> &'static str {
         "--dry-run" => "  --dry-run       list what would be removed, remove nothing",
         "--steps" => "  --steps N       steps to time (default: the benchmark's own)",
         "--json" => "  --json          one JSON object instead of text",
+        "-o" => "  -o FILE         the file to write",
+        "--stages" => "  --stages LIST   comma-separated stages to include (default: all); observe,fit,report makes\n                  a small bundle without the shear time series",
+        "--case" => "  --case ID       compute only this case's pack, shear and observe nodes (repeatable)",
+        "--shard" => "  --shard i/n     compute only cases i, i+n, i+2n, … (0-based, manifest order)",
+        "--max-parallel" => "  --max-parallel K  array tasks running at once (the `%K` throttle; default 8)",
         _ => "",
     }
 }
@@ -182,8 +262,8 @@ pub fn command_help(command: &str) -> Option<String> {
     let (what, usage, options): (&str, &str, &[&str]) = match command {
         "run" => (
             "Runs a campaign: every node that is not cached, then exports its report.",
-            "granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force X]...",
-            &["--results", "-j", "--threads", "--quiet", "--force"],
+            "granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force X]... [--case ID]... | [--shard i/n]",
+            &["--results", "-j", "--threads", "--quiet", "--force", "--case", "--shard"],
         ),
         "reproduce-paper" => (
             "Runs a campaign (default manifests/quick.toml) and prints the paper-vs-ours table.",
@@ -199,6 +279,21 @@ pub fn command_help(command: &str) -> Option<String> {
             "What the cache holds: for a manifest, each node's state; without, the cache's entries.",
             "granrheo status [MANIFEST] [--results DIR] [--why]",
             &["--results", "--why"],
+        ),
+        "export" => (
+            "Writes one bundle file of the campaign's cache entries (every file's blake3, every key's\ncanonical config, the granrheo version), for `granrheo import` elsewhere.",
+            "granrheo export MANIFEST [--results DIR] -o FILE [--stages LIST]",
+            &["--results", "-o", "--stages"],
+        ),
+        "import" => (
+            "Verifies a bundle completely (checksums, keys against their configs, version) and only\nthen adds its entries to the cache; a changed byte anywhere is refused.",
+            "granrheo import FILE [--results DIR]",
+            &["--results"],
+        ),
+        "slurm" => (
+            "Writes an sbatch job-array script: one task per pending case (`run --case ID`) and an\naggregation job (fit, figures, report) that runs after the array succeeds.",
+            "granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]",
+            &["--results", "-o", "--threads", "--max-parallel"],
         ),
         "verify" => (
             "Re-hashes every cached artifact and every exported file; exit 1 naming each altered one.",
@@ -284,6 +379,28 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 o.dry_run = true;
                 o.seen.push("--dry-run");
             }
+            "-o" | "--output" => {
+                o.output = Some(PathBuf::from(value("-o")?));
+                o.seen.push("-o");
+            }
+            "--stages" => {
+                o.stages = Some(value("--stages")?);
+                o.seen.push("--stages");
+            }
+            "--case" => {
+                o.cases.push(value("--case")?);
+                o.seen.push("--case");
+            }
+            "--shard" => {
+                let v = value("--shard")?;
+                o.shard = Some(shard(command, &v)?);
+                o.seen.push("--shard");
+            }
+            "--max-parallel" => {
+                let v = value("--max-parallel")?;
+                o.max_parallel = Some(number(command, "--max-parallel", &v, 1usize, 100_000)?);
+                o.seen.push("--max-parallel");
+            }
             "--" => {
                 o.positional.extend(args[i + 1..].iter().cloned());
                 break;
@@ -354,11 +471,23 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
         .unwrap_or_else(|| PathBuf::from(DEFAULT_RESULTS));
     match command {
         "run" | "reproduce-paper" => {
-            only(
-                command,
-                &o,
-                &["--results", "-j", "--threads", "--quiet", "--force"],
-            )?;
+            let allowed: &[&str] = if command == "run" {
+                &[
+                    "--results",
+                    "-j",
+                    "--threads",
+                    "--quiet",
+                    "--force",
+                    "--case",
+                    "--shard",
+                ]
+            } else {
+                &["--results", "-j", "--threads", "--quiet", "--force"]
+            };
+            only(command, &o, allowed)?;
+            if !o.cases.is_empty() && o.shard.is_some() {
+                return Err(usage_error(command, "--case and --shard are alternatives"));
+            }
             let manifest = if command == "run" {
                 positionals(
                     command,
@@ -383,6 +512,11 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 threads: o.threads,
                 quiet: o.quiet,
                 force: o.force,
+                select: match (o.shard, o.cases.is_empty()) {
+                    (Some((index, count)), _) => Selection::Shard { index, count },
+                    (None, false) => Selection::Cases(o.cases),
+                    (None, true) => Selection::All,
+                },
             };
             Ok(if command == "run" {
                 Command::Run(args)
@@ -406,6 +540,62 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             Ok(Command::Status {
                 manifest: o.positional.first().map(PathBuf::from),
                 results,
+            })
+        }
+        "export" => {
+            only(command, &o, &["--results", "-o", "--stages"])?;
+            positionals(command, &o, 1, 1, "MANIFEST")?;
+            let Some(output) = o.output.clone() else {
+                return Err(usage_error(
+                    command,
+                    "-o FILE (the bundle to write) is required",
+                ));
+            };
+            let stages: Vec<String> = o
+                .stages
+                .as_deref()
+                .map(|v| v.split(',').map(|s| s.trim().to_string()).collect())
+                .unwrap_or_default();
+            Ok(Command::Export {
+                manifest: PathBuf::from(&o.positional[0]),
+                results,
+                output,
+                stages,
+            })
+        }
+        "import" => {
+            only(command, &o, &["--results"])?;
+            positionals(
+                command,
+                &o,
+                1,
+                1,
+                "FILE (a bundle written by `granrheo export`)",
+            )?;
+            Ok(Command::Import {
+                bundle: PathBuf::from(&o.positional[0]),
+                results,
+            })
+        }
+        "slurm" => {
+            only(
+                command,
+                &o,
+                &["--results", "-o", "--threads", "--max-parallel"],
+            )?;
+            positionals(command, &o, 1, 1, "MANIFEST")?;
+            let Some(output) = o.output.clone() else {
+                return Err(usage_error(
+                    command,
+                    "-o FILE (the job script to write) is required",
+                ));
+            };
+            Ok(Command::Slurm {
+                manifest: PathBuf::from(&o.positional[0]),
+                results,
+                output,
+                threads: o.threads,
+                max_parallel: o.max_parallel,
             })
         }
         "verify" => {
@@ -473,6 +663,7 @@ mod tests {
                 threads: Some(3),
                 quiet: true,
                 force: vec!["shear".into(), "mu0.1_I0.01_r0".into()],
+                select: Selection::All,
             })
         );
         let c = p("reproduce-paper").unwrap();

@@ -18,7 +18,7 @@ use granrheo_pipeline::work::{
     total_particle_steps, Work,
 };
 
-use super::args::RunArgs;
+use super::args::{RunArgs, Selection};
 
 /// Writes a line to stdout; a closed pipe (`granrheo plan … | head`) ends the process quietly.
 pub fn out(text: impl AsRef<str>) {
@@ -174,12 +174,57 @@ fn pack_threads(jobs: usize, threads: usize, packs: usize) -> usize {
         .max(1)
 }
 
+/// The per-case nodes of the selected cases (`--case`, `--shard`), or `None` for all.
+fn selected_cases(campaign: &Campaign, select: &Selection) -> Result<Option<Vec<bool>>> {
+    match select {
+        Selection::All => Ok(None),
+        Selection::Shard { index, count } => Ok(Some(
+            (0..campaign.cases.len())
+                .map(|c| c % count == *index)
+                .collect(),
+        )),
+        Selection::Cases(ids) => {
+            let mut keep = vec![false; campaign.cases.len()];
+            for id in ids {
+                match campaign.cases.iter().position(|c| &c.id == id) {
+                    Some(c) => keep[c] = true,
+                    None => {
+                        return Err(Error::Usage(format!(
+                        "--case {id}: not a case of campaign `{}` (`granrheo plan {}` lists them)",
+                        campaign.name,
+                        campaign.source.display()
+                    )))
+                    }
+                }
+            }
+            Ok(Some(keep))
+        }
+    }
+}
+
+/// The campaign's DAG, or only the selected cases' nodes and their packings.
+fn selected_dag(campaign: &Campaign, select: &Selection) -> Result<Dag<Job>> {
+    let dag = campaign_dag(campaign);
+    let Some(cases) = selected_cases(campaign, select)? else {
+        return Ok(dag);
+    };
+    let keep: Vec<bool> = dag
+        .nodes
+        .iter()
+        .map(|n| match n.job {
+            Job::Shear { case } | Job::Observe { case } => cases[case],
+            _ => false,
+        })
+        .collect();
+    Ok(dag.subset(&keep))
+}
+
 /// `granrheo run`.
-pub fn run(args: &RunArgs) -> Result<RunResult> {
+pub fn run(args: &RunArgs) -> Result<Option<RunResult>> {
     let started = Instant::now();
     let campaign = load_campaign(&args.manifest)?;
     let force = resolve_force(&campaign, &args.force)?;
-    let dag = campaign_dag(&campaign);
+    let dag = selected_dag(&campaign, &args.select)?;
     let store = CacheStore::open(&args.results)?;
     let states = plan(&dag, Some(&store), &force);
     let threads = args.threads.unwrap_or(campaign.threads).max(1);
@@ -244,6 +289,13 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
         started.elapsed().as_secs_f64()
     ));
     report_exec.ok()?;
+    if args.select != Selection::All {
+        progress.line(&format!(
+            "selected cases done; `granrheo run {}` (without --case/--shard) fits and reports once every case is cached",
+            args.manifest.display()
+        ));
+        return Ok(None);
+    }
     let find = |job: Job| -> &Entry {
         let i = dag
             .nodes
@@ -269,12 +321,14 @@ pub fn run(args: &RunArgs) -> Result<RunResult> {
     }
     let index_html = exported.index_html;
     progress.line(&format!("report: {}", index_html.display()));
-    Ok(RunResult { index_html, fit })
+    Ok(Some(RunResult { index_html, fit }))
 }
 
 /// `granrheo reproduce-paper`: run, then the report path and the paper-vs-ours table on stdout.
 pub fn reproduce_paper(args: &RunArgs) -> Result<()> {
-    let result = run(args)?;
+    let Some(result) = run(args)? else {
+        return Ok(());
+    };
     let fits = granrheo_pipeline::stages::fit::fits_from_table(
         &result
             .fit

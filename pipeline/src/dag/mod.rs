@@ -89,6 +89,31 @@ impl<J> Dag<J> {
         self.nodes.len() - 1
     }
 
+    /// The nodes with `keep[i]` and everything they (transitively) depend on, in the same
+    /// order, deps renumbered: the DAG a job-array task computes.
+    pub fn subset(&self, keep: &[bool]) -> Dag<J>
+    where
+        J: Clone,
+    {
+        let mut need = keep.to_vec();
+        need.resize(self.nodes.len(), false);
+        for i in (0..self.nodes.len()).rev() {
+            if need[i] {
+                for &d in &self.nodes[i].deps {
+                    need[d] = true;
+                }
+            }
+        }
+        let mut new_index = vec![usize::MAX; self.nodes.len()];
+        let mut out = Dag::new(&self.campaign);
+        for (i, node) in self.nodes.iter().enumerate().filter(|(i, _)| need[*i]) {
+            let mut n = node.clone();
+            n.deps = node.deps.iter().map(|&d| new_index[d]).collect();
+            new_index[i] = out.add(n);
+        }
+        out
+    }
+
     /// Indices of the nodes that (transitively) depend on node `i`, `i` excluded.
     pub fn dependents(&self, i: usize) -> Vec<usize> {
         let mut hit = vec![false; self.nodes.len()];

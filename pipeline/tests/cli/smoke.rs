@@ -52,6 +52,39 @@ fn smoke_reproduction_fits_every_equation_group() {
         low > 0.05 && high < 0.6 && high > low + 0.1,
         "mu_s(0.001) = {low}, mu_s(0.4) = {high}"
     );
+
+    // Issue 12's interface on the same results: export, import elsewhere, verify, and a run
+    // there computes nothing; the Slurm script is a job array.
+    let bundle = dir.join("b.bundle");
+    let other = temp_dir("smoke-import");
+    let m = manifest.to_str().unwrap();
+    let (d, b, c) = (
+        dir.to_str().unwrap(),
+        bundle.to_str().unwrap(),
+        other.to_str().unwrap(),
+    );
+    for args in [
+        vec!["export", m, "--results", d, "-o", b],
+        vec!["import", b, "--results", c],
+        vec!["verify", "--results", c],
+    ] {
+        let o = run(&args);
+        assert!(o.status.success(), "{args:?}: {}", text(&o));
+    }
+    let o = run(&["run", m, "--results", c, "-j", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("0 computed, 43 cached"),
+        "{}",
+        text(&o)
+    );
+    let script = other.join("job.sh");
+    let o = run(&["slurm", m, "--results", d, "-o", script.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(std::fs::read_to_string(&script)
+        .unwrap()
+        .contains("--array=0-19%8"));
+    let _ = std::fs::remove_dir_all(&other);
 }
 
 /// Issue 14 item 15: no artifact holds a non-finite float. "No data" is a Parquet null (read
