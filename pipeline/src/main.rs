@@ -47,6 +47,12 @@ fn main() {
             stages,
         } => cli::share::export_cmd(manifest, results, output, stages),
         Command::Import { bundle, results } => cli::share::import_cmd(bundle, results),
+        Command::Recompute {
+            manifest,
+            results,
+            cases,
+            seed,
+        } => cli::share::verify_recompute(manifest, results, *cases, *seed),
         Command::Slurm {
             manifest,
             results,

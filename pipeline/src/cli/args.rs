@@ -18,6 +18,7 @@ Usage:
   granrheo plan MANIFEST [--results DIR] [-j N] [--force STAGE|CASE]...
   granrheo status [MANIFEST] [--results DIR] [--why]
   granrheo verify [--results DIR]
+  granrheo verify MANIFEST --recompute N [--seed S] [--results DIR]
   granrheo export MANIFEST [--results DIR] -o FILE [--stages pack,shear,observe,fit,report]
   granrheo import FILE [--results DIR]
   granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]
@@ -83,6 +84,17 @@ pub enum Command {
         results: PathBuf,
         /// Only list what would be removed.
         dry_run: bool,
+    },
+    /// `verify MANIFEST --recompute N [--seed S]`: recompute N chosen cases and compare bytes.
+    Recompute {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Results directory.
+        results: PathBuf,
+        /// Cases to recompute.
+        cases: usize,
+        /// Seed of the choice.
+        seed: u64,
     },
     /// `export MANIFEST -o FILE`: a checksum-verified bundle of the campaign's cache entries.
     Export {
@@ -194,6 +206,8 @@ struct Options {
     cases: Vec<String>,
     shard: Option<(usize, usize)>,
     max_parallel: Option<usize>,
+    recompute: Option<usize>,
+    seed: Option<u64>,
     seen: Vec<&'static str>,
 }
 
@@ -249,6 +263,8 @@ fn option_help(option: &str) -> &'static str {
         "--steps" => "  --steps N       steps to time (default: the benchmark's own)",
         "--json" => "  --json          one JSON object instead of text",
         "-o" => "  -o FILE         the file to write",
+        "--recompute" => "  --recompute N   recompute N cases (chosen by --seed) from their cached packings and\n                  confirm byte-identical shear and observe artifacts",
+        "--seed" => "  --seed S        which cases --recompute picks (default 0)",
         "--stages" => "  --stages LIST   comma-separated stages to include (default: all); observe,fit,report makes\n                  a small bundle without the shear time series",
         "--case" => "  --case ID       compute only this case's pack, shear and observe nodes (repeatable)",
         "--shard" => "  --shard i/n     compute only cases i, i+n, i+2n, … (0-based, manifest order)",
@@ -297,8 +313,8 @@ pub fn command_help(command: &str) -> Option<String> {
         ),
         "verify" => (
             "Re-hashes every cached artifact and every exported file; exit 1 naming each altered one.",
-            "granrheo verify [--results DIR]",
-            &["--results"],
+            "granrheo verify [--results DIR] | granrheo verify MANIFEST --recompute N [--seed S] [--results DIR]",
+            &["--results", "--recompute", "--seed"],
         ),
         "gc" | "clean" => (
             "Removes leftovers of killed runs, stale locks, old cache layouts and unreferenced entries.",
@@ -395,6 +411,16 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 let v = value("--shard")?;
                 o.shard = Some(shard(command, &v)?);
                 o.seen.push("--shard");
+            }
+            "--recompute" => {
+                let v = value("--recompute")?;
+                o.recompute = Some(number(command, "--recompute", &v, 1usize, 100_000)?);
+                o.seen.push("--recompute");
+            }
+            "--seed" => {
+                let v = value("--seed")?;
+                o.seed = Some(number(command, "--seed", &v, 0u64, u64::MAX)?);
+                o.seen.push("--seed");
             }
             "--max-parallel" => {
                 let v = value("--max-parallel")?;
@@ -599,7 +625,28 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             })
         }
         "verify" => {
-            only(command, &o, &["--results"])?;
+            only(command, &o, &["--results", "--recompute", "--seed"])?;
+            if let Some(n) = o.recompute {
+                positionals(
+                    command,
+                    &o,
+                    1,
+                    1,
+                    "MANIFEST (verify MANIFEST --recompute N: the cases to recompute come from it)",
+                )?;
+                return Ok(Command::Recompute {
+                    manifest: PathBuf::from(&o.positional[0]),
+                    results,
+                    cases: n,
+                    seed: o.seed.unwrap_or(0),
+                });
+            }
+            if o.seed.is_some() {
+                return Err(usage_error(
+                    command,
+                    "--seed applies only with --recompute N",
+                ));
+            }
             positionals(command, &o, 0, 0, "")?;
             Ok(Command::Verify { results })
         }

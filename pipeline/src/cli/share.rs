@@ -1,15 +1,18 @@
 //! Sharing and scale-out: `export` (a checksum-verified bundle), `import` (verified before
-//! anything enters the cache) and `slurm` (a job-array script over the pending cases).
+//! anything enters the cache), `verify --recompute` (recomputation proves the bytes) and
+//! `slurm` (a job-array script over the pending cases).
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use granrheo_pipeline::cache::bundle::{import_bundle, write_bundle};
-use granrheo_pipeline::cache::CacheStore;
-use granrheo_pipeline::dag::{plan, Force, NodeState, Stage};
+use granrheo_pipeline::cache::{CacheStore, EntryMeta};
+use granrheo_pipeline::dag::exec::Silent;
+use granrheo_pipeline::dag::{execute, plan, Force, NodeState, Stage};
 use granrheo_pipeline::error::{Error, Result};
-use granrheo_pipeline::manifest::load_campaign;
-use granrheo_pipeline::stages::{campaign_dag, Job};
+use granrheo_pipeline::manifest::{load_campaign, Campaign};
+use granrheo_pipeline::parquet_io::{read_table, Table};
+use granrheo_pipeline::stages::{campaign_dag, CampaignRunner, Job};
 
 use super::commands::out;
 
@@ -233,4 +236,179 @@ fn write_script(path: &Path, text: &str) -> Result<()> {
         let _ = std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755));
     }
     Ok(())
+}
+
+/// The cases `verify --recompute N --seed S` checks: the N whose blake3(seed, case id) sort
+/// first — a choice anyone can repeat from the manifest and the seed.
+pub fn recompute_choice(campaign: &Campaign, n: usize, seed: u64) -> Vec<usize> {
+    let mut order: Vec<(String, usize)> = campaign
+        .cases
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let mut h = blake3::Hasher::new();
+            h.update(&seed.to_le_bytes());
+            h.update(c.id.as_bytes());
+            (h.finalize().to_hex().to_string(), i)
+        })
+        .collect();
+    order.sort();
+    let mut chosen: Vec<usize> = order.into_iter().take(n).map(|(_, i)| i).collect();
+    chosen.sort_unstable();
+    chosen
+}
+
+/// The first column (in file order) whose values differ between two tables, comparing floats
+/// bit for bit (a null reads back as NaN on both sides).
+fn first_differing_column(a: &Table, b: &Table) -> Option<String> {
+    use granrheo_pipeline::parquet_io::ColumnValues;
+    if a.n_rows() != b.n_rows() {
+        return Some(format!("(row count {} vs {})", a.n_rows(), b.n_rows()));
+    }
+    for col in &a.columns {
+        let same = match (&col.values, b.column(&col.name)) {
+            (ColumnValues::F64(x), Some(ColumnValues::F64(y))) => {
+                x.len() == y.len() && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+            }
+            (x, Some(y)) => x == y,
+            (_, None) => false,
+        };
+        if !same {
+            return Some(format!("column `{}`", col.name));
+        }
+    }
+    if a.metadata != b.metadata {
+        return Some("(file metadata)".to_string());
+    }
+    None
+}
+
+/// `granrheo verify MANIFEST --recompute N [--seed S]`: recomputes the shear and observe nodes
+/// of N chosen cases from their cached packings in a scratch cache and confirms that every
+/// artifact is byte-identical to the cached one. A mismatch names the case, the entry, the
+/// first differing file and its first differing column; the exit code is then 1.
+pub fn verify_recompute(manifest: &Path, results: &Path, n: usize, seed: u64) -> Result<()> {
+    let campaign = load_campaign(manifest)?;
+    let Some(store) = CacheStore::open_existing(results)? else {
+        return Err(Error::Input {
+            path: results.to_path_buf(),
+            message: "no cache here: nothing to recompute".into(),
+        });
+    };
+    let dag = campaign_dag(&campaign);
+    let states = plan(&dag, Some(&store), &Force::default());
+    let scratch_root = store
+        .root()
+        .join(granrheo_pipeline::cache::store::TMP_DIR)
+        .join(format!("recompute-{}", std::process::id()));
+    let _cleanup = RemoveDir(scratch_root.clone());
+    let chosen = recompute_choice(&campaign, n, seed);
+    let mut mismatches = Vec::new();
+    for &case in &chosen {
+        let id = &campaign.cases[case].id;
+        let keep: Vec<bool> = dag
+            .nodes
+            .iter()
+            .map(|node| matches!(node.job, Job::Shear { case: c } | Job::Observe { case: c } if c == case))
+            .collect();
+        let sub = dag.subset(&keep);
+        for node in &sub.nodes {
+            let i = dag
+                .find(node.stage, &node.key)
+                .expect("subset nodes come from the DAG");
+            if states[i] != NodeState::Cached {
+                return Err(Error::Input {
+                    path: results.to_path_buf(),
+                    message: format!(
+                        "case {id}: its {} node is not cached ({}); run the campaign first",
+                        node.stage.name(),
+                        state_word(&states[i])
+                    ),
+                });
+            }
+        }
+        // A scratch cache that holds only the case's packing: the shear and observe nodes are
+        // then computed afresh from it.
+        let scratch_results = scratch_root.join(id);
+        let scratch = CacheStore::open(&scratch_results)?;
+        for node in sub.nodes.iter().filter(|n| n.stage == Stage::Pack) {
+            let from = store.entry_dir(node.stage.name(), &node.key);
+            let to = scratch.entry_dir(node.stage.name(), &node.key);
+            copy_dir(&from, &to)?;
+        }
+        let runner = CampaignRunner {
+            campaign: &campaign,
+            threads: campaign.threads,
+            pack_threads: campaign.threads,
+        };
+        let forced = vec![false; sub.nodes.len()];
+        let report = execute(&sub, &scratch, &forced, 1, &runner, &Silent);
+        report.ok()?;
+        for node in sub.nodes.iter().filter(|n| n.stage != Stage::Pack) {
+            let a = store.entry_dir(node.stage.name(), &node.key);
+            let b = scratch.entry_dir(node.stage.name(), &node.key);
+            let meta_a = EntryMeta::read(&a.join("meta.toml"))?;
+            let meta_b = EntryMeta::read(&b.join("meta.toml"))?;
+            let differing = meta_a
+                .files
+                .iter()
+                .find(|(name, d)| meta_b.files.get(*name) != Some(d))
+                .map(|(name, _)| name.clone());
+            if let Some(file) = differing {
+                let column = if file.ends_with(".parquet") {
+                    match (read_table(&a.join(&file)), read_table(&b.join(&file))) {
+                        (Ok(x), Ok(y)) => {
+                            first_differing_column(&x, &y).unwrap_or_else(|| "(bytes only)".into())
+                        }
+                        _ => "(unreadable)".into(),
+                    }
+                } else {
+                    "(bytes)".into()
+                };
+                mismatches.push(format!(
+                    "case {id}: {} entry {} differs on recomputation: first in {file}, {column}",
+                    node.stage.name(),
+                    a.display()
+                ));
+            }
+        }
+        out(format!(
+            "recomputed case {id}: shear and observe artifacts {}",
+            if mismatches.is_empty() {
+                "byte-identical to the cache"
+            } else {
+                "checked"
+            }
+        ));
+    }
+    if mismatches.is_empty() {
+        out(format!(
+            "reproducible: {} case(s) recomputed (seed {seed}), every artifact byte-identical",
+            chosen.len()
+        ));
+        Ok(())
+    } else {
+        Err(Error::VerifyFailed {
+            problems: mismatches,
+        })
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).map_err(|e| Error::io(to, "create", e))?;
+    let read = std::fs::read_dir(from).map_err(|e| Error::io(from, "list", e))?;
+    for item in read {
+        let item = item.map_err(|e| Error::io(from, "list", e))?;
+        let target = to.join(item.file_name());
+        std::fs::copy(item.path(), &target).map_err(|e| Error::io(&target, "copy", e))?;
+    }
+    Ok(())
+}
+
+/// Removes the scratch directory however `verify --recompute` ends.
+struct RemoveDir(std::path::PathBuf);
+impl Drop for RemoveDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }

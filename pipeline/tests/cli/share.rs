@@ -199,3 +199,77 @@ fn run_case_and_shard_compute_only_their_cases_and_slurm_writes_an_array() {
     assert_eq!(bad.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn verify_recompute_confirms_the_bytes_and_names_the_first_differing_column() {
+    let dir = temp_dir("recompute");
+    run_tiny(&dir, &[]);
+    let m = tiny();
+    let (m, d) = (m.to_str().unwrap(), dir.to_str().unwrap());
+    let o = run(&[
+        "verify",
+        m,
+        "--results",
+        d,
+        "--recompute",
+        "2",
+        "--seed",
+        "7",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        out.matches("byte-identical to the cache").count(),
+        2,
+        "{out}"
+    );
+    assert!(
+        out.contains("reproducible: 2 case(s) recomputed (seed 7)"),
+        "{out}"
+    );
+
+    // Alter one sample of every cached shear run consistently (file and its recorded digest):
+    // plain `verify` cannot tell, recomputation can, and names the file and column.
+    for item in std::fs::read_dir(dir.join("cache-v1/shear")).unwrap() {
+        let entry = item.unwrap().path();
+        let path = entry.join("timeseries.parquet");
+        let mut table = granrheo_pipeline::parquet_io::read_table(&path).unwrap();
+        let col = table
+            .columns
+            .iter_mut()
+            .find(|c| c.name == "height_m")
+            .expect("height column");
+        if let granrheo_pipeline::parquet_io::ColumnValues::F64(v) = &mut col.values {
+            v[3] *= 1.0 + 1e-12;
+        }
+        granrheo_pipeline::parquet_io::write_table(&path, &table).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let meta_path = entry.join("meta.toml");
+        let mut meta: toml::Table = std::fs::read_to_string(&meta_path)
+            .unwrap()
+            .parse()
+            .unwrap();
+        let files = meta["files"].as_table_mut().unwrap();
+        let digest = files["timeseries.parquet"].as_table_mut().unwrap();
+        digest.insert(
+            "blake3".into(),
+            blake3::hash(&bytes).to_hex().to_string().into(),
+        );
+        digest.insert("bytes".into(), (bytes.len() as i64).into());
+        std::fs::write(&meta_path, toml::to_string(&meta).unwrap()).unwrap();
+    }
+    assert_eq!(run(&["verify", "--results", d]).status.code(), Some(0));
+    let o = run(&["verify", m, "--results", d, "--recompute", "1"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("differs on recomputation: first in timeseries.parquet, column `height_m`"),
+        "{err}"
+    );
+    // No scratch cache is left behind.
+    assert_eq!(
+        std::fs::read_dir(dir.join("cache-v1/tmp")).map_or(0, |r| r.count()),
+        0
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
