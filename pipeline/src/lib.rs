@@ -13,6 +13,7 @@ pub mod dag;
 pub mod error;
 pub mod figures;
 pub mod key;
+pub mod lammps;
 pub mod manifest;
 pub mod parquet_io;
 pub mod progress;

@@ -11,6 +11,7 @@ mod cli {
     mod cache_behaviour;
     mod concurrency;
     mod determinism;
+    mod lammps;
     mod manifest_edits;
     mod reliability;
     mod share;

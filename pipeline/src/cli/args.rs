@@ -21,6 +21,7 @@ Usage:
   granrheo verify MANIFEST --recompute N [--seed S] [--results DIR]
   granrheo export MANIFEST [--results DIR] -o FILE [--stages pack,shear,observe,fit,report]
   granrheo import FILE [--results DIR]
+  granrheo lammps export MANIFEST CASE_ID [--results DIR] -o OUT
   granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
   granrheo bench engine [--threads N] [--steps N] [--json]
@@ -84,6 +85,17 @@ pub enum Command {
         results: PathBuf,
         /// Only list what would be removed.
         dry_run: bool,
+    },
+    /// `lammps export MANIFEST CASE_ID -o OUT`: the case as a LAMMPS data file and deck.
+    LammpsExport {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Case id (as `plan` prints it).
+        case: String,
+        /// Results directory (the case's packing comes from its cache).
+        results: PathBuf,
+        /// Output directory.
+        output: PathBuf,
     },
     /// `verify MANIFEST --recompute N [--seed S]`: recompute N chosen cases and compare bytes.
     Recompute {
@@ -305,6 +317,11 @@ pub fn command_help(command: &str) -> Option<String> {
             "Verifies a bundle completely (checksums, keys against their configs, version) and only\nthen adds its entries to the cache; a changed byte anywhere is refused.",
             "granrheo import FILE [--results DIR]",
             &["--results"],
+        ),
+        "lammps" => (
+            "Writes a case's starting state (data.lammps) and a deck that shears it as granrheo does\n(in.granrheo, run length `-var nsteps N`), with a README of the remaining convention differences.",
+            "granrheo lammps export MANIFEST CASE_ID [--results DIR] -o OUT",
+            &["--results", "-o"],
         ),
         "slurm" => (
             "Writes an sbatch job-array script: one task per pending case (`run --case ID`) and an\naggregation job (fit, figures, report) that runs after the array succeeds.",
@@ -601,6 +618,37 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             Ok(Command::Import {
                 bundle: PathBuf::from(&o.positional[0]),
                 results,
+            })
+        }
+        "lammps" => {
+            only(command, &o, &["--results", "-o"])?;
+            positionals(
+                command,
+                &o,
+                3,
+                3,
+                "export MANIFEST CASE_ID (lammps export MANIFEST CASE_ID -o OUT)",
+            )?;
+            if o.positional[0] != "export" {
+                return Err(usage_error(
+                    command,
+                    format!(
+                        "unknown lammps action `{}` (known: export)",
+                        o.positional[0]
+                    ),
+                ));
+            }
+            let Some(output) = o.output.clone() else {
+                return Err(usage_error(
+                    command,
+                    "-o OUT (the directory to write) is required",
+                ));
+            };
+            Ok(Command::LammpsExport {
+                manifest: PathBuf::from(&o.positional[1]),
+                case: o.positional[2].clone(),
+                results,
+                output,
             })
         }
         "slurm" => {

@@ -412,3 +412,59 @@ impl Drop for RemoveDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// `granrheo lammps export MANIFEST CASE_ID --results DIR -o OUT`: the case's starting state
+/// (its cached packing) as `OUT/data.lammps`, the deck `OUT/in.granrheo` and `OUT/README.md`.
+pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Path) -> Result<()> {
+    use granrheo_pipeline::lammps::{data_file, deck, deck_parameters, readme};
+    let campaign = load_campaign(manifest)?;
+    let Some(index) = campaign.cases.iter().position(|c| c.id == case_id) else {
+        return Err(Error::Usage(format!(
+            "lammps export: `{case_id}` is not a case of campaign `{}` (`granrheo plan {}` lists them)",
+            campaign.name,
+            manifest.display()
+        )));
+    };
+    let case = &campaign.cases[index];
+    let dag = campaign_dag(&campaign);
+    let pack = dag
+        .nodes
+        .iter()
+        .find(|n| matches!(n.job, Job::Shear { case: c } if c == index))
+        .map(|n| &dag.nodes[n.deps[0]])
+        .expect("every case has a shear node on a pack node");
+    let packing_path = CacheStore::open_existing(results)?
+        .map(|s| s.entry_dir("pack", &pack.key))
+        .filter(|d| d.join("meta.toml").is_file())
+        .ok_or_else(|| Error::Input {
+            path: results.to_path_buf(),
+            message: format!(
+                "the packing of case {case_id} is not cached here; compute it with `granrheo run {} --results {} --case {case_id}`",
+                manifest.display(),
+                results.display()
+            ),
+        })?;
+    granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;
+    let table = read_table(&packing_path.join(granrheo_pipeline::stages::pack::PACKING_FILE))?;
+    let packing = granrheo_pipeline::stages::pack::packing_from_table(&table)?;
+    let params = deck_parameters(case, &packing).map_err(|message| Error::Input {
+        path: manifest.to_path_buf(),
+        message: format!("case {case_id}: {message}"),
+    })?;
+    let spec = case.shear_spec(&packing);
+    std::fs::create_dir_all(output).map_err(|e| Error::io(output, "create", e))?;
+    let write = |name: &str, text: &str| {
+        granrheo_pipeline::cache::store::write_atomic(&output.join(name), text.as_bytes())
+    };
+    write("data.lammps", &data_file(case, &packing, &spec))?;
+    write("in.granrheo", &deck(case, &params))?;
+    write("README.md", &readme(case, &params))?;
+    out(format!(
+        "wrote {}/{{data.lammps, in.granrheo, README.md}}: {} spheres, {} steps of {:e} s (lmp -in in.granrheo -var nsteps N)",
+        output.display(),
+        packing.spheres.len(),
+        params.steps,
+        params.dt_s
+    ));
+    Ok(())
+}

@@ -1,0 +1,353 @@
+//! A granrheo case as a runnable LAMMPS input: the starting state as a data file and a deck
+//! that shears it as our engine does (`pair_style granular`, both walls as rigid bodies).
+//!
+//! The mapping of our contact law onto LAMMPS's `hertz/material … damping tsuji tangential
+//! mindlin` pins three conventions (../shared/ECOSYSTEM.md, checked against LAMMPS 20220106):
+//! - `damping tsuji` takes a restitution and turns it into α with Tsuji's polynomial
+//!   α(e) = 1.2728 − 4.2783e + 11.087e² − 22.348e³ + 27.467e⁴ − 18.022e⁵ + 4.8218e⁶; we pass
+//!   the root of α(e) = α ([`tsuji_restitution_for_alpha`]; e = 0.1141… for α = 0.9);
+//! - `tangential mindlin` would use G_eff = [(2−ν)/G + (2−ν)/G]⁻¹; we pass k_t = 8 G_eff with
+//!   our G_eff = G/2 explicitly;
+//! - η_t = x_t η_n with x_t = √(k_t/k_n) = √(6 G_eff / E_eff), our η_t.
+//!
+//! What LAMMPS cannot switch off is listed in the README written beside the deck
+//! ([`readme`]).
+
+use std::fmt::Write as _;
+
+use granrheo_sim::{Packing, ShearSpec, SphereKind};
+
+use crate::manifest::Case;
+
+/// Tsuji's polynomial α(e) as LAMMPS's `damping tsuji` evaluates it.
+pub fn tsuji_alpha_of_restitution(e: f64) -> f64 {
+    let c = [1.2728, -4.2783, 11.087, -22.348, 27.467, -18.022, 4.8218];
+    c.iter().rev().fold(0.0, |acc, &k| acc * e + k)
+}
+
+/// The restitution to hand LAMMPS's `damping tsuji` so that it uses `alpha`: the root of
+/// α(e) = alpha in (0, 1) by bisection (α(e) decreases from 1.2728 at e = 0 to ≈ 0 at e = 1).
+/// `None` when alpha is outside the polynomial's range.
+pub fn tsuji_restitution_for_alpha(alpha: f64) -> Option<f64> {
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let f = |e: f64| tsuji_alpha_of_restitution(e) - alpha;
+    if f(lo) * f(hi) > 0.0 {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(lo) * f(mid) <= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// LAMMPS type of a sphere: 1 mobile, 2 bottom wall, 3 top wall.
+pub fn atom_type(kind: SphereKind) -> u8 {
+    match kind {
+        SphereKind::Mobile => 1,
+        SphereKind::BottomWall => 2,
+        SphereKind::TopWall => 3,
+    }
+}
+
+/// The shear stage's starting state: the packing with the linear velocity profile the engine
+/// adds to the mobile spheres (U_w (z − z_mid)/H₀ in x).
+fn start_velocity(p: &Packing, spec: &ShearSpec, s: &granrheo_sim::SphereState) -> [f64; 3] {
+    let mut v = s.vel_m_s;
+    if s.kind == SphereKind::Mobile {
+        let h0 = p.z_top_m - p.z_bottom_m;
+        let z_mid = 0.5 * (p.z_top_m + p.z_bottom_m);
+        v[0] += spec.wall_speed_m_s * (s.pos_m[2] - z_mid) / h0;
+    }
+    v
+}
+
+/// `data.lammps` (atom_style sphere): the case's starting state, exact to the last digit
+/// (floats in shortest round-trip form).
+pub fn data_file(case: &Case, packing: &Packing, spec: &ShearSpec) -> String {
+    let rho = spec.contact.material.density_kg_m3;
+    let d_max = packing
+        .spheres
+        .iter()
+        .map(|s| 2.0 * s.radius_m)
+        .fold(0.0, f64::max);
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "LAMMPS data file: granrheo case {} (starting state of its shear run)\n",
+        case.id
+    );
+    let _ = writeln!(t, "{} atoms\n3 atom types\n", packing.spheres.len());
+    let _ = writeln!(t, "0 {:?} xlo xhi", packing.lx_m);
+    let _ = writeln!(t, "0 {:?} ylo yhi", packing.ly_m);
+    let _ = writeln!(
+        t,
+        "{:?} {:?} zlo zhi\n",
+        packing.z_bottom_m - d_max,
+        packing.z_top_m + 2.0 * d_max
+    );
+    let _ = writeln!(t, "Atoms # sphere\n");
+    for s in &packing.spheres {
+        let _ = writeln!(
+            t,
+            "{} {} {:?} {:?} {:?} {:?} {:?}",
+            s.tag + 1,
+            atom_type(s.kind),
+            2.0 * s.radius_m,
+            rho,
+            s.pos_m[0],
+            s.pos_m[1],
+            s.pos_m[2]
+        );
+    }
+    let _ = writeln!(t, "\nVelocities\n");
+    for s in &packing.spheres {
+        let v = start_velocity(packing, spec, s);
+        let w = s.omega_rad_s;
+        let _ = writeln!(
+            t,
+            "{} {:?} {:?} {:?} {:?} {:?} {:?}",
+            s.tag + 1,
+            v[0],
+            v[1],
+            v[2],
+            w[0],
+            w[1],
+            w[2]
+        );
+    }
+    t
+}
+
+/// The numbers the deck uses, derived once (and checked by tests without LAMMPS).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeckParameters {
+    /// Young's modulus E, Pa.
+    pub youngs_pa: f64,
+    /// Poisson ratio.
+    pub poisson: f64,
+    /// The restitution LAMMPS's Tsuji polynomial maps to our α.
+    pub tsuji_restitution: f64,
+    /// k_t = 8 G_eff, Pa (G_eff = G/2).
+    pub k_t_pa: f64,
+    /// x_t = √(6 G_eff / E_eff).
+    pub x_t: f64,
+    /// μ_p.
+    pub mu_p: f64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Neighbour skin, m.
+    pub skin_m: f64,
+    /// Relative wall speed U_w, m/s (walls at ∓U_w/2).
+    pub wall_speed_m_s: f64,
+    /// Load per top-wall sphere, σ_n L_x L_y / n_top, N.
+    pub load_per_top_sphere_n: f64,
+    /// Our wall damping c_w spread over the top-wall spheres (on z only), N s/m each.
+    pub damping_per_top_sphere_n_s_m: f64,
+    /// Steps of the shear run.
+    pub steps: u64,
+    /// Steps between samples.
+    pub sample_every_steps: u64,
+}
+
+/// The deck's parameters for `case` starting from `packing`.
+pub fn deck_parameters(case: &Case, packing: &Packing) -> Result<DeckParameters, String> {
+    let spec = case.shear_spec(packing);
+    let m = spec.contact.material;
+    let alpha =
+        granrheo_sim::material::resolve_alpha(spec.contact.dissipation, spec.contact.normal_floor)
+            .ok_or("no α for this dissipation")?;
+    let tsuji_restitution = tsuji_restitution_for_alpha(alpha)
+        .ok_or_else(|| format!("α = {alpha} is outside LAMMPS's Tsuji polynomial range"))?;
+    let g = m.youngs_pa / (2.0 * (1.0 + m.poisson));
+    let g_eff = 0.5 * g;
+    let e_eff = m.youngs_pa / (2.0 * (1.0 - m.poisson * m.poisson));
+    let (system, steps) = granrheo_sim::shear_system(packing, &spec).map_err(|e| e.to_string())?;
+    let n_top = packing
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::TopWall)
+        .count()
+        .max(1);
+    let area = packing.lx_m * packing.ly_m;
+    let damping = match system.config().top_wall {
+        granrheo_sim::TopWallMode::Pressure { damping_n_s_m, .. } => damping_n_s_m,
+        _ => 0.0,
+    };
+    Ok(DeckParameters {
+        youngs_pa: m.youngs_pa,
+        poisson: m.poisson,
+        tsuji_restitution,
+        k_t_pa: 8.0 * g_eff,
+        x_t: (6.0 * g_eff / e_eff).sqrt(),
+        mu_p: spec.contact.mu_p,
+        dt_s: system.config().dt_s,
+        skin_m: spec.numerics.skin_m,
+        wall_speed_m_s: spec.wall_speed_m_s,
+        load_per_top_sphere_n: spec.sigma_n_pa * area / n_top as f64,
+        damping_per_top_sphere_n_s_m: damping / n_top as f64,
+        steps,
+        sample_every_steps: spec.record.sample_every_steps.max(1),
+    })
+}
+
+/// `in.granrheo`: shears the data file's state as our engine does. `-var nsteps N` overrides
+/// the run length (default: the case's full shear run).
+pub fn deck(case: &Case, p: &DeckParameters) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "# granrheo case {} as a LAMMPS run (written by granrheo {}).\n\
+         # Run inside this directory: lmp -in in.granrheo [-var nsteps N]\n\
+         # Conventions that differ from granrheo and their expected size: README.md here.",
+        case.id,
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        t,
+        "variable nsteps index {}   # the case's whole shear run",
+        p.steps
+    );
+    let _ = writeln!(
+        t,
+        "units si\natom_style sphere\nboundary p p m\nnewton off\ncomm_modify vel yes"
+    );
+    let _ = writeln!(t, "read_data data.lammps");
+    let _ = writeln!(
+        t,
+        "group mobile type 1\ngroup bottom type 2\ngroup top type 3"
+    );
+    let _ = writeln!(t, "neighbor {:?} bin", p.skin_m);
+    let _ = writeln!(
+        t,
+        "neigh_modify delay 0 every 1 check yes exclude type 2 2 exclude type 3 3 exclude type 2 3"
+    );
+    let _ = writeln!(t, "pair_style granular");
+    let _ = writeln!(
+        t,
+        "# hertz/material E e ν: e = {:?} is the root of LAMMPS's Tsuji polynomial at our α;\n\
+         # mindlin k_t = 8 G_eff (G_eff = G/2) and x_t = √(6 G_eff / E_eff) give our k_t and η_t.",
+        p.tsuji_restitution
+    );
+    let _ = writeln!(
+        t,
+        "pair_coeff * * hertz/material {:?} {:?} {:?} damping tsuji tangential mindlin {:?} {:?} {:?}",
+        p.youngs_pa, p.tsuji_restitution, p.poisson, p.k_t_pa, p.x_t, p.mu_p
+    );
+    let _ = writeln!(t, "timestep {:?}", p.dt_s);
+    let half = 0.5 * p.wall_speed_m_s;
+    let _ = writeln!(
+        t,
+        "# Walls: rigid bodies. Bottom fully prescribed at -U_w/2; top at +U_w/2 in x, free in z\n\
+         # under -σ_n L_x L_y spread over its spheres, with our wall damping c_w on z."
+    );
+    let _ = writeln!(t, "velocity bottom set {:?} 0 0 units box", -half);
+    let _ = writeln!(t, "velocity top set {half:?} 0 0 units box");
+    // The load and our wall damping c_w act on z only (fix viscous would also drag x), as one
+    // per-sphere force: −σ_n L_x L_y / n_top − (c_w / n_top) v_z.
+    let _ = writeln!(
+        t,
+        "variable load_z atom {:?}-{:?}*vz",
+        -p.load_per_top_sphere_n, p.damping_per_top_sphere_n_s_m
+    );
+    let _ = writeln!(t, "fix load top addforce 0 0 v_load_z");
+    let _ = writeln!(
+        t,
+        "fix bottom_body bottom rigid single force * off off off torque * off off off"
+    );
+    let _ = writeln!(
+        t,
+        "fix top_body top rigid single force * off off on torque * off off off"
+    );
+    let _ = writeln!(t, "fix move mobile nve/sphere");
+    let _ = writeln!(
+        t,
+        "# Samples: the summed per-sphere forces on each wall (contact forces from the mobile\n\
+         # spheres, normal and tangential; the top wall's z adds the load and damping force),\n\
+         # and the gap H between the wall planes (m). compute group/group is not used: with\n\
+         # pair granular it sums only the central (normal) part of each contact force."
+    );
+    let _ = writeln!(t, "compute f_top top reduce sum fx fz");
+    let _ = writeln!(t, "compute f_bottom bottom reduce sum fx fz");
+    let _ = writeln!(t, "variable H equal xcm(top,z)-xcm(bottom,z)");
+    let _ = writeln!(t, "variable t equal time");
+    let _ = writeln!(
+        t,
+        "fix samples all print {} \"${{t}} $H $(c_f_top[1]) $(c_f_top[2]) $(c_f_bottom[1]) $(c_f_bottom[2])\" file samples.txt screen no title \"# time_s height_m top_force_x_n top_force_z_with_load_n bottom_force_x_n bottom_force_z_n\"",
+        p.sample_every_steps
+    );
+    let _ = writeln!(t, "thermo {}", p.sample_every_steps.max(100));
+    let _ = writeln!(
+        t,
+        "thermo_style custom step time v_H c_f_bottom[1] c_f_bottom[2] ke"
+    );
+    let _ = writeln!(t, "thermo_modify lost error norm no");
+    let _ = writeln!(t, "run ${{nsteps}}");
+    t
+}
+
+/// `README.md` beside the deck: how to run it, and every convention that still differs.
+pub fn readme(case: &Case, p: &DeckParameters) -> String {
+    format!(
+        "# granrheo case `{id}` for LAMMPS\n\n\
+         `data.lammps` is the starting state of the case's shear run (the cached packing with the\n\
+         engine's initial linear velocity profile): mobile spheres type 1, bottom-wall spheres\n\
+         type 2, top-wall spheres type 3; exact positions, diameters, density and velocities.\n\
+         Tangential springs start empty in both codes. `in.granrheo` shears it for\n\
+         {steps} steps of dt = {dt:e} s (override: `lmp -in in.granrheo -var nsteps N`) and writes\n\
+         `samples.txt` every {every} steps (wall contact forces, gap H).\n\n\
+         ```sh\nlmp -in in.granrheo -var nsteps 2000\n```\n\n\
+         ## Mapped exactly\n\n\
+         - Hertz normal force, Tsuji damping with α from e = {e} (the root of LAMMPS's Tsuji\n\
+           polynomial at our α), Mindlin tangential spring k_t = 8 G_eff = {kt:e} Pa, η_t = x_t η_n\n\
+           with x_t = {xt}, Coulomb friction μ_p = {mu}.\n\
+         - Walls as rigid bodies: their contacts take the body's mass in m_eff, as granrheo's\n\
+           default `geometry.wall_contact_mass = \"body\"` does. Bottom wall prescribed at\n\
+           −U_w/2 = {hb:e} m/s; top wall at +U_w/2 in x, free in z under σ_n L_x L_y\n\
+           ({load:e} N per sphere), with our wall damping c_w on z (`fix addforce` of an\n\
+           atom-style variable, {damp:e} N s/m per sphere).\n\
+         - Same dt and neighbour skin; intra-wall pairs excluded.\n\n\
+         ## Conventions LAMMPS cannot switch off (expected size)\n\n\
+         - The Coulomb cap uses |F_n| including the damping force (ours: the elastic part): they\n\
+           differ only while a sliding contact is loading or unloading fast, a fraction α√(δ̇²…)\n\
+           of F_n; a per-cent-level effect on μ_eff at I ≳ 0.1, less at low I.\n\
+         - The torque lever arm is R − δ/2 (ours: R): δ/R ≲ 1e-3 at κ ≥ 1e4, so ≲ 0.1 % in the\n\
+           torques.\n\
+         - The relative tangential velocity uses full radii (ours too at the contact point): no\n\
+           difference beyond round-off.\n\
+         - No overlap guard: granrheo stops a run whose overlap exceeds\n\
+           `numerics.max_overlap_fraction`; LAMMPS runs on.\n\
+         - The top wall's mass is the sum of its spheres' masses; granrheo's is\n\
+           `geometry.wall_mass_factor` × that (1 in the shipped manifests).\n",
+        id = case.id,
+        steps = p.steps,
+        dt = p.dt_s,
+        every = p.sample_every_steps,
+        e = p.tsuji_restitution,
+        kt = p.k_t_pa,
+        xt = p.x_t,
+        mu = p.mu_p,
+        hb = -0.5 * p.wall_speed_m_s,
+        load = p.load_per_top_sphere_n,
+        damp = p.damping_per_top_sphere_n_s_m,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tsuji_root_for_the_papers_alpha_is_the_documented_value() {
+        let e = tsuji_restitution_for_alpha(0.9).unwrap();
+        assert!((e - 0.1141429738).abs() < 1e-9, "{e}");
+        assert!((tsuji_alpha_of_restitution(e) - 0.9).abs() < 1e-12);
+        // e = 0.25 maps to α ≈ 0.64 in LAMMPS's polynomial (ECOSYSTEM.md).
+        assert!((tsuji_alpha_of_restitution(0.25) - 0.64).abs() < 0.01);
+        assert_eq!(tsuji_restitution_for_alpha(2.0), None);
+    }
+}
