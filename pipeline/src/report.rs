@@ -58,6 +58,8 @@ pub struct Fidelity {
     pub dt_fraction: f64,
     /// The time scale the time step is a fraction of (e.g. "Rayleigh time").
     pub dt_reference: String,
+    /// Target inertial numbers: smallest, largest and how many (`None` for wall-speed sweeps).
+    pub inertial_numbers: Option<(f64, f64, usize)>,
     /// Strain discarded before sampling.
     pub strain_discarded: f64,
     /// Strain sampled: the smallest and largest over the cases (they differ when
@@ -559,6 +561,15 @@ fn fidelity_rows(f: &Fidelity) -> Vec<(&'static str, String)> {
         (
             "time step",
             format!("{} × {}", f.dt_fraction, f.dt_reference),
+        ),
+        (
+            "inertial numbers I",
+            match f.inertial_numbers {
+                Some((lo, hi, n)) => format!(
+                    "{lo}–{hi} ({n} values; the paper spans ≈ 1e-4 to 1: below the smallest, μ_s and φ_m are extrapolated by Eqs. 1–2)"
+                ),
+                None => "— (wall-speed sweep)".into(),
+            },
         ),
         (
             "strain discarded / sampled",

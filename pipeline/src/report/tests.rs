@@ -248,6 +248,7 @@ fn synthetic() -> Synthetic {
         mean_diameter_m: D_M,
         dt_fraction: 0.2,
         dt_reference: "Rayleigh time".into(),
+        inertial_numbers: Some((0.01, 0.3, 6)),
         strain_discarded: 2.0,
         strain_sampled: (5.0, 5.0),
         restitution_measured: Some(0.247),
@@ -309,6 +310,7 @@ fn report_from_synthetic_rows_writes_every_figure_and_index() {
     assert_eq!(html.matches("<svg ").count(), 10, "every figure is inline");
     assert!(!html.contains("<?xml"));
     assert!(html.contains("Rayleigh time") && html.contains("0.2470"));
+    assert!(html.contains("<th>inertial numbers I</th><td>0.01–0.3 (6 values; the paper spans"));
     // Caveats from the fidelity block and the rows: 31 mm / 2.25 mm = 13.8 d̄, 4 untrusted cases.
     assert!(
         html.contains("Caveat: the cell is 13.8 d̄ tall"),

@@ -161,6 +161,20 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
         first.mean_diameter_m(),
         first.pack.numerics.dt_fraction,
     );
+    let mut targets: Vec<f64> = campaign
+        .cases
+        .iter()
+        .filter_map(|c| match c.target {
+            crate::manifest::ShearTarget::InertialNumber(i) => Some(i),
+            crate::manifest::ShearTarget::WallSpeed { .. } => None,
+        })
+        .collect();
+    targets.sort_by(f64::total_cmp);
+    targets.dedup();
+    let inertial_numbers = match (targets.first(), targets.last()) {
+        (Some(&lo), Some(&hi)) => Some((lo, hi, targets.len())),
+        _ => None,
+    };
     let mut notes = vec![format!("normal force floor: {:?}", contact.normal_floor)];
     notes.push(format!("dissipation: {:?}", contact.dissipation));
     Ok(Fidelity {
@@ -178,6 +192,7 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
         mean_diameter_m: first.mean_diameter_m(),
         dt_fraction: first.pack.numerics.dt_fraction,
         dt_reference: "Rayleigh time of a d_min sphere".into(),
+        inertial_numbers,
         strain_discarded: first.protocol.strain_discard,
         strain_sampled: campaign.cases.iter().fold(
             (f64::INFINITY, f64::NEG_INFINITY),
