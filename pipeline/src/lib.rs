@@ -19,5 +19,6 @@ pub mod parquet_io;
 pub mod progress;
 pub mod reference;
 pub mod report;
+pub mod snapshot_export;
 pub mod stages;
 pub mod work;

@@ -47,6 +47,12 @@ fn main() {
             stages,
         } => cli::share::export_cmd(manifest, results, output, stages),
         Command::Import { bundle, results } => cli::share::import_cmd(bundle, results),
+        Command::SnapshotExport {
+            manifest,
+            case,
+            results,
+            output,
+        } => cli::share::snapshot_export(manifest, case, results, output),
         Command::LammpsExport {
             manifest,
             case,

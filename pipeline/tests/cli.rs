@@ -17,5 +17,6 @@ mod cli {
     mod share;
     mod smoke;
     mod usage;
+    mod viewers;
     mod work;
 }

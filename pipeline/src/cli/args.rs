@@ -22,6 +22,7 @@ Usage:
   granrheo export MANIFEST [--results DIR] -o FILE [--stages pack,shear,observe,fit,report]
   granrheo import FILE [--results DIR]
   granrheo lammps export MANIFEST CASE_ID [--results DIR] -o OUT
+  granrheo snapshot export MANIFEST CASE_ID [--results DIR] -o OUT
   granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
   granrheo bench engine [--threads N] [--steps N] [--json]
@@ -93,6 +94,17 @@ pub enum Command {
         /// Case id (as `plan` prints it).
         case: String,
         /// Results directory (the case's packing comes from its cache).
+        results: PathBuf,
+        /// Output directory.
+        output: PathBuf,
+    },
+    /// `snapshot export MANIFEST CASE_ID -o OUT`: the case's snapshots as XYZ and VTK files.
+    SnapshotExport {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Case id.
+        case: String,
+        /// Results directory.
         results: PathBuf,
         /// Output directory.
         output: PathBuf,
@@ -243,6 +255,38 @@ fn number<T: std::str::FromStr + PartialOrd + std::fmt::Display>(
     }
 }
 
+/// `<command> export MANIFEST CASE_ID -o OUT` (lammps, snapshot): manifest, case id, output.
+fn case_export(command: &str, o: &Options) -> Result<(PathBuf, String, PathBuf), String> {
+    only(command, o, &["--results", "-o"])?;
+    positionals(
+        command,
+        o,
+        3,
+        3,
+        &format!("export MANIFEST CASE_ID ({command} export MANIFEST CASE_ID -o OUT)"),
+    )?;
+    if o.positional[0] != "export" {
+        return Err(usage_error(
+            command,
+            format!(
+                "unknown {command} action `{}` (known: export)",
+                o.positional[0]
+            ),
+        ));
+    }
+    let Some(output) = o.output.clone() else {
+        return Err(usage_error(
+            command,
+            "-o OUT (the directory to write) is required",
+        ));
+    };
+    Ok((
+        PathBuf::from(&o.positional[1]),
+        o.positional[2].clone(),
+        output,
+    ))
+}
+
 /// `--shard i/n`: 0 ≤ i < n ≤ 100 000.
 fn shard(command: &str, value: &str) -> Result<(usize, usize), String> {
     let parsed = value
@@ -317,6 +361,11 @@ pub fn command_help(command: &str) -> Option<String> {
             "Verifies a bundle completely (checksums, keys against their configs, version) and only\nthen adds its entries to the cache; a changed byte anywhere is refused.",
             "granrheo import FILE [--results DIR]",
             &["--results"],
+        ),
+        "snapshot" => (
+            "Writes a case's recorded snapshots as extended XYZ (OVITO) and legacy VTK PolyData\n(ParaView), one file each: radius, velocity, ω, kind and contact count per sphere.",
+            "granrheo snapshot export MANIFEST CASE_ID [--results DIR] -o OUT",
+            &["--results", "-o"],
         ),
         "lammps" => (
             "Writes a case's starting state (data.lammps) and a deck that shears it as granrheo does\n(in.granrheo, run length `-var nsteps N`), with a README of the remaining convention differences.",
@@ -620,33 +669,20 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 results,
             })
         }
+        "snapshot" => {
+            let (manifest, case, output) = case_export(command, &o)?;
+            Ok(Command::SnapshotExport {
+                manifest,
+                case,
+                results,
+                output,
+            })
+        }
         "lammps" => {
-            only(command, &o, &["--results", "-o"])?;
-            positionals(
-                command,
-                &o,
-                3,
-                3,
-                "export MANIFEST CASE_ID (lammps export MANIFEST CASE_ID -o OUT)",
-            )?;
-            if o.positional[0] != "export" {
-                return Err(usage_error(
-                    command,
-                    format!(
-                        "unknown lammps action `{}` (known: export)",
-                        o.positional[0]
-                    ),
-                ));
-            }
-            let Some(output) = o.output.clone() else {
-                return Err(usage_error(
-                    command,
-                    "-o OUT (the directory to write) is required",
-                ));
-            };
+            let (manifest, case, output) = case_export(command, &o)?;
             Ok(Command::LammpsExport {
-                manifest: PathBuf::from(&o.positional[1]),
-                case: o.positional[2].clone(),
+                manifest,
+                case,
                 results,
                 output,
             })

@@ -418,13 +418,7 @@ impl Drop for RemoveDir {
 pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Path) -> Result<()> {
     use granrheo_pipeline::lammps::{data_file, deck, deck_parameters, readme};
     let campaign = load_campaign(manifest)?;
-    let Some(index) = campaign.cases.iter().position(|c| c.id == case_id) else {
-        return Err(Error::Usage(format!(
-            "lammps export: `{case_id}` is not a case of campaign `{}` (`granrheo plan {}` lists them)",
-            campaign.name,
-            manifest.display()
-        )));
-    };
+    let index = case_index(&campaign, case_id, manifest, "lammps export")?;
     let case = &campaign.cases[index];
     let dag = campaign_dag(&campaign);
     let pack = dag
@@ -465,6 +459,94 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
         packing.spheres.len(),
         params.steps,
         params.dt_s
+    ));
+    Ok(())
+}
+
+/// The index of case `case_id` in `campaign`, or a usage error naming the command.
+fn case_index(campaign: &Campaign, case_id: &str, manifest: &Path, what: &str) -> Result<usize> {
+    campaign
+        .cases
+        .iter()
+        .position(|c| c.id == case_id)
+        .ok_or_else(|| {
+            Error::Usage(format!(
+                "{what}: `{case_id}` is not a case of campaign `{}` (`granrheo plan {}` lists them)",
+                campaign.name,
+                manifest.display()
+            ))
+        })
+}
+
+/// `granrheo snapshot export MANIFEST CASE_ID --results DIR -o OUT`: every recorded snapshot
+/// of the case's shear run as `OUT/<case>_<k>.xyz` and `OUT/<case>_<k>.vtk`.
+pub fn snapshot_export(
+    manifest: &Path,
+    case_id: &str,
+    results: &Path,
+    output: &Path,
+) -> Result<()> {
+    use granrheo_pipeline::snapshot_export::{extended_xyz, vtk_polydata};
+    use granrheo_pipeline::stages::shear::{snapshot_frames, FrameParts};
+    let campaign = load_campaign(manifest)?;
+    let index = case_index(&campaign, case_id, manifest, "snapshot export")?;
+    let dag = campaign_dag(&campaign);
+    let shear = dag
+        .nodes
+        .iter()
+        .find(|n| n.job == Job::Shear { case: index })
+        .expect("every case has a shear node");
+    let not_cached = || {
+        Error::Input {
+        path: results.to_path_buf(),
+        message: format!(
+            "case {case_id} has no cached shear run here; compute it with `granrheo run {} --results {} --case {case_id}`",
+            manifest.display(),
+            results.display()
+        ),
+    }
+    };
+    let store = CacheStore::open_existing(results)?.ok_or_else(not_cached)?;
+    let entry = match store.lookup("shear", &shear.key) {
+        granrheo_pipeline::cache::Lookup::Hit(e) => e,
+        granrheo_pipeline::cache::Lookup::Missing => return Err(not_cached()),
+        granrheo_pipeline::cache::Lookup::Invalid(e) => return Err(e),
+    };
+    let frames = snapshot_frames(
+        &entry,
+        FrameParts {
+            spheres: true,
+            contacts: true,
+        },
+    )?;
+    if frames.is_empty() {
+        return Err(Error::Input {
+            path: manifest.to_path_buf(),
+            message: format!("case {case_id} recorded no snapshots (protocol.snapshots)"),
+        });
+    }
+    let steps = entry
+        .read_table(granrheo_pipeline::stages::shear::FRAMES_FILE)?
+        .u64s("step")?
+        .to_vec();
+    std::fs::create_dir_all(output).map_err(|e| Error::io(output, "create", e))?;
+    for (k, frame) in frames.iter().enumerate() {
+        let step = steps.get(k).copied().unwrap_or(0);
+        let stem = format!("{case_id}_{k:04}");
+        granrheo_pipeline::cache::store::write_atomic(
+            &output.join(format!("{stem}.xyz")),
+            extended_xyz(frame, step).as_bytes(),
+        )?;
+        granrheo_pipeline::cache::store::write_atomic(
+            &output.join(format!("{stem}.vtk")),
+            vtk_polydata(frame, step).as_bytes(),
+        )?;
+    }
+    out(format!(
+        "wrote {} snapshot(s) of case {case_id} to {}: {case_id}_NNNN.xyz (OVITO) and .vtk (ParaView), {} spheres each",
+        frames.len(),
+        output.display(),
+        frames[0].spheres.tag.len()
     ));
     Ok(())
 }
