@@ -68,7 +68,7 @@ fn start_velocity(p: &Packing, spec: &ShearSpec, s: &granrheo_sim::SphereState) 
 
 /// `data.lammps` (atom_style sphere): the case's starting state, exact to the last digit
 /// (floats in shortest round-trip form).
-pub fn data_file(case: &Case, packing: &Packing, spec: &ShearSpec) -> String {
+pub fn data_file(label: &str, packing: &Packing, spec: &ShearSpec) -> String {
     let rho = spec.contact.material.density_kg_m3;
     let d_max = packing
         .spheres
@@ -78,8 +78,7 @@ pub fn data_file(case: &Case, packing: &Packing, spec: &ShearSpec) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "LAMMPS data file: granrheo case {} (starting state of its shear run)\n",
-        case.id
+        "LAMMPS data file: granrheo {label} (starting state of its shear run)\n"
     );
     let _ = writeln!(t, "{} atoms\n3 atom types\n", packing.spheres.len());
     let _ = writeln!(t, "0 {:?} xlo xhi", packing.lx_m);
@@ -156,7 +155,13 @@ pub struct DeckParameters {
 
 /// The deck's parameters for `case` starting from `packing`.
 pub fn deck_parameters(case: &Case, packing: &Packing) -> Result<DeckParameters, String> {
-    let spec = case.shear_spec(packing);
+    deck_parameters_for(&case.shear_spec(packing), packing)
+}
+
+/// The deck's parameters for a shear run of `spec` from `packing` (the benchmark's reference
+/// cell is not a manifest case).
+pub fn deck_parameters_for(spec: &ShearSpec, packing: &Packing) -> Result<DeckParameters, String> {
+    let spec = *spec;
     let m = spec.contact.material;
     let alpha =
         granrheo_sim::material::resolve_alpha(spec.contact.dissipation, spec.contact.normal_floor)
@@ -197,14 +202,14 @@ pub fn deck_parameters(case: &Case, packing: &Packing) -> Result<DeckParameters,
 
 /// `in.granrheo`: shears the data file's state as our engine does. `-var nsteps N` overrides
 /// the run length (default: the case's full shear run).
-pub fn deck(case: &Case, p: &DeckParameters) -> String {
+pub fn deck(label: &str, p: &DeckParameters) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "# granrheo case {} as a LAMMPS run (written by granrheo {}).\n\
+        "# granrheo {} as a LAMMPS run (written by granrheo {}).\n\
          # Run inside this directory: lmp -in in.granrheo [-var nsteps N]\n\
          # Conventions that differ from granrheo and their expected size: README.md here.",
-        case.id,
+        label,
         env!("CARGO_PKG_VERSION")
     );
     let _ = writeln!(
@@ -291,9 +296,9 @@ pub fn deck(case: &Case, p: &DeckParameters) -> String {
 }
 
 /// `README.md` beside the deck: how to run it, and every convention that still differs.
-pub fn readme(case: &Case, p: &DeckParameters) -> String {
+pub fn readme(label: &str, p: &DeckParameters) -> String {
     format!(
-        "# granrheo case `{id}` for LAMMPS\n\n\
+        "# granrheo {id} for LAMMPS\n\n\
          `data.lammps` is the starting state of the case's shear run (the cached packing with the\n\
          engine's initial linear velocity profile): mobile spheres type 1, bottom-wall spheres\n\
          type 2, top-wall spheres type 3; exact positions, diameters, density and velocities.\n\
@@ -323,7 +328,7 @@ pub fn readme(case: &Case, p: &DeckParameters) -> String {
            `numerics.max_overlap_fraction`; LAMMPS runs on.\n\
          - The top wall's mass is the sum of its spheres' masses; granrheo's is\n\
            `geometry.wall_mass_factor` × that (1 in the shipped manifests).\n",
-        id = case.id,
+        id = label,
         steps = p.steps,
         dt = p.dt_s,
         every = p.sample_every_steps,

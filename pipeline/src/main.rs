@@ -47,6 +47,10 @@ fn main() {
             stages,
         } => cli::share::export_cmd(manifest, results, output, stages),
         Command::Import { bundle, results } => cli::share::import_cmd(bundle, results),
+        Command::BenchLammps { rounds, steps } => cli::bench_lammps::bench_lammps(
+            *rounds,
+            steps.unwrap_or(granrheo_pipeline::bench::DEFAULT_STEPS),
+        ),
         Command::SnapshotExport {
             manifest,
             case,

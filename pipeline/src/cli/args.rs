@@ -27,6 +27,7 @@ Usage:
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
   granrheo bench engine [--threads N] [--steps N] [--json]
   granrheo bench plan MANIFEST [--json]
+  granrheo bench lammps [--rounds N] [--steps N]
   granrheo help | --help | --version
 
 Options:
@@ -158,6 +159,13 @@ pub enum Command {
         /// JSON output.
         json: bool,
     },
+    /// `bench lammps`: granrheo and LAMMPS alternately on the reference cell.
+    BenchLammps {
+        /// Rounds.
+        rounds: usize,
+        /// Steps per timed run.
+        steps: Option<u64>,
+    },
     /// `bench engine`.
     Bench {
         /// Engine threads.
@@ -232,6 +240,7 @@ struct Options {
     max_parallel: Option<usize>,
     recompute: Option<usize>,
     seed: Option<u64>,
+    rounds: Option<usize>,
     seen: Vec<&'static str>,
 }
 
@@ -318,6 +327,7 @@ fn option_help(option: &str) -> &'static str {
         "--dry-run" => "  --dry-run       list what would be removed, remove nothing",
         "--steps" => "  --steps N       steps to time (default: the benchmark's own)",
         "--json" => "  --json          one JSON object instead of text",
+        "--rounds" => "  --rounds N      alternated rounds of each code (default 3)",
         "-o" => "  -o FILE         the file to write",
         "--recompute" => "  --recompute N   recompute N cases (chosen by --seed) from their cached packings and\n                  confirm byte-identical shear and observe artifacts",
         "--seed" => "  --seed S        which cases --recompute picks (default 0)",
@@ -389,8 +399,8 @@ pub fn command_help(command: &str) -> Option<String> {
         ),
         "bench" => (
             "Times the engine on the reference cell (particle-steps per second and more), or the\nexpansion, DAG and plan of a manifest (seconds per stage, to check they grow linearly).",
-            "granrheo bench engine [--threads N] [--steps N] [--json]\n  granrheo bench plan MANIFEST [--json]",
-            &["--threads", "--steps", "--json"],
+            "granrheo bench engine [--threads N] [--steps N] [--json]\n  granrheo bench plan MANIFEST [--json]\n  granrheo bench lammps [--rounds N] [--steps N]",
+            &["--threads", "--steps", "--json", "--rounds"],
         ),
         _ => return None,
     };
@@ -477,6 +487,11 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 let v = value("--shard")?;
                 o.shard = Some(shard(command, &v)?);
                 o.seen.push("--shard");
+            }
+            "--rounds" => {
+                let v = value("--rounds")?;
+                o.rounds = Some(number(command, "--rounds", &v, 1usize, 100)?);
+                o.seen.push("--rounds");
             }
             "--recompute" => {
                 let v = value("--recompute")?;
@@ -751,13 +766,27 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                     json: o.json,
                 });
             }
+            if o.positional.first().is_some_and(|p| p == "lammps") {
+                only(command, &o, &["--steps", "--rounds"])?;
+                positionals(command, &o, 1, 1, "")?;
+                return Ok(Command::BenchLammps {
+                    rounds: o.rounds.unwrap_or(3),
+                    steps: o.steps,
+                });
+            }
             only(command, &o, &["--threads", "--steps", "--json"])?;
-            positionals(command, &o, 1, 1, "what to benchmark (`engine` or `plan`)")?;
+            positionals(
+                command,
+                &o,
+                1,
+                1,
+                "what to benchmark (`engine`, `plan` or `lammps`)",
+            )?;
             if o.positional[0] != "engine" {
                 return Err(usage_error(
                     command,
                     format!(
-                        "unknown benchmark `{}` (known: engine, plan)",
+                        "unknown benchmark `{}` (known: engine, plan, lammps)",
                         o.positional[0]
                     ),
                 ));

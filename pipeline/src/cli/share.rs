@@ -450,9 +450,10 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
     let write = |name: &str, text: &str| {
         granrheo_pipeline::cache::store::write_atomic(&output.join(name), text.as_bytes())
     };
-    write("data.lammps", &data_file(case, &packing, &spec))?;
-    write("in.granrheo", &deck(case, &params))?;
-    write("README.md", &readme(case, &params))?;
+    let label = format!("case {case_id}");
+    write("data.lammps", &data_file(&label, &packing, &spec))?;
+    write("in.granrheo", &deck(&label, &params))?;
+    write("README.md", &readme(&label, &params))?;
     out(format!(
         "wrote {}/{{data.lammps, in.granrheo, README.md}}: {} spheres, {} steps of {:e} s (lmp -in in.granrheo -var nsteps N)",
         output.display(),
