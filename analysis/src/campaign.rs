@@ -413,8 +413,11 @@ fn equation_fit(
     }
 }
 
-fn same_mu_p(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+/// Whether two μ_p values are the same state parameter: equal to 1e-9 relative (they reach
+/// the fit, the figures and the paper's tables through labels and Parquet, exactly or as a
+/// printed decimal; distinct manifest values differ far more). The one test everyone uses.
+pub fn same_mu_p(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
 }
 
 fn close_to(a: f64, b: f64) -> bool {

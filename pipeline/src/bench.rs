@@ -351,10 +351,8 @@ pub fn reference_cell(threads: usize) -> Result<(Packing, bool), String> {
         }
     }
     let p = prepare_reference_cell(threads)?;
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    if std::fs::write(&tmp, encode(&p)).is_ok() {
-        let _ = std::fs::rename(&tmp, &path);
-    }
+    // A cache of the prepared state only: failing to keep it costs the next run its time.
+    let _ = crate::cache::store::write_atomic(&path, &encode(&p));
     Ok((p, false))
 }
 

@@ -172,7 +172,7 @@ impl PaperReference {
                 for (key, value) in flat {
                     if let Some(v) = key.strip_prefix("xi_at_mu_p_") {
                         let Ok(at) = v.parse::<f64>() else { continue };
-                        if (at - mu_p).abs() <= 1e-9 * at.abs().max(mu_p.abs()) {
+                        if granrheo_analysis::campaign::same_mu_p(at, mu_p) {
                             return Some(value);
                         }
                     }

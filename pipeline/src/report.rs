@@ -1013,19 +1013,11 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
     m
 }
 
-/// Write `bytes` to `dir/name` atomically: a temporary file in `dir`, then rename.
+/// Write `bytes` to `dir/name` atomically (the cache's writer: temporary sibling, fsync,
+/// rename, no leftover on failure).
 fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<PathBuf> {
     let target = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    {
-        use std::io::Write as _;
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, &target).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })?;
+    crate::cache::store::write_atomic(&target, bytes).map_err(std::io::Error::other)?;
     Ok(target)
 }
 

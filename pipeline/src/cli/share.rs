@@ -414,7 +414,8 @@ impl Drop for RemoveDir {
 }
 
 /// `granrheo lammps export MANIFEST CASE_ID --results DIR -o OUT`: the case's starting state
-/// (its cached packing) as `OUT/data.lammps`, the deck `OUT/in.granrheo` and `OUT/README.md`.
+/// (its packing, computed into the cache first if missing) as `OUT/data.lammps`, the deck
+/// `OUT/in.granrheo` and `OUT/README.md`.
 pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Path) -> Result<()> {
     use granrheo_pipeline::lammps::{data_file, deck, deck_parameters, readme};
     let campaign = load_campaign(manifest)?;
@@ -427,17 +428,22 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
         .find(|n| matches!(n.job, Job::Shear { case: c } if c == index))
         .map(|n| &dag.nodes[n.deps[0]])
         .expect("every case has a shear node on a pack node");
-    let packing_path = CacheStore::open_existing(results)?
-        .map(|s| s.entry_dir("pack", &pack.key))
-        .filter(|d| d.join("meta.toml").is_file())
-        .ok_or_else(|| Error::Input {
-            path: results.to_path_buf(),
-            message: format!(
-                "the packing of case {case_id} is not cached here; compute it with `granrheo run {} --results {} --case {case_id}`",
-                manifest.display(),
-                results.display()
-            ),
-        })?;
+    // The starting state is the case's packing: from the cache, or computed into it now (the
+    // pack node alone, exactly as `run` would).
+    let store = CacheStore::open(results)?;
+    let pack_index = dag
+        .find(Stage::Pack, &pack.key)
+        .expect("the pack node is in the DAG");
+    let mut keep = vec![false; dag.nodes.len()];
+    keep[pack_index] = true;
+    let sub = dag.subset(&keep);
+    let runner = CampaignRunner {
+        campaign: &campaign,
+        threads: campaign.threads,
+        pack_threads: campaign.threads,
+    };
+    execute(&sub, &store, &[false], 1, &runner, &Silent).ok()?;
+    let packing_path = store.entry_dir("pack", &pack.key);
     granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;
     let table = read_table(&packing_path.join(granrheo_pipeline::stages::pack::PACKING_FILE))?;
     let packing = granrheo_pipeline::stages::pack::packing_from_table(&table)?;

@@ -22,7 +22,7 @@ mod setup;
 pub mod svg;
 mod temperature;
 
-use granrheo_analysis::campaign::mu_p_label;
+use granrheo_analysis::campaign::{mu_p_label, same_mu_p};
 use granrheo_analysis::case::ObservedCase;
 use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
 use granrheo_analysis::models;
@@ -344,10 +344,6 @@ fn passes_on(fit: &EquationFit, name: &str) -> bool {
             .params
             .iter()
             .any(|p| p.name == name && p.value.is_finite() && p.se.is_finite())
-}
-
-fn same_mu_p(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()) || a == b
 }
 
 impl<'a> Context<'a> {
