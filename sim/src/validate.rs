@@ -61,6 +61,10 @@ pub fn max_stable_dt_fraction_friction(mu_p: f64, kappa: f64) -> f64 {
 /// Absolute cap on `numerics.dt_fraction`, whatever α and the overlap guard; the bound that
 /// applies is the smaller of this and [`max_stable_dt_fraction`].
 pub const MAX_DT_FRACTION: f64 = 0.5;
+/// Tsuji α must lie in [0, MAX_ALPHA): the range [`TANGENTIAL_STABILITY_TABLE`] was measured on.
+pub const MAX_ALPHA: f64 = 2.2;
+/// d_max must lie in [d_min, MAX_SIZE_RATIO d_min].
+pub const MAX_SIZE_RATIO: f64 = 4.0;
 
 /// Safety factor applied to the measured bound.
 pub const STABILITY_SAFETY: f64 = 0.8;
@@ -130,7 +134,7 @@ fn validate_contact(c: &ContactSpec) -> Result<(), SimError> {
         Dissipation::Alpha(a) => check(
             "contact.dissipation.alpha",
             a,
-            (0.0..2.2).contains(&a),
+            (0.0..MAX_ALPHA).contains(&a),
             "in [0, 2.2)",
         )?,
         Dissipation::Restitution(e) => {
@@ -213,7 +217,7 @@ fn validate_sizes(s: &SizeDistribution) -> Result<(), SimError> {
     check(
         "sizes.d_max_m",
         s.d_max_m,
-        s.d_max_m >= s.d_min_m && s.d_max_m <= 4.0 * s.d_min_m,
+        s.d_max_m >= s.d_min_m && s.d_max_m <= MAX_SIZE_RATIO * s.d_min_m,
         "in [d_min, 4 d_min]",
     )
 }

@@ -18,10 +18,10 @@ use super::{SampleInterval, ShearTarget};
 /// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
 /// engine's measured stability bound with its margin.
 pub const MAX_DT_FRACTION: f64 = granrheo_sim::MAX_DT_FRACTION;
-/// Largest Tsuji α the engine accepts.
-pub const MAX_ALPHA: f64 = 2.2;
-/// Largest d_max / d_min the engine accepts.
-pub const MAX_SIZE_RATIO: f64 = 4.0;
+/// Largest Tsuji α the engine accepts (the engine's own bound).
+pub const MAX_ALPHA: f64 = granrheo_sim::validate::MAX_ALPHA;
+/// Largest d_max / d_min the engine accepts (the engine's own bound).
+pub const MAX_SIZE_RATIO: f64 = granrheo_sim::validate::MAX_SIZE_RATIO;
 /// κ at and above which a run counts as being in the rigid limit.
 pub const KAPPA_RIGID: f64 = 1e4;
 /// κ below which no run is allowed, even with `numerics.allow_soft`.
