@@ -198,19 +198,21 @@ pub fn slurm_cmd(
         s,
         "  --export=ALL,GRANRHEO=\"$GRANRHEO\",MANIFEST=\"$MANIFEST\",RESULTS=\"$RESULTS\",CASE_LIST=\"${{CASES[*]}}\" \\"
     );
-    let _ = writeln!(s, "  --wrap 'set -e; CASES=($CASE_LIST); \"$GRANRHEO\" run \"$MANIFEST\" --results \"$RESULTS\" --case \"${{CASES[$SLURM_ARRAY_TASK_ID]}}\" --threads {threads} -j 1 --quiet')");
+    // The wrapped script runs under /bin/sh (dash on Debian): no bash arrays. Case ids hold no
+    // spaces or glob characters, so the list splits into positional parameters safely.
+    let _ = writeln!(s, "  --wrap 'set -e; set -- $CASE_LIST; shift \"$SLURM_ARRAY_TASK_ID\"; \"$GRANRHEO\" run \"$MANIFEST\" --results \"$RESULTS\" --case \"$1\" --threads {threads} -j 1 --quiet')");
     let _ = writeln!(
         s,
-        "sbatch --parsable --job-name={name}-report --dependency=afterok:\"$ARRAY\" --cpus-per-task={threads} \\"
+        "REPORT=$(sbatch --parsable --job-name={name}-report --dependency=afterok:\"$ARRAY\" --cpus-per-task={threads} \\"
     );
     let _ = writeln!(s, "  --output=\"$RESULTS/slurm-logs/report-%j.out\" \\");
     let _ = writeln!(
         s,
-        "  --wrap \"$GRANRHEO run $MANIFEST --results $RESULTS --threads {threads} -j 1 --quiet\""
+        "  --wrap \"$GRANRHEO run $MANIFEST --results $RESULTS --threads {threads} -j 1 --quiet\")"
     );
     let _ = writeln!(
         s,
-        "echo \"submitted array $ARRAY ({} tasks) and its aggregation job\"",
+        "echo \"submitted array $ARRAY ({} tasks) and its aggregation job $REPORT\"",
         pending.len()
     );
     write_script(output, &s)?;

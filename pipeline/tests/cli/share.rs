@@ -175,7 +175,9 @@ fn run_case_and_shard_compute_only_their_cases_and_slurm_writes_an_array() {
     assert!(text_of.contains(&format!("'{}'", ids[3])), "{text_of}");
     assert!(text_of.contains("--cpus-per-task=2"));
     assert!(text_of.contains("--dependency=afterok:"));
-    assert!(text_of.contains("--case \"${CASES[$SLURM_ARRAY_TASK_ID]}\""));
+    // POSIX sh inside --wrap (Slurm runs it with /bin/sh): no bash arrays there.
+    assert!(text_of.contains("set -- $CASE_LIST; shift \"$SLURM_ARRAY_TASK_ID\""));
+    assert!(text_of.contains("--case \"$1\""));
     let syntax = std::process::Command::new("bash")
         .arg("-n")
         .arg(&script)
