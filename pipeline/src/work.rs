@@ -35,11 +35,10 @@ impl Work {
     }
 }
 
-/// Shear steps of `case`: ⌈strain_total / (γ̇ dt)⌉ at the estimated gap (the gap cancels for
-/// an inertial-number target).
+/// Shear steps of `case`: ⌈[`Case::estimated_shear_steps`]⌉ (the gap cancels for an
+/// inertial-number target).
 pub fn shear_steps(case: &Case) -> u64 {
-    let h = case.estimated_height_m();
-    let steps = (case.strain_total() / (case.shear_rate_per_s(h) * case.time_step_s())).ceil();
+    let steps = case.estimated_shear_steps().ceil();
     if steps.is_finite() && steps >= 0.0 {
         steps as u64
     } else {

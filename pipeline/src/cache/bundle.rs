@@ -236,7 +236,9 @@ pub fn import_bundle(bundle: &Path, store: &CacheStore) -> Result<ImportSummary>
         .join(format!("import-{}", std::process::id()));
     let _cleanup = RemoveOnDrop(staging.clone());
     let mut index: Option<BundleIndex> = None;
-    let mut seen: BTreeMap<String, ()> = BTreeMap::new();
+    // Member name → (stage, key, file, digest) of every file the index lists, built once; each
+    // member found is taken out, so what is left at the end was missing.
+    let mut expected: BTreeMap<String, (String, String, String, FileDigest)> = BTreeMap::new();
     for member in members {
         let mut member = member.map_err(|e| refuse(bundle, format!("unreadable tar: {e}")))?;
         let name = member
@@ -269,17 +271,18 @@ pub fn import_bundle(bundle: &Path, store: &CacheStore) -> Result<ImportSummary>
                     ),
                 ));
             }
+            for e in &parsed.entries {
+                for (f, d) in &e.files {
+                    expected.insert(
+                        member_name(&e.stage, &e.key, f),
+                        (e.stage.clone(), e.key.clone(), f.clone(), d.clone()),
+                    );
+                }
+            }
             index = Some(parsed);
             continue;
         }
-        let idx = index.as_ref().expect("index read first");
-        let expected = idx.entries.iter().find_map(|e| {
-            e.files
-                .iter()
-                .find(|(f, _)| member_name(&e.stage, &e.key, f) == name)
-                .map(|(f, d)| (e, f, d))
-        });
-        let Some((entry, file, digest)) = expected else {
+        let Some((stage, key, file, digest)) = expected.remove(&name) else {
             return Err(refuse(
                 bundle,
                 format!("member {name} is not in {INDEX_FILE}"),
@@ -293,22 +296,16 @@ pub fn import_bundle(bundle: &Path, store: &CacheStore) -> Result<ImportSummary>
                 actual: got,
             });
         }
-        let dir = staging.join(&entry.stage).join(&entry.key);
+        let dir = staging.join(&stage).join(&key);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, "create", e))?;
         let path = dir.join(file);
         std::fs::write(&path, &bytes).map_err(|e| Error::io(&path, "write", e))?;
-        seen.insert(name, ());
     }
     let Some(index) = index else {
         return Err(refuse(bundle, format!("empty archive (no {INDEX_FILE})")));
     };
-    for e in &index.entries {
-        for f in e.files.keys() {
-            let name = member_name(&e.stage, &e.key, f);
-            if !seen.contains_key(&name) {
-                return Err(refuse(bundle, format!("truncated: {name} is missing")));
-            }
-        }
+    if let Some(name) = expected.keys().next() {
+        return Err(refuse(bundle, format!("truncated: {name} is missing")));
     }
     // Each staged entry as the cache would verify it (files, digests, key vs inputs.canon),
     // then against what the cache already holds.
