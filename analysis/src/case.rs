@@ -39,6 +39,13 @@ pub struct ObservedCase {
     pub onset_strain: f64,
     /// False when block means still drift beyond their error (too short to trust).
     pub trusted: bool,
+    /// Where the shear run started: `packing`, or the upstream case id of a chained case.
+    pub start_from: String,
+    /// Strain run past the discarded strain (the whole sampled strain unless an adaptive run
+    /// stopped early).
+    pub strain_sampled: f64,
+    /// Why the run ended (`fixed_strain`, `target_met`, `cap_reached`, `drifting_at_cap`).
+    pub stop_reason: String,
     /// Measured normal stress on the walls (mean of top and bottom), Pa.
     pub sigma_n_pa: Estimate,
     /// Normal stress on the top wall, Pa.

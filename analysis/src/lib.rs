@@ -18,6 +18,7 @@ pub mod records;
 pub mod regime;
 pub mod slab;
 pub mod steady;
+pub mod stopping;
 #[cfg(test)]
 pub(crate) mod testing;
 

@@ -604,6 +604,11 @@ pub fn observe_case(
         mean_diameter_m: d,
         onset_strain: steady.onset_strain,
         trusted: untrusted_reasons.is_empty(),
+        // What the run's protocol says (start, discarded strain, stop) is the caller's to
+        // fill in; these are the values of a fixed-strain run from a packing.
+        start_from: "packing".into(),
+        strain_sampled: f64::NAN,
+        stop_reason: crate::stopping::StopReason::FixedStrain.name().into(),
         sigma_n_pa: sigma_est,
         sigma_n_top_pa: block_average(&walls.sigma_n_top_pa[from..], min_blocks)?.estimate(),
         sigma_n_bottom_pa: block_average(&walls.sigma_n_bottom_pa[from..], min_blocks)?.estimate(),
@@ -645,50 +650,13 @@ pub fn observe_case(
 mod tests {
     use super::*;
     use crate::records::{ContactColumns, SphereColumns};
-    use crate::testing::GaussianStream;
 
-    const LX: f64 = 0.05;
-    const LY: f64 = 0.02;
-
-    fn meta() -> CaseMeta {
-        CaseMeta {
-            case_id: "test".into(),
-            mu_p: 0.4,
-            sigma_n_target_pa: 100.0,
-            wall_speed_m_s: 0.04,
-            density_kg_m3: 2650.0,
-            mean_diameter_m: 2e-3,
-            lx_m: LX,
-            ly_m: LY,
-        }
-    }
+    use crate::testing::{case_meta as meta, synthetic_walls};
 
     /// σ_n = 100 Pa and τ = 40 Pa (μ_eff = 0.4) after a transient over strain [0, 1] in which
     /// τ overshoots; H = 20 mm; white noise of 5 % on the forces.
     fn series(n: usize, seed: u64) -> WallSeries {
-        let mut g = GaussianStream::new(seed);
-        let area = LX * LY;
-        let mut s = WallSeries::default();
-        for k in 0..n {
-            let strain = 6.0 * k as f64 / n as f64;
-            let excess = 1.0 + 2.0 * (1.0 - strain).max(0.0);
-            s.time_s.push(strain * 0.02 / 0.04);
-            s.strain.push(strain);
-            s.height_m.push(0.02 * (1.0 + 0.001 * g.next()));
-            s.top_force_x_n
-                .push(-40.0 * excess * area * (1.0 + 0.05 * g.next()));
-            s.top_force_y_n.push(0.0);
-            s.top_force_z_n.push(100.0 * area * (1.0 + 0.05 * g.next()));
-            s.bottom_force_x_n
-                .push(40.0 * excess * area * (1.0 + 0.05 * g.next()));
-            s.bottom_force_y_n.push(0.0);
-            s.bottom_force_z_n
-                .push(-100.0 * area * (1.0 + 0.05 * g.next()));
-            s.kinetic_translational_j.push(0.0);
-            s.kinetic_rotational_j.push(0.0);
-            s.contacts.push(0);
-        }
-        s
+        synthetic_walls(n, 6.0, |e| 1.0 + 2.0 * (1.0 - e).max(0.0), |_| 1.0, seed)
     }
 
     #[test]

@@ -42,3 +42,58 @@ impl GaussianStream {
         -(1.0 - self.uniform()).ln()
     }
 }
+
+/// Periodic lengths of the synthetic wall series' cell, m.
+pub const LX: f64 = 0.05;
+/// See [`LX`].
+pub const LY: f64 = 0.02;
+
+/// The case the synthetic wall series belong to (μ_p = 0.4, U_w = 0.04 m/s).
+pub fn case_meta() -> crate::observe::CaseMeta {
+    crate::observe::CaseMeta {
+        case_id: "test".into(),
+        mu_p: 0.4,
+        sigma_n_target_pa: 100.0,
+        wall_speed_m_s: 0.04,
+        density_kg_m3: 2650.0,
+        mean_diameter_m: 2e-3,
+        lx_m: LX,
+        ly_m: LY,
+    }
+}
+
+/// `n` wall samples over `strain_total` strain: σ_n = 100 Pa, τ = 40 Pa × `tau_excess(γ)`
+/// (μ_eff = 0.4 where the excess is 1), H = 20 mm × `height_factor(γ)` with 0.1 % noise, and
+/// 5 % white noise on every force.
+pub fn synthetic_walls(
+    n: usize,
+    strain_total: f64,
+    tau_excess: impl Fn(f64) -> f64,
+    height_factor: impl Fn(f64) -> f64,
+    seed: u64,
+) -> crate::records::WallSeries {
+    let mut g = GaussianStream::new(seed);
+    let area = LX * LY;
+    let mut s = crate::records::WallSeries::default();
+    for k in 0..n {
+        let strain = strain_total * k as f64 / n as f64;
+        let excess = tau_excess(strain);
+        s.time_s.push(strain * 0.02 / 0.04);
+        s.strain.push(strain);
+        s.height_m
+            .push(0.02 * height_factor(strain) * (1.0 + 0.001 * g.next()));
+        s.top_force_x_n
+            .push(-40.0 * excess * area * (1.0 + 0.05 * g.next()));
+        s.top_force_y_n.push(0.0);
+        s.top_force_z_n.push(100.0 * area * (1.0 + 0.05 * g.next()));
+        s.bottom_force_x_n
+            .push(40.0 * excess * area * (1.0 + 0.05 * g.next()));
+        s.bottom_force_y_n.push(0.0);
+        s.bottom_force_z_n
+            .push(-100.0 * area * (1.0 + 0.05 * g.next()));
+        s.kinetic_translational_j.push(0.0);
+        s.kinetic_rotational_j.push(0.0);
+        s.contacts.push(0);
+    }
+    s
+}

@@ -266,6 +266,11 @@ impl Canonical for RecordRequest {
         w.u64("snapshot_every_steps", self.snapshot_every_steps);
         w.bool("snapshot_particles", self.snapshot_particles);
         w.bool("snapshot_contacts", self.snapshot_contacts);
+        // Written only when asked, so that the canonical text (and every key) of a run
+        // without it is what it was before chaining existed.
+        if self.final_state {
+            w.bool("final_state", true);
+        }
     }
 }
 

@@ -21,7 +21,8 @@ use std::fmt;
 
 use crate::canon::{CanonWriter, Canonical};
 use crate::manifest::{
-    AnalysisSettings, Campaign, Case, FitSettings, SampleInterval, ShearProtocol, ShearTarget,
+    AnalysisSettings, Campaign, Case, CaseStart, FitSettings, SampleInterval, ShearProtocol,
+    ShearTarget,
 };
 
 /// Physics revision of the pack stage.
@@ -29,7 +30,7 @@ pub const PHYSICS_REVISION_PACK: u32 = 2;
 /// Physics revision of the shear stage.
 pub const PHYSICS_REVISION_SHEAR: u32 = 2;
 /// Physics revision of the observe stage.
-pub const PHYSICS_REVISION_OBSERVE: u32 = 1;
+pub const PHYSICS_REVISION_OBSERVE: u32 = 2;
 /// Physics revision of the fit stage.
 pub const PHYSICS_REVISION_FIT: u32 = 1;
 /// Physics revision of the report (figures + report) stage. 2: the report leads with the
@@ -192,6 +193,14 @@ impl Canonical for ShearProtocol {
         w.u64("snapshots", u64::from(self.snapshots));
         w.bool("record_contacts", self.record_contacts);
         w.bool("bulk_stress", self.bulk_stress);
+        // Written only when set, so that the keys of campaigns without them are unchanged.
+        if let Some(a) = &self.adaptive {
+            w.f64("adaptive.target_mu_rel_se", a.target_mu_rel_se);
+            w.f64("adaptive.check_every_strain", a.check_every_strain);
+        }
+        if self.final_state {
+            w.bool("final_state", true);
+        }
     }
 }
 
@@ -241,10 +250,14 @@ pub fn pack_inputs(case: &Case) -> CanonWriter {
     w
 }
 
-/// The canonical input text of the shear stage of `case`.
-pub fn shear_inputs(case: &Case, pack: &StageKey) -> CanonWriter {
+/// The canonical input text of the shear stage of `case`; `chain` is the upstream shear key
+/// of a chained case (its start), None for a start from the packing.
+pub fn shear_inputs(case: &Case, pack: &StageKey, chain: Option<&StageKey>) -> CanonWriter {
     let mut w = header(Stage::Shear);
     upstream(&mut w, "pack", pack);
+    if let Some(k) = chain {
+        upstream(&mut w, "chain", k);
+    }
     let mut contact = case.pack.contact;
     contact.mu_p = case.mu_p;
     w.value("contact", &contact);
@@ -313,9 +326,25 @@ pub fn pack_key(case: &Case) -> StageKey {
     hash_inputs(Stage::Pack, pack_inputs(case))
 }
 
-/// Key of the shear stage: pack key, μ_p, target, contact law, numerics, protocol.
-pub fn shear_key(case: &Case, pack: &StageKey) -> StageKey {
-    hash_inputs(Stage::Shear, shear_inputs(case, pack))
+/// Key of the shear stage: pack key, the upstream shear key of a chained case, μ_p, target,
+/// contact law, numerics, protocol.
+pub fn shear_key(case: &Case, pack: &StageKey, chain: Option<&StageKey>) -> StageKey {
+    hash_inputs(Stage::Shear, shear_inputs(case, pack, chain))
+}
+
+/// The shear key of case `i`, its chain's upstream keys first (memoised in `memo`).
+fn chained_shear_key(campaign: &Campaign, i: usize, memo: &mut [Option<StageKey>]) -> StageKey {
+    if let Some(k) = memo[i] {
+        return k;
+    }
+    let case = &campaign.cases[i];
+    let chain = match case.start {
+        CaseStart::Packing => None,
+        CaseStart::Chain { upstream } => Some(chained_shear_key(campaign, upstream, memo)),
+    };
+    let k = shear_key(case, &pack_key(case), chain.as_ref());
+    memo[i] = Some(k);
+    k
 }
 
 /// Key of the observe stage: shear key, case id and the analysis settings.
@@ -358,12 +387,14 @@ pub struct CaseKeys {
 
 /// Computes every key of `campaign`.
 pub fn campaign_keys(campaign: &Campaign) -> CampaignKeys {
+    let mut memo = vec![None; campaign.cases.len()];
     let cases: Vec<CaseKeys> = campaign
         .cases
         .iter()
-        .map(|case| {
+        .enumerate()
+        .map(|(i, case)| {
             let pack = pack_key(case);
-            let shear = shear_key(case, &pack);
+            let shear = chained_shear_key(campaign, i, &mut memo);
             let observe = observe_key(campaign, case, &shear);
             CaseKeys {
                 pack,

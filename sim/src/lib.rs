@@ -49,7 +49,7 @@ pub use material::{
 };
 pub use pack::{pack, pack_observed, PackProgress};
 pub use record::*;
-pub use shear::{shear, shear_system};
+pub use shear::{shear, shear_from, shear_system, shear_system_from};
 pub use spec::*;
 pub use system::{contact_mass_kg, System, SystemConfig, TopWallMode};
 /// Heap bytes a vector holds (its capacity, not its length).

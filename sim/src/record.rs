@@ -123,6 +123,51 @@ pub trait Recorder {
     fn on_snapshot(&mut self, snapshot: &Snapshot);
     /// Progress: strain (or, while packing, a 0..1 fraction) reached. Default: ignore.
     fn on_progress(&mut self, _fraction_done: f64) {}
+    /// Asked after every scalar sample: true ends the run there (adaptive sampling). The
+    /// answer must depend only on what was recorded, so that a run stops at the same step
+    /// every time. Default: never.
+    fn should_stop(&mut self) -> bool {
+        false
+    }
+    /// The state at the end of the run, when the spec asked for it
+    /// ([`crate::spec::RecordRequest::final_state`]). Default: ignore.
+    fn on_final_state(&mut self, _state: &ShearStart) {}
+}
+
+/// A tangential spring ξ of a touching pair, carried from one run into the next.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spring {
+    /// Smaller tag of the pair.
+    pub tag_i: u32,
+    /// Larger tag of the pair.
+    pub tag_j: u32,
+    /// ξ, m.
+    pub xi_m: [f64; 3],
+}
+
+/// Where a shear run starts: a packing (springs empty, no velocity profile) or the final
+/// state of an earlier shear run (its springs, and the velocities carrying that run's linear
+/// profile at `wall_speed_m_s`). The new run replaces the old profile by its own: every
+/// mobile sphere's u_x changes by (U_new − U_old)(z − z_mid)/H, the fluctuations are kept.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShearStart {
+    /// Box, walls and spheres (the packing, or the earlier run's last state).
+    pub packing: Packing,
+    /// Tangential springs of the touching pairs, sorted by (tag_i, tag_j).
+    pub springs: Vec<Spring>,
+    /// Relative wall speed U_w the velocities were sheared at, m/s (0 for a packing).
+    pub wall_speed_m_s: f64,
+}
+
+impl ShearStart {
+    /// A start from a packing: no springs, no profile.
+    pub fn from_packing(packing: Packing) -> Self {
+        ShearStart {
+            packing,
+            springs: Vec::new(),
+            wall_speed_m_s: 0.0,
+        }
+    }
 }
 
 /// A recorder that keeps nothing.
@@ -145,4 +190,6 @@ pub struct ShearSummary {
     pub initial_height_m: f64,
     /// Neighbour-list rebuilds.
     pub neighbour_rebuilds: u64,
+    /// True when the recorder ended the run before `strain_total` ([`Recorder::should_stop`]).
+    pub stopped_early: bool,
 }

@@ -1,10 +1,15 @@
 //! The shear stage: from a packing, the bottom wall moves at −U_w/2 and the top wall at
 //! +U_w/2 in x while the top wall keeps σ_n; the run lasts strain_total = U_w t / H₀.
 //!
-//! Start: every mobile sphere gets the packing's velocity plus the linear profile
-//! u_x(z) = U_w (z − z_mid)/H₀ (z_mid the mid-plane between the walls); contact history is
-//! empty (springs start at zero: the pack stage's springs are not carried over); the top wall
-//! starts with the packing's ż. Wall mass and damping as in `pack::wall_mass_and_damping`.
+//! Start ([`ShearStart`]): from a packing, every mobile sphere gets the packing's velocity plus
+//! the linear profile u_x(z) = U_w (z − z_mid)/H₀ (z_mid the mid-plane between the walls) and
+//! contact history is empty (the pack stage's springs are not carried over). From an earlier
+//! run's final state (a chained case) the old profile is swapped for the new one, u_x +=
+//! (U_w − U_old)(z − z_mid)/H₀, and its springs are kept. The top wall starts with the start's
+//! ż. Wall mass and damping as in `pack::wall_mass_and_damping`.
+//!
+//! The recorder may end the run after any sample ([`Recorder::should_stop`]), and receives the
+//! final state when the spec asks for it.
 //!
 //! Recorded (only on request): scalar samples every `sample_every_steps` steps (step > 0), the
 //! bulk Love–Weber stress σ = (Σ_contacts f ⊗ b + Σ_mobile m u′ ⊗ u′)/(L_x L_y H),
@@ -15,7 +20,9 @@ use crate::contact::ContactLaw;
 use crate::error::SimError;
 use crate::material::{rayleigh_time_s, resolve_alpha};
 use crate::pack::wall_mass_and_damping;
-use crate::record::{Packing, Recorder, Sample, ShearSummary, Snapshot, SphereKind};
+use crate::record::{
+    Packing, Recorder, Sample, ShearStart, ShearSummary, Snapshot, SphereKind, Spring,
+};
 use crate::spec::ShearSpec;
 use crate::system::{System, SystemConfig, TopWallMode};
 use crate::validate::validate_shear;
@@ -64,13 +71,26 @@ fn check_packing(p: &Packing, skin: f64) -> Result<(f64, f64), SimError> {
 /// step the same cell by hand.
 pub fn shear_system(packing: &Packing, spec: &ShearSpec) -> Result<(System, u64), SimError> {
     validate_shear(spec)?;
-    shear_system_unchecked(packing, spec)
+    shear_system_unchecked(packing, &[], 0.0, spec)
+}
+
+/// [`shear_system`] from any start (a packing or an earlier run's final state).
+pub fn shear_system_from(start: &ShearStart, spec: &ShearSpec) -> Result<(System, u64), SimError> {
+    validate_shear(spec)?;
+    if !start.wall_speed_m_s.is_finite() {
+        return Err(SimError::InvalidPacking {
+            reason: format!("start sheared at U_w = {} m/s", start.wall_speed_m_s),
+        });
+    }
+    shear_system_unchecked(&start.packing, &start.springs, start.wall_speed_m_s, spec)
 }
 
 /// [`shear_system`] without the spec validation: only for the stability probes, which must
 /// run past the measured dt bounds to find them.
 pub(crate) fn shear_system_unchecked(
     packing: &Packing,
+    springs: &[Spring],
+    start_wall_speed_m_s: f64,
     spec: &ShearSpec,
 ) -> Result<(System, u64), SimError> {
     let (d_min, n_top) = check_packing(packing, spec.numerics.skin_m)?;
@@ -88,11 +108,13 @@ pub(crate) fn shear_system_unchecked(
     let h0 = packing.z_top_m - packing.z_bottom_m;
     let z_mid = 0.5 * (packing.z_top_m + packing.z_bottom_m);
     let u_w = spec.wall_speed_m_s;
+    // From a packing U_old = 0 and U_w − 0 is U_w exactly: the profile's bits do not change.
+    let du = u_w - start_wall_speed_m_s;
     let mut spheres = packing.spheres.clone();
     let (mut mass_sum, mut d_sum, mut n_mobile) = (0.0, 0.0, 0usize);
     for s in &mut spheres {
         if s.kind == SphereKind::Mobile {
-            s.vel_m_s[0] += u_w * (s.pos_m[2] - z_mid) / h0;
+            s.vel_m_s[0] += du * (s.pos_m[2] - z_mid) / h0;
             mass_sum += crate::material::sphere_mass_kg(&material, s.radius_m);
             d_sum += 2.0 * s.radius_m;
             n_mobile += 1;
@@ -133,7 +155,12 @@ pub(crate) fn shear_system_unchecked(
         top_wall_vz_m_s: packing.top_wall_vz_m_s,
         wall_contact_mass: spec.wall.contact_mass,
     };
-    let sys = System::new(cfg, &spheres)?;
+    // A packing start is what it always was (bit for bit); a chained start is taken as given.
+    let sys = if springs.is_empty() && start_wall_speed_m_s == 0.0 {
+        System::new(cfg, &spheres)?
+    } else {
+        System::from_state(cfg, &spheres, springs)?
+    };
     let total_steps = (spec.strain_total * h0 / (u_w * dt)).ceil() as u64;
     Ok((sys, total_steps))
 }
@@ -144,7 +171,29 @@ pub fn shear(
     spec: &ShearSpec,
     recorder: &mut dyn Recorder,
 ) -> Result<ShearSummary, SimError> {
-    let (mut sys, total_steps) = shear_system(packing, spec)?;
+    validate_shear(spec)?;
+    let (sys, total_steps) = shear_system_unchecked(packing, &[], 0.0, spec)?;
+    run_shear(sys, total_steps, packing, spec, recorder)
+}
+
+/// Runs the shear stage from any start (module docs): a packing, or a chained case's
+/// upstream final state.
+pub fn shear_from(
+    start: &ShearStart,
+    spec: &ShearSpec,
+    recorder: &mut dyn Recorder,
+) -> Result<ShearSummary, SimError> {
+    let (sys, total_steps) = shear_system_from(start, spec)?;
+    run_shear(sys, total_steps, &start.packing, spec, recorder)
+}
+
+fn run_shear(
+    mut sys: System,
+    total_steps: u64,
+    packing: &Packing,
+    spec: &ShearSpec,
+    recorder: &mut dyn Recorder,
+) -> Result<ShearSummary, SimError> {
     let (h0, u_w, dt) = (
         packing.z_top_m - packing.z_bottom_m,
         spec.wall_speed_m_s,
@@ -154,6 +203,7 @@ pub fn shear(
     let progress_every = (total_steps / 100).max(1);
     let next_multiple =
         |s: u64, every: u64| s.checked_div(every).map_or(u64::MAX, |q| (q + 1) * every);
+    let mut stopped_early = false;
     while sys.step_index() < total_steps {
         let s = sys.step_index();
         let target = next_multiple(s, rec.sample_every_steps)
@@ -163,7 +213,8 @@ pub fn shear(
         sys.advance(target - s)?;
         let now = sys.step_index();
         let strain = u_w * sys.time_s() / h0;
-        if rec.sample_every_steps > 0 && now % rec.sample_every_steps == 0 {
+        let sampled = rec.sample_every_steps > 0 && now % rec.sample_every_steps == 0;
+        if sampled {
             recorder.on_sample(&sample(&sys, rec.bulk_stress, u_w, strain));
         }
         if rec.snapshot_every_steps > 0
@@ -188,16 +239,49 @@ pub fn shear(
                 },
             });
         }
+        // Asked after the snapshot of the same step, so that an early stop keeps it.
+        if sampled && now < total_steps && recorder.should_stop() {
+            stopped_early = true;
+            recorder.on_progress(1.0);
+            break;
+        }
         if now % progress_every == 0 || now == total_steps {
             recorder.on_progress((strain / spec.strain_total).min(1.0));
         }
+    }
+    if rec.final_state {
+        recorder.on_final_state(&final_state(&sys, packing, u_w));
     }
     Ok(ShearSummary {
         steps: sys.step_index(),
         dt_s: dt,
         initial_height_m: h0,
         neighbour_rebuilds: sys.neighbour_rebuilds(),
+        stopped_early,
     })
+}
+
+/// The run's last state as the start of a chained run.
+fn final_state(sys: &System, start: &Packing, wall_speed_m_s: f64) -> ShearStart {
+    let (kt, _) = sys.kinetic_energy_j();
+    ShearStart {
+        packing: Packing {
+            lx_m: start.lx_m,
+            ly_m: start.ly_m,
+            z_bottom_m: start.z_bottom_m,
+            z_top_m: sys.z_top_m(),
+            top_wall_vz_m_s: sys.top_wall_vz_m_s(),
+            spheres: sys.spheres(true),
+            steps: sys.step_index(),
+            final_kinetic_energy_j: kt,
+        },
+        springs: sys
+            .springs()
+            .into_iter()
+            .map(|((tag_i, tag_j), xi_m)| Spring { tag_i, tag_j, xi_m })
+            .collect(),
+        wall_speed_m_s,
+    }
 }
 
 /// One scalar sample of the current (synchronised) state.

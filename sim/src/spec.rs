@@ -146,6 +146,8 @@ pub struct RecordRequest {
     pub snapshot_particles: bool,
     /// Snapshots carry contact lists.
     pub snapshot_contacts: bool,
+    /// Hand the final state (spheres, springs, walls) to the recorder, for a chained run.
+    pub final_state: bool,
 }
 
 /// The shear stage, from a packing.

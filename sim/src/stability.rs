@@ -136,7 +136,8 @@ pub fn sheared_cell_survives(
         strain_total: 1.0,
         record: crate::spec::RecordRequest::default(),
     };
-    let Ok((mut sys, steps)) = crate::shear::shear_system_unchecked(packing, &spec) else {
+    let Ok((mut sys, steps)) = crate::shear::shear_system_unchecked(packing, &[], 0.0, &spec)
+    else {
         return false;
     };
     sys.advance(steps).is_ok()

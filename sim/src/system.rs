@@ -22,7 +22,7 @@ use crate::force_pass::{force_pass, outranks, Kin, Layout, Motion, PassLaw, Pass
 use crate::material::sphere_mass_kg;
 use crate::neighbor::{CellList, Pair};
 use crate::parallel::Pool;
-use crate::record::{ContactState, SphereKind, SphereState};
+use crate::record::{ContactState, SphereKind, SphereState, Spring};
 use crate::spec::{Material, WallContactMass};
 use crate::vec3::{dot, is_finite, norm2, Vec3};
 
@@ -144,7 +144,42 @@ impl System {
     /// Builds a system from spheres sorted by unique tag; computes the initial forces.
     /// Wall spheres get the wall velocities; top-wall spheres keep their z offset from the
     /// top plane.
+    ///
+    /// The initial force evaluation also applies its half kick and spring increment to the
+    /// given state (a first-step error of O(dt) that every packing start has always had; kept
+    /// so that no existing key's bytes change). [`System::from_state`] takes the state as given.
     pub fn new(cfg: SystemConfig, spheres: &[SphereState]) -> Result<System, SimError> {
+        let mut s = Self::unforced(cfg, spheres)?;
+        s.compute_forces(false, &Pool::new(1))?;
+        Ok(s)
+    }
+
+    /// A system continuing an earlier run's state: spheres as given, tangential springs
+    /// carried over (sorted by tag pair; a spring whose pair is not in the new pair list is
+    /// dropped, as at a rebuild; ignored when μ_p = 0). The initial forces include the springs,
+    /// and evaluating them changes neither the velocities nor the springs.
+    pub fn from_state(
+        cfg: SystemConfig,
+        spheres: &[SphereState],
+        springs: &[Spring],
+    ) -> Result<System, SimError> {
+        let mut s = Self::unforced(cfg, spheres)?;
+        if s.frictional && !springs.is_empty() {
+            s.seed_springs(springs);
+        }
+        let (kin, xi, vz_top) = (s.kin.clone(), s.xi.clone(), s.vz_top);
+        s.compute_forces(false, &Pool::new(1))?;
+        for (k, given) in s.kin.iter_mut().zip(&kin) {
+            k.vel = given.vel;
+            k.omega = given.omega;
+        }
+        s.xi = xi;
+        s.vz_top = vz_top;
+        Ok(s)
+    }
+
+    /// The system with its pair list built and no forces evaluated yet.
+    fn unforced(cfg: SystemConfig, spheres: &[SphereState]) -> Result<System, SimError> {
         for w in spheres.windows(2) {
             if w[0].tag >= w[1].tag {
                 return Err(SimError::InvalidPacking {
@@ -231,8 +266,27 @@ impl System {
         }
         s.rebuild();
         s.rebuilds = 0;
-        s.compute_forces(false, &Pool::new(1))?;
         Ok(s)
+    }
+
+    /// Puts carried-over springs on the pairs of the current list: both are sorted by index
+    /// pair, and spheres are sorted by tag, so one merge walk finds them.
+    fn seed_springs(&mut self, springs: &[Spring]) {
+        let index = |tag: u32| self.tag.binary_search(&tag).ok();
+        let mut wanted: Vec<((u32, u32), Vec3)> = springs
+            .iter()
+            .filter_map(|sp| Some(((index(sp.tag_i)? as u32, index(sp.tag_j)? as u32), sp.xi_m)))
+            .collect();
+        wanted.sort_by_key(|w| w.0);
+        let mut o = 0usize;
+        for (k, p) in self.pairs.iter().enumerate() {
+            while o < wanted.len() && wanted[o].0 < (p.i, p.j) {
+                o += 1;
+            }
+            if o < wanted.len() && wanted[o].0 == (p.i, p.j) {
+                self.xi[k] = wanted[o].1;
+            }
+        }
     }
 
     /// Steps taken since construction.

@@ -1,3 +1,4 @@
 //! determinism integration tests (one binary; modules added per concern).
 
+mod chain;
 mod threads;

@@ -89,6 +89,7 @@ fn recording_does_not_perturb_the_trajectory() {
             snapshot_every_steps: 4000,
             snapshot_particles: true,
             snapshot_contacts: true,
+            final_state: false,
         };
         let spec = small_shear_spec(0.4, 0.1, 0.3, 1, rec);
         let mut keep = KeepAll::default();
@@ -118,6 +119,7 @@ fn shear_records_are_identical_at_one_and_two_threads() {
             snapshot_every_steps: 2000,
             snapshot_particles: true,
             snapshot_contacts: true,
+            final_state: false,
         };
         let spec = small_shear_spec(0.0, 0.1, 0.3, threads, rec);
         let mut keep = KeepAll::default();

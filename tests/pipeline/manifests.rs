@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use granrheo_pipeline::dag::Stage;
 use granrheo_pipeline::key::{self, campaign_keys, CampaignKeys, StageKey};
 use granrheo_pipeline::manifest::{load_campaign, parse_campaign, Campaign, ShearTarget};
 
@@ -464,9 +465,10 @@ fn stage_key_functions_chain_upstream_keys() {
     let c = parse(&minimal());
     let case = &c.cases[0];
     let pack = key::pack_key(case);
-    let shear = key::shear_key(case, &pack);
+    let shear = key::shear_key(case, &pack, None);
     let other = StageKey([7; 32]);
-    assert_ne!(key::shear_key(case, &other), shear);
+    assert_ne!(key::shear_key(case, &other, None), shear);
+    assert_ne!(key::shear_key(case, &pack, Some(&other)), shear);
     let observe = key::observe_key(&c, case, &shear);
     assert_ne!(key::observe_key(&c, case, &other), observe);
     let fit = key::fit_key(&c, &[observe]);
@@ -642,4 +644,123 @@ fn sweeps_are_capped_before_they_are_expanded() {
     .expect_err("too many cases")
     .to_string();
     assert!(err.contains("= 20200 cases, more than 20000"), "{err}");
+}
+
+/// minimal with three state points per μ_p, chained.
+fn chained() -> String {
+    edit(
+        &edit(
+            &minimal(),
+            "inertial_number = [0.01, 0.1]",
+            "inertial_number = [0.01, 0.03, 0.1]",
+        ),
+        "snapshots = 20\n",
+        "snapshots = 20\nstart = \"chain\"\nchain_strain_discard = 0.5\n",
+    )
+}
+
+#[test]
+fn a_chain_runs_high_to_low_and_each_case_starts_from_the_previous() {
+    use granrheo_pipeline::manifest::CaseStart;
+    let c = parse(&chained());
+    let id = |i: usize| c.cases[i].id.as_str();
+    // Case order is the manifest's (μ_p outer, I inner); the chain goes 0.1 → 0.03 → 0.01.
+    for base in [0, 3] {
+        assert_eq!(
+            c.cases[base + 2].start,
+            CaseStart::Packing,
+            "{}",
+            id(base + 2)
+        );
+        assert_eq!(
+            c.cases[base + 1].start,
+            CaseStart::Chain { upstream: base + 2 }
+        );
+        assert_eq!(c.cases[base].start, CaseStart::Chain { upstream: base + 1 });
+        assert_eq!(c.cases[base + 2].protocol.strain_discard, 2.0);
+        assert_eq!(c.cases[base + 1].protocol.strain_discard, 0.5);
+        assert!(c.cases[base + 2].protocol.final_state && c.cases[base + 1].protocol.final_state);
+        assert!(
+            !c.cases[base].protocol.final_state,
+            "the chain's end keeps no state"
+        );
+    }
+    // The DAG has the edge: the chained shear node depends on its upstream shear node.
+    let dag = granrheo_pipeline::stages::campaign_dag(&c);
+    let shear_node = |label: &str| {
+        dag.nodes
+            .iter()
+            .position(|n| n.stage == Stage::Shear && n.label == label)
+            .unwrap()
+    };
+    let down = shear_node(id(0));
+    assert_eq!(dag.nodes[down].deps.len(), 2);
+    assert_eq!(dag.nodes[down].deps[1], shear_node(id(1)));
+    // low_to_high reverses it.
+    let c2 = parse(&edit(
+        &chained(),
+        "start = \"chain\"\n",
+        "start = \"chain\"\nchain_order = \"low_to_high\"\n",
+    ));
+    assert_eq!(c2.cases[0].start, CaseStart::Packing);
+    assert_eq!(c2.cases[2].start, CaseStart::Chain { upstream: 1 });
+}
+
+#[test]
+fn a_change_in_the_middle_of_a_chain_reruns_that_case_and_those_below_it() {
+    let (c0, k0) = keys_of(&chained());
+    // The middle state point (I = 0.03) samples longer: the head (I = 0.1) is untouched, the
+    // middle and the end (I = 0.01, started from the middle) change; the other μ_p is untouched.
+    let (c1, k1) = keys_of(&edit(
+        &chained(),
+        "strain_sample = 5.0",
+        "strain_sample = [5.0, 6.0, 5.0]",
+    ));
+    assert_eq!(c0.cases.len(), 6);
+    for i in 0..6 {
+        assert_eq!(k0.cases[i].pack, k1.cases[i].pack);
+    }
+    for mu in [0, 3] {
+        assert_eq!(
+            k0.cases[mu + 2].shear,
+            k1.cases[mu + 2].shear,
+            "{}",
+            c1.cases[mu + 2].id
+        );
+        assert_ne!(k0.cases[mu + 1].shear, k1.cases[mu + 1].shear);
+        assert_ne!(
+            k0.cases[mu].shear, k1.cases[mu].shear,
+            "downstream of the change"
+        );
+    }
+    // From the packing instead, the same edit changes only the middle case.
+    let unchained = |t: &str| t.replace("start = \"chain\"\nchain_strain_discard = 0.5\n", "");
+    let (_, u0) = keys_of(&unchained(&chained()));
+    let (_, u1) = keys_of(&unchained(&edit(
+        &chained(),
+        "strain_sample = 5.0",
+        "strain_sample = [5.0, 6.0, 5.0]",
+    )));
+    assert_eq!(u0.cases[0].shear, u1.cases[0].shear);
+    assert_ne!(u0.cases[1].shear, u1.cases[1].shear);
+}
+
+#[test]
+fn adaptive_sampling_and_chaining_change_shear_keys_only_when_asked() {
+    let (_, k0) = keys_of(&minimal());
+    let (_, k1) = keys_of(&edit(
+        &minimal(),
+        "snapshots = 20\n",
+        "snapshots = 20\nstart = \"packing\"\n",
+    ));
+    assert_eq!(k0, k1, "the default start written out is no change");
+    let (_, k2) = keys_of(&edit(
+        &minimal(),
+        "snapshots = 20\n",
+        "snapshots = 20\ntarget_mu_rel_se = 0.01\n",
+    ));
+    for (a, b) in k0.cases.iter().zip(&k2.cases) {
+        assert_eq!(a.pack, b.pack);
+        assert_ne!(a.shear, b.shear);
+    }
 }

@@ -6,8 +6,9 @@
 use granrheo_sim::rng::CaseRng;
 use granrheo_sim::{
     pack, youngs_from_kappa, CellSpec, ContactLaw, ContactSpec, Dissipation, Material, NormalFloor,
-    Numerics, PackSpec, Packing, RecordRequest, Recorder, Sample, ShearSpec, SizeDistribution,
-    Snapshot, SphereKind, SphereState, SystemConfig, TopWallMode, WallContactMass, WallControl,
+    Numerics, PackSpec, Packing, RecordRequest, Recorder, Sample, ShearSpec, ShearStart,
+    SizeDistribution, Snapshot, SphereKind, SphereState, SystemConfig, TopWallMode,
+    WallContactMass, WallControl,
 };
 
 /// σ_n of the paper's reference case, Pa.
@@ -203,9 +204,20 @@ pub struct KeepAll {
     pub snapshots: Vec<Snapshot>,
     /// Progress fractions reported.
     pub progress: Vec<f64>,
+    /// The final state, when the spec asked for it.
+    pub final_state: Option<ShearStart>,
+    /// Stop after this many samples (adaptive-stop tests); None: never.
+    pub stop_after_samples: Option<usize>,
 }
 
 impl Recorder for KeepAll {
+    fn should_stop(&mut self) -> bool {
+        self.stop_after_samples
+            .is_some_and(|n| self.samples.len() >= n)
+    }
+    fn on_final_state(&mut self, state: &ShearStart) {
+        self.final_state = Some(state.clone());
+    }
     fn on_sample(&mut self, sample: &Sample) {
         self.samples.push(*sample);
     }

@@ -11,10 +11,10 @@ use granrheo_sim::spec::{
     WallControl,
 };
 
-use super::raw::RawWallContactMass;
+use super::raw::{RawChainOrder, RawWallContactMass};
 
 use super::validate::{fmt_num, kappa_from_youngs, youngs_from_kappa, Checked, Stiffness};
-use super::{AnalysisSettings, Campaign, Case, FitSettings, ShearProtocol, ShearTarget};
+use super::{AnalysisSettings, Campaign, Case, CaseStart, FitSettings, ShearProtocol, ShearTarget};
 
 /// The stable id of a case: `mu<μ_p>_I<I>_r<replica>` or `mu<μ_p>_s<σ_n>_U<U_w>_r<replica>`,
 /// numbers in shortest round-trip form (so distinct values give distinct ids).
@@ -52,6 +52,49 @@ pub fn case_id_with(
     }
 }
 
+/// The rate a chain is ordered by: the target I, or U_w for explicit pairs.
+fn chain_rate(target: &ShearTarget) -> f64 {
+    match *target {
+        ShearTarget::InertialNumber(i) => i,
+        ShearTarget::WallSpeed { wall_speed_m_s } => wall_speed_m_s,
+    }
+}
+
+/// Links each chain: the cases of one μ_p on one packing (same σ_n, seed, κ, dt), ordered by
+/// rate, each starting from the previous one's final state and discarding `discard`; every
+/// case with a successor keeps its final state. Case order is unchanged.
+fn link_chains(cases: &mut [Case], order: RawChainOrder, discard: f64) {
+    let mut chains: std::collections::BTreeMap<(u64, &str), Vec<usize>> = Default::default();
+    for (i, c) in cases.iter().enumerate() {
+        chains
+            .entry((c.mu_p.to_bits(), c.pack_label.as_str()))
+            .or_default()
+            .push(i);
+    }
+    let chains: Vec<Vec<usize>> = chains
+        .into_values()
+        .map(|mut members| {
+            // Validation refuses duplicate state points, so the rates of a chain are distinct.
+            members.sort_by(|&a, &b| {
+                let (ra, rb) = (chain_rate(&cases[a].target), chain_rate(&cases[b].target));
+                match order {
+                    RawChainOrder::HighToLow => rb.total_cmp(&ra),
+                    RawChainOrder::LowToHigh => ra.total_cmp(&rb),
+                }
+            });
+            members
+        })
+        .collect();
+    for members in chains {
+        for link in members.windows(2) {
+            let (up, down) = (link[0], link[1]);
+            cases[up].protocol.final_state = true;
+            cases[down].start = CaseStart::Chain { upstream: up };
+            cases[down].protocol.strain_discard = discard;
+        }
+    }
+}
+
 /// Builds the campaign from a manifest that passed validation.
 pub fn expand(checked: Checked, source: &Path) -> Campaign {
     let raw = &checked.raw;
@@ -86,6 +129,8 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
         snapshots: raw.protocol.snapshots,
         record_contacts: raw.protocol.record_contacts,
         bulk_stress: raw.protocol.bulk_stress,
+        adaptive: checked.adaptive,
+        final_state: false,
     };
 
     let mut cases = Vec::new();
@@ -156,11 +201,16 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
                                 max_steps: raw.protocol.pack_max_steps,
                             },
                             protocol,
+                            start: CaseStart::Packing,
                         });
                     }
                 }
             }
         }
+    }
+
+    if let Some((order, discard)) = checked.chain {
+        link_chains(&mut cases, order, discard);
     }
 
     let a = &raw.analysis;

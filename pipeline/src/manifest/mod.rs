@@ -85,6 +85,34 @@ pub struct ShearProtocol {
     pub record_contacts: bool,
     /// Samples carry the bulk Love–Weber stress.
     pub bulk_stress: bool,
+    /// Adaptive sampling (None: every case runs its whole strain).
+    pub adaptive: Option<AdaptiveStop>,
+    /// Keep the final state (a chained case starts from it).
+    pub final_state: bool,
+}
+
+/// Adaptive sampling: `strain_sample` is a cap; the run ends at the first check (every
+/// `check_every_strain` past the discarded strain) at which the wall series are stationary and
+/// the relative se of μ_eff is at most `target_mu_rel_se` (see `analysis::stopping`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptiveStop {
+    /// Relative standard error of μ_eff that ends a run.
+    pub target_mu_rel_se: f64,
+    /// Strain between checks.
+    pub check_every_strain: f64,
+}
+
+/// Where a case's shear run starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseStart {
+    /// From the packing.
+    Packing,
+    /// From the final state of the case at this index (same μ_p and packing, the previous
+    /// state point of the chain).
+    Chain {
+        /// Index of the upstream case in the campaign.
+        upstream: usize,
+    },
 }
 
 /// One fully resolved case of a campaign.
@@ -110,6 +138,8 @@ pub struct Case {
     pub pack: PackSpec,
     /// Shear protocol.
     pub protocol: ShearProtocol,
+    /// Where the shear run starts.
+    pub start: CaseStart,
 }
 
 impl Case {
@@ -206,6 +236,7 @@ impl Case {
             snapshot_every_steps,
             snapshot_particles: self.protocol.snapshots > 0,
             snapshot_contacts: self.protocol.snapshots > 0 && self.protocol.record_contacts,
+            final_state: self.protocol.final_state,
         }
     }
 
@@ -443,7 +474,8 @@ mod tests {
         let gamma_dot = 0.03 * (100.0_f64 / 2650.0).sqrt() / 2.25e-3;
         assert!((spec.wall_speed_m_s - gamma_dot * height).abs() < 1e-12);
         assert_eq!(spec.contact.mu_p, 0.001);
-        assert_eq!(spec.strain_total, 7.5);
+        // A chained case (smoke chains from I = 0.3 down): 0.5 discarded + 6 sampled.
+        assert_eq!(spec.strain_total, 6.5);
         // Samples every 0.01 strain: steps = ⌊0.01 / (γ̇ dt)⌋.
         let dt = case.time_step_s();
         let expected = (0.01 / (gamma_dot * dt)).floor() as u64;

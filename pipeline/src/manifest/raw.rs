@@ -189,6 +189,46 @@ pub struct RawProtocol {
     /// Samples carry the bulk Love–Weber stress. Default true.
     #[serde(default = "default_true")]
     pub bulk_stress: bool,
+    /// Where each case starts: `"packing"` (default) or `"chain"` (each μ_p's state points
+    /// in a chain, each case from the previous case's final state).
+    #[serde(default)]
+    pub start: Option<RawStart>,
+    /// Order of a chain: `"high_to_low"` (default: from the highest I or U_w down) or
+    /// `"low_to_high"`. Only with `start = "chain"`.
+    #[serde(default)]
+    pub chain_order: Option<RawChainOrder>,
+    /// Strain discarded by a chained case (the first of a chain discards `strain_discard`).
+    /// Only with `start = "chain"`; default `strain_discard`.
+    #[serde(default)]
+    pub chain_strain_discard: Option<f64>,
+    /// Adaptive sampling: a case ends as soon as the relative standard error of μ_eff is at
+    /// or below this and the series are stationary; `strain_sample` is then a cap.
+    #[serde(default)]
+    pub target_mu_rel_se: Option<f64>,
+    /// Strain between two checks of the adaptive stop (default 0.5). Only with
+    /// `target_mu_rel_se`.
+    #[serde(default)]
+    pub check_every_strain: Option<f64>,
+}
+
+/// `protocol.start`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RawStart {
+    /// Every case from the packing.
+    Packing,
+    /// Each μ_p's state points as a chain.
+    Chain,
+}
+
+/// `protocol.chain_order`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RawChainOrder {
+    /// From the highest I (or U_w) down.
+    HighToLow,
+    /// From the lowest up.
+    LowToHigh,
 }
 
 fn default_true() -> bool {

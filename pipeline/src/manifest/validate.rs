@@ -12,8 +12,10 @@
 //! - a mobile layer at least [`MIN_LAYER_D`] d̄ deep, and a bulk slab left between the walls'
 //!   bands.
 
-use super::raw::{RawManifest, RawNormalFloor, RawStrainSample};
-use super::{SampleInterval, ShearTarget};
+use super::raw::{
+    RawChainOrder, RawManifest, RawNormalFloor, RawProtocol, RawStart, RawStrainSample,
+};
+use super::{AdaptiveStop, SampleInterval, ShearTarget};
 
 /// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
 /// engine's measured stability bound with its margin.
@@ -302,6 +304,76 @@ pub struct Checked {
     pub seeds: Vec<u64>,
     /// Scalar sample interval.
     pub sample_every: SampleInterval,
+    /// Chain order and the chained cases' discarded strain (None: every case from its packing).
+    pub chain: Option<(RawChainOrder, f64)>,
+    /// Adaptive sampling.
+    pub adaptive: Option<AdaptiveStop>,
+}
+
+/// `protocol.start`, `chain_order` and `chain_strain_discard`: the chain order and the strain
+/// a chained case discards, or None when cases start from the packing.
+fn check_chain(p: &RawProtocol) -> Check<Option<(RawChainOrder, f64)>> {
+    let chained = p.start == Some(RawStart::Chain);
+    if !chained {
+        for (key, given) in [
+            ("protocol.chain_order", p.chain_order.is_some()),
+            (
+                "protocol.chain_strain_discard",
+                p.chain_strain_discard.is_some(),
+            ),
+        ] {
+            if given {
+                return fail(
+                    key,
+                    "is given but protocol.start is not \"chain\"",
+                    Some("set protocol.start = \"chain\", or delete the key".to_owned()),
+                );
+            }
+        }
+        return Ok(None);
+    }
+    let discard = p.chain_strain_discard.unwrap_or(p.strain_discard);
+    check_range(
+        "protocol.chain_strain_discard",
+        discard,
+        Interval::closed(0.0, 1e4),
+    )?;
+    Ok(Some((
+        p.chain_order.unwrap_or(RawChainOrder::HighToLow),
+        discard,
+    )))
+}
+
+/// Default strain between two checks of the adaptive stop.
+pub const DEFAULT_CHECK_EVERY_STRAIN: f64 = 0.5;
+
+/// `protocol.target_mu_rel_se` and `check_every_strain`.
+fn check_adaptive(p: &RawProtocol, strain_sample_min: f64) -> Check<Option<AdaptiveStop>> {
+    let Some(target) = p.target_mu_rel_se else {
+        if p.check_every_strain.is_some() {
+            return fail(
+                "protocol.check_every_strain",
+                "is given but protocol.target_mu_rel_se is not (there is nothing to check)",
+                Some("set protocol.target_mu_rel_se, or delete the key".to_owned()),
+            );
+        }
+        return Ok(None);
+    };
+    check_range(
+        "protocol.target_mu_rel_se",
+        target,
+        Interval::open_closed(0.0, 0.5),
+    )?;
+    let every = p.check_every_strain.unwrap_or(DEFAULT_CHECK_EVERY_STRAIN);
+    check_range(
+        "protocol.check_every_strain",
+        every,
+        Interval::open_closed(0.0, strain_sample_min),
+    )?;
+    Ok(Some(AdaptiveStop {
+        target_mu_rel_se: target,
+        check_every_strain: every,
+    }))
 }
 
 /// κ = (E/((1−ν²)σ_n))^(2/3) (the engine's definition).
@@ -869,6 +941,8 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             }
         };
     check_int("protocol.snapshots", u64::from(p.snapshots), 1, 1_000_000)?;
+    let chain = check_chain(p)?;
+    let adaptive = check_adaptive(p, strain_sample_min)?;
 
     // [sweep]
     check_list("sweep.mu_p", &w.mu_p, Interval::closed(0.0, 10.0))?;
@@ -1221,6 +1295,8 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         strain_samples,
         seeds,
         sample_every,
+        chain,
+        adaptive,
     })
 }
 

@@ -13,7 +13,7 @@ use crate::cache::Entry;
 use crate::dag::{flatten_canonical, Dag, Node, NodeRunner, RunContext, Stage};
 use crate::error::BoxedSource;
 use crate::key::{self, StageKey};
-use crate::manifest::{Campaign, Case};
+use crate::manifest::{Campaign, Case, CaseStart};
 
 pub mod fit;
 pub mod observe;
@@ -78,16 +78,44 @@ pub fn pack_label(case: &Case) -> String {
     case.pack_label.clone()
 }
 
-/// The campaign's DAG: per case pack (shared), shear, observe; then fit and report.
+/// The case indices with every chained case after its upstream (otherwise case order).
+fn chain_order(campaign: &Campaign) -> Vec<usize> {
+    let n = campaign.cases.len();
+    let mut done = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    for i in 0..n {
+        // Walk up the chain to its first case not yet placed, then place downwards.
+        let mut pending = Vec::new();
+        let mut at = i;
+        while !done[at] {
+            pending.push(at);
+            match campaign.cases[at].start {
+                CaseStart::Chain { upstream } => at = upstream,
+                CaseStart::Packing => break,
+            }
+        }
+        for &c in pending.iter().rev() {
+            if !done[c] {
+                done[c] = true;
+                order.push(c);
+            }
+        }
+    }
+    order
+}
+
+/// The campaign's DAG: per case pack (shared), shear, observe; then fit and report. A chained
+/// case's shear node also depends on its upstream case's shear node (its start).
 pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
     let mut dag = Dag::new(&campaign.name);
-    let mut observe_nodes = Vec::new();
-    let mut shear_nodes = Vec::new();
+    let n = campaign.cases.len();
+    let mut shear_of: Vec<Option<(usize, StageKey)>> = vec![None; n];
+    let mut observe_of: Vec<Option<(usize, StageKey)>> = vec![None; n];
     let mut pack_nodes: Vec<usize> = Vec::new();
-    let mut observe_keys = Vec::new();
     // Each key is hashed from the canonical inputs already built (key::*_key would build them
     // again); a shared packing is looked up before its node is built.
-    for (i, case) in campaign.cases.iter().enumerate() {
+    for i in chain_order(campaign) {
+        let case = &campaign.cases[i];
         let w = key::pack_inputs(case);
         let pk = key::hash_inputs(Stage::Pack, w.clone());
         let p = match dag.find(Stage::Pack, &pk.hex()) {
@@ -104,14 +132,20 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
         if !pack_nodes.contains(&p) {
             pack_nodes.push(p);
         }
-        let w = key::shear_inputs(case, &pk);
+        let chain = match case.start {
+            CaseStart::Packing => None,
+            CaseStart::Chain { upstream } => shear_of[upstream],
+        };
+        let w = key::shear_inputs(case, &pk, chain.as_ref().map(|(_, k)| k));
         let sk = key::hash_inputs(Stage::Shear, w.clone());
+        let mut deps = vec![p];
+        deps.extend(chain.map(|(s, _)| s));
         let s = dag.add(node(
             Stage::Shear,
             case.id.clone(),
             sk,
             &w,
-            vec![p],
+            deps,
             Job::Shear { case: i },
         ));
         let w = key::observe_inputs(campaign, case, &sk);
@@ -124,10 +158,18 @@ pub fn campaign_dag(campaign: &Campaign) -> Dag<Job> {
             vec![s],
             Job::Observe { case: i },
         ));
-        observe_nodes.push(o);
-        shear_nodes.push(s);
-        observe_keys.push(ok);
+        shear_of[i] = Some((s, sk));
+        observe_of[i] = Some((o, ok));
     }
+    // Fit and report read the cases in case order.
+    let placed = |v: Vec<Option<(usize, StageKey)>>| -> Vec<(usize, StageKey)> {
+        v.into_iter()
+            .map(|x| x.expect("chain_order places every case"))
+            .collect()
+    };
+    let (shear_nodes, _): (Vec<usize>, Vec<StageKey>) = placed(shear_of).into_iter().unzip();
+    let (observe_nodes, observe_keys): (Vec<usize>, Vec<StageKey>) =
+        placed(observe_of).into_iter().unzip();
     let w = key::fit_inputs(campaign, &observe_keys);
     let fk = key::hash_inputs(Stage::Fit, w.clone());
     let f = dag.add(node(

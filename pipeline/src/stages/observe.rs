@@ -4,7 +4,8 @@
 //! cached Parquet columns into its inputs and its outputs into Parquet.
 //!
 //! `observe.parquet` columns: `case_id`, `mu_p`, `sigma_n_target_pa`, `wall_speed_m_s`,
-//! `mean_diameter_m`, `onset_strain`, `trusted`, `force_tail_rate`, `regime`, and for every
+//! `mean_diameter_m`, `onset_strain`, `trusted`, `start_from` (`packing` or the upstream case
+//! of a chained case), `strain_sampled`, `stop_reason`, `force_tail_rate`, `regime`, and for every
 //! estimate of `ObservedCase` three columns `<name>`, `<name>_se`, `<name>_n_eff` (e.g.
 //! `mu_eff`, `mu_eff_se`, `mu_eff_n_eff`; `sigma_n_pa`, `sigma_n_pa_se`, …). A quantity that
 //! was not asked for, or could not be measured, is NaN.
@@ -15,8 +16,9 @@ use granrheo_analysis::observe::{CaseObservation, ObserveSettings, Wanted};
 use granrheo_analysis::profile::VelocityProfile;
 
 use crate::error::{Error, Result};
-use crate::manifest::{Campaign, Case};
+use crate::manifest::{Campaign, Case, CaseStart};
 use crate::parquet_io::{ColumnValues, Table};
+use granrheo_analysis::stopping::StopReason;
 
 /// The per-case row.
 pub const OBSERVE_FILE: &str = "observe.parquet";
@@ -63,6 +65,9 @@ pub fn estimate_columns(c: &ObservedCase) -> Vec<(&'static str, Estimate)> {
         mean_diameter_m: _,
         onset_strain: _,
         trusted: _,
+        start_from: _,
+        strain_sampled: _,
+        stop_reason: _,
         sigma_n_pa,
         sigma_n_top_pa,
         sigma_n_bottom_pa,
@@ -183,6 +188,15 @@ pub fn observed_table(rows: &[ObservedCase]) -> Table {
         "trusted",
         ColumnValues::Bool(rows.iter().map(|r| r.trusted).collect()),
     );
+    t.push(
+        "start_from",
+        ColumnValues::Utf8(rows.iter().map(|r| r.start_from.clone()).collect()),
+    );
+    t.push("strain_sampled", f(&|r| r.strain_sampled));
+    t.push(
+        "stop_reason",
+        ColumnValues::Utf8(rows.iter().map(|r| r.stop_reason.clone()).collect()),
+    );
     t.push("force_tail_rate", f(&|r| r.force_tail_rate));
     t.push(
         "regime",
@@ -230,9 +244,17 @@ pub fn observed_from_table(t: &Table) -> Result<Vec<ObservedCase>> {
         t.f64s("force_tail_rate")?,
     );
     let (trusted, regime) = (t.bools("trusted")?, t.strings("regime")?);
+    let (start_from, strain_sampled, stop_reason) = (
+        t.strings("start_from")?,
+        t.f64s("strain_sampled")?,
+        t.strings("stop_reason")?,
+    );
     let mut rows = Vec::with_capacity(n);
     for i in 0..n {
         rows.push(ObservedCase {
+            start_from: start_from[i].clone(),
+            strain_sampled: strain_sampled[i],
+            stop_reason: stop_reason[i].clone(),
             case_id: ids[i].clone(),
             mu_p: mu_p[i],
             sigma_n_target_pa: sigma[i],
@@ -454,7 +476,24 @@ pub fn run(
         lx_m: series_table.meta_f64("lx_m")?,
         ly_m: series_table.meta_f64("ly_m")?,
     };
-    let obs = granrheo_analysis::observe_case(&series, &frames, &meta, &settings)?;
+    let mut obs = granrheo_analysis::observe_case(&series, &frames, &meta, &settings)?;
+    let stop_reason = super::shear::stop_reason_of(&series_table)?;
+    let row = &mut obs.row;
+    row.start_from = match case.start {
+        CaseStart::Packing => "packing".into(),
+        CaseStart::Chain { upstream } => campaign.cases[upstream].id.clone(),
+    };
+    row.strain_sampled = series
+        .strain
+        .last()
+        .map_or(0.0, |s| s - case.protocol.strain_discard);
+    row.stop_reason = stop_reason.name().into();
+    if stop_reason == StopReason::DriftingAtCap {
+        row.trusted = false;
+        obs.untrusted_reasons.push(
+            "the adaptive run reached its strain cap with its wall series still drifting".into(),
+        );
+    }
     ctx.out
         .write_table(OBSERVE_FILE, &observation_table(&obs))?;
     if !obs.histograms.is_empty() {
@@ -473,6 +512,10 @@ pub fn run(
     s.insert("I".into(), format!("{:.3e}", r.inertial_number.mean));
     s.insert("phi_s".into(), format!("{:.4}", r.phi_s.mean));
     s.insert("trusted".into(), r.trusted.to_string());
+    if r.stop_reason != StopReason::FixedStrain.name() {
+        s.insert("stop_reason".into(), r.stop_reason.clone());
+        s.insert("strain_sampled".into(), format!("{:.2}", r.strain_sampled));
+    }
     Ok(s)
 }
 

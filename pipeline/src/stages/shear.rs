@@ -12,21 +12,36 @@
 //!   field), when particles were recorded.
 //! - `contacts.parquet`: one row per touching pair per snapshot (`snapshot`, `tag_i`, `tag_j`,
 //!   `f_n_n`, `f_t_{x,y,z}_n`, `delta_m`, `branch_{x,y,z}_m`), when contacts were recorded.
+//! - `final_state.parquet` (the packing's columns and metadata, plus the `wall_speed_m_s` the
+//!   velocities carry) and `final_springs.parquet` (`tag_i`, `tag_j`, `xi_{x,y,z}_m`): the
+//!   last state, only for a case a chained case starts from.
+//!
+//! A chained case starts from its upstream case's final state instead of the packing. With
+//! adaptive sampling the recorder checks the run every `check_every_strain` past the discarded
+//! strain (`granrheo_analysis::stopping`) and ends it when the target is met; the time series'
+//! metadata says why the run ended (`stop_reason`).
 
 use std::collections::BTreeMap;
 
 use granrheo_analysis::records::{ContactColumns, SnapshotFrame, SphereColumns, WallSeries};
-use granrheo_sim::record::{Recorder, Sample, ShearSummary, Snapshot};
+use granrheo_analysis::stopping::{self, StopReason};
+use granrheo_analysis::CaseMeta;
+use granrheo_sim::record::{Recorder, Sample, ShearStart, ShearSummary, Snapshot, Spring};
 
-use super::pack::{kind_code, push_sphere_columns};
+use super::pack::{kind_code, packing_from_table, packing_table, push_sphere_columns};
 use crate::cache::Entry;
 use crate::error::Result;
+use crate::manifest::{AdaptiveStop, CaseStart};
 use crate::parquet_io::{ColumnValues, Table};
 
 /// Scalar samples.
 pub const TIMESERIES_FILE: &str = "timeseries.parquet";
 /// One row per snapshot.
 pub const FRAMES_FILE: &str = "frames.parquet";
+/// The last state of a case a chained case starts from.
+pub const FINAL_STATE_FILE: &str = "final_state.parquet";
+/// The tangential springs of that state.
+pub const FINAL_SPRINGS_FILE: &str = "final_springs.parquet";
 /// Spheres of every snapshot.
 pub const SNAPSHOTS_FILE: &str = "snapshots.parquet";
 /// Contacts of every snapshot.
@@ -34,12 +49,24 @@ pub const CONTACTS_FILE: &str = "contacts.parquet";
 
 const STRESS_NAMES: [&str; 9] = ["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"];
 
+/// The adaptive stop of one run: the rule, the case as the analysis sees it, the next check.
+struct StopCheck {
+    rule: AdaptiveStop,
+    meta: CaseMeta,
+    next_check_strain: f64,
+    /// The last assessment (what the run's end is reported with).
+    last: Option<stopping::Assessment>,
+    stopped: bool,
+}
+
 /// A recorder that keeps everything the engine hands it, in columns.
 pub struct ColumnRecorder<'a> {
     strain_total: f64,
     progress: &'a (dyn Fn(f64) + Sync),
     samples: Vec<Sample>,
     snapshots: Vec<Snapshot>,
+    stop: Option<StopCheck>,
+    final_state: Option<ShearStart>,
 }
 
 impl<'a> ColumnRecorder<'a> {
@@ -50,7 +77,48 @@ impl<'a> ColumnRecorder<'a> {
             progress,
             samples: Vec::new(),
             snapshots: Vec::new(),
+            stop: None,
+            final_state: None,
         }
+    }
+
+    /// Adds the adaptive stop: checks at `strain_discard + k · check_every_strain`, k ≥ 1.
+    pub fn with_adaptive_stop(
+        mut self,
+        rule: AdaptiveStop,
+        strain_discard: f64,
+        meta: CaseMeta,
+    ) -> Self {
+        self.stop = Some(StopCheck {
+            rule,
+            meta,
+            next_check_strain: strain_discard + rule.check_every_strain,
+            last: None,
+            stopped: false,
+        });
+        self
+    }
+
+    /// Why the run ended (after it did). An adaptive run at its cap is assessed once more on
+    /// all its samples.
+    pub fn stop_reason(
+        &mut self,
+    ) -> std::result::Result<StopReason, granrheo_analysis::AnalysisError> {
+        let Some(stop) = &mut self.stop else {
+            return Ok(StopReason::FixedStrain);
+        };
+        if stop.stopped {
+            return Ok(StopReason::TargetMet);
+        }
+        let series = series_of(&self.samples);
+        let a = stopping::assess(&series, &stop.meta)?;
+        let reason = if a.target_met(stop.rule.target_mu_rel_se) {
+            StopReason::CapReached
+        } else {
+            a.reason_at_cap()
+        };
+        stop.last = Some(a);
+        Ok(reason)
     }
 
     /// Samples recorded so far.
@@ -78,6 +146,98 @@ impl Recorder for ColumnRecorder<'_> {
             (self.progress)(strain / self.strain_total);
         }
     }
+
+    fn should_stop(&mut self) -> bool {
+        let Some(stop) = &mut self.stop else {
+            return false;
+        };
+        let Some(last) = self.samples.last() else {
+            return false;
+        };
+        if last.strain < stop.next_check_strain {
+            return false;
+        }
+        while stop.next_check_strain <= last.strain {
+            stop.next_check_strain += stop.rule.check_every_strain;
+        }
+        // An analysis error (a degenerate series) is "keep running": the observe stage
+        // reports it on the whole run.
+        let Ok(a) = stopping::assess(&series_of(&self.samples), &stop.meta) else {
+            return false;
+        };
+        stop.stopped = a.target_met(stop.rule.target_mu_rel_se);
+        stop.last = Some(a);
+        stop.stopped
+    }
+
+    fn on_final_state(&mut self, state: &ShearStart) {
+        self.final_state = Some(state.clone());
+    }
+}
+
+/// The analysis's wall series of the samples recorded so far.
+fn series_of(samples: &[Sample]) -> WallSeries {
+    let f = |g: &dyn Fn(&Sample) -> f64| samples.iter().map(g).collect::<Vec<f64>>();
+    WallSeries {
+        time_s: f(&|s| s.time_s),
+        strain: f(&|s| s.strain),
+        height_m: f(&|s| s.height_m),
+        top_force_x_n: f(&|s| s.top_force_n[0]),
+        top_force_y_n: f(&|s| s.top_force_n[1]),
+        top_force_z_n: f(&|s| s.top_force_n[2]),
+        bottom_force_x_n: f(&|s| s.bottom_force_n[0]),
+        bottom_force_y_n: f(&|s| s.bottom_force_n[1]),
+        bottom_force_z_n: f(&|s| s.bottom_force_n[2]),
+        kinetic_translational_j: f(&|s| s.kinetic_translational_j),
+        kinetic_rotational_j: f(&|s| s.kinetic_rotational_j),
+        contacts: samples.iter().map(|s| s.contacts).collect(),
+        bulk_stress_pa: None,
+    }
+}
+
+/// The final state as its two tables (spheres with the box, springs).
+pub fn final_state_tables(state: &ShearStart) -> (Table, Table) {
+    let mut spheres = packing_table(&state.packing);
+    spheres.set_meta("granrheo.table", "shear final state");
+    spheres.set_meta("wall_speed_m_s", format!("{:?}", state.wall_speed_m_s));
+    let sp = &state.springs;
+    let f = |g: &dyn Fn(&Spring) -> f64| ColumnValues::F64(sp.iter().map(g).collect());
+    let mut springs = Table::new();
+    springs.push(
+        "tag_i",
+        ColumnValues::U32(sp.iter().map(|s| s.tag_i).collect()),
+    );
+    springs.push(
+        "tag_j",
+        ColumnValues::U32(sp.iter().map(|s| s.tag_j).collect()),
+    );
+    springs.push("xi_x_m", f(&|s| s.xi_m[0]));
+    springs.push("xi_y_m", f(&|s| s.xi_m[1]));
+    springs.push("xi_z_m", f(&|s| s.xi_m[2]));
+    springs.set_meta("granrheo.table", "shear final springs");
+    (spheres, springs)
+}
+
+/// A chained case's start from its upstream shear entry.
+pub fn start_from_entry(entry: &Entry) -> Result<ShearStart> {
+    let t = entry.read_table(FINAL_STATE_FILE)?;
+    let packing = packing_from_table(&t)?;
+    let wall_speed_m_s = t.meta_f64("wall_speed_m_s")?;
+    let sp = entry.read_table(FINAL_SPRINGS_FILE)?;
+    let (ti, tj) = (sp.u32s("tag_i")?, sp.u32s("tag_j")?);
+    let (x, y, z) = (sp.f64s("xi_x_m")?, sp.f64s("xi_y_m")?, sp.f64s("xi_z_m")?);
+    let springs = (0..sp.n_rows())
+        .map(|k| Spring {
+            tag_i: ti[k],
+            tag_j: tj[k],
+            xi_m: [x[k], y[k], z[k]],
+        })
+        .collect();
+    Ok(ShearStart {
+        packing,
+        springs,
+        wall_speed_m_s,
+    })
 }
 
 /// Box and run facts written as metadata of the time series.
@@ -91,6 +251,8 @@ pub struct ShearRunInfo {
     pub wall_speed_m_s: f64,
     /// The engine's summary.
     pub summary: ShearSummary,
+    /// Why the run ended.
+    pub stop_reason: StopReason,
 }
 
 /// The scalar samples as a table (bulk stress columns only when every sample has them).
@@ -139,7 +301,22 @@ pub fn timeseries_table(samples: &[Sample], info: &ShearRunInfo) -> Table {
         format!("{:?}", info.summary.initial_height_m),
     );
     t.set_meta("neighbour_rebuilds", info.summary.neighbour_rebuilds);
+    // Only adaptive runs say it: a fixed-strain run's metadata is what it always was.
+    if info.stop_reason != StopReason::FixedStrain {
+        t.set_meta("stop_reason", info.stop_reason.name());
+    }
     t
+}
+
+/// Why the run of a cached time series ended (`fixed_strain` when it does not say).
+pub fn stop_reason_of(t: &Table) -> Result<StopReason> {
+    let Ok(name) = t.meta("stop_reason") else {
+        return Ok(StopReason::FixedStrain);
+    };
+    StopReason::from_name(name).ok_or_else(|| crate::error::Error::Parquet {
+        path: TIMESERIES_FILE.into(),
+        message: format!("metadata key `stop_reason` = {name:?} is not a known stop reason"),
+    })
 }
 
 /// Snapshot tables: (frames, spheres if any, contacts if any).
@@ -388,24 +565,44 @@ pub fn snapshot_frames(entry: &Entry, parts: FrameParts) -> Result<Vec<SnapshotF
     Ok(out)
 }
 
-/// Computes a shear node from its packing.
+/// Computes a shear node from its packing, or a chained case from its upstream's final state.
 pub fn run(
     case: &crate::manifest::Case,
     threads: usize,
     ctx: &crate::dag::RunContext<'_>,
 ) -> std::result::Result<BTreeMap<String, String>, crate::error::BoxedSource> {
-    let packing = super::pack::packing_from_table(
-        &super::single_upstream(ctx).read_table(super::pack::PACKING_FILE)?,
-    )?;
-    let mut spec = case.shear_spec(&packing);
+    let start = match case.start {
+        CaseStart::Packing => ShearStart::from_packing(packing_from_table(
+            &super::single_upstream(ctx).read_table(super::pack::PACKING_FILE)?,
+        )?),
+        // deps = [pack, upstream shear] (stages::campaign_dag).
+        CaseStart::Chain { .. } => start_from_entry(&ctx.upstream[1])?,
+    };
+    let packing = &start.packing;
+    let mut spec = case.shear_spec(packing);
     spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, packing.spheres.len());
     let mut recorder = ColumnRecorder::new(spec.strain_total, ctx.progress);
-    let summary = granrheo_sim::shear(&packing, &spec, &mut recorder)?;
+    if let Some(rule) = case.protocol.adaptive {
+        let meta = CaseMeta {
+            case_id: case.id.clone(),
+            mu_p: case.mu_p,
+            sigma_n_target_pa: case.sigma_n_pa(),
+            wall_speed_m_s: spec.wall_speed_m_s,
+            density_kg_m3: case.pack.contact.material.density_kg_m3,
+            mean_diameter_m: case.mean_diameter_m(),
+            lx_m: packing.lx_m,
+            ly_m: packing.ly_m,
+        };
+        recorder = recorder.with_adaptive_stop(rule, case.protocol.strain_discard, meta);
+    }
+    let summary = granrheo_sim::shear_from(&start, &spec, &mut recorder)?;
+    let stop_reason = recorder.stop_reason()?;
     let info = ShearRunInfo {
         lx_m: packing.lx_m,
         ly_m: packing.ly_m,
         wall_speed_m_s: spec.wall_speed_m_s,
         summary,
+        stop_reason,
     };
     ctx.out
         .write_table(TIMESERIES_FILE, &timeseries_table(&recorder.samples, &info))?;
@@ -419,9 +616,14 @@ pub fn run(
             ctx.out.write_table(CONTACTS_FILE, &t)?;
         }
     }
-    Ok(shear_summary(
-        &recorder.samples,
-        &recorder.snapshots,
-        &summary,
-    ))
+    if let Some(state) = &recorder.final_state {
+        let (spheres, springs) = final_state_tables(state);
+        ctx.out.write_table(FINAL_STATE_FILE, &spheres)?;
+        ctx.out.write_table(FINAL_SPRINGS_FILE, &springs)?;
+    }
+    let mut out = shear_summary(&recorder.samples, &recorder.snapshots, &summary);
+    if stop_reason != StopReason::FixedStrain {
+        out.insert("stop_reason".into(), stop_reason.name().into());
+    }
+    Ok(out)
 }

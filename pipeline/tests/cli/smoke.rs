@@ -53,6 +53,49 @@ fn smoke_reproduction_fits_every_equation_group() {
         "mu_s(0.001) = {low}, mu_s(0.4) = {high}"
     );
 
+    // Issue 9's interface: smoke chains and stops adaptively, and its rows say so.
+    let t = granrheo_pipeline::parquet_io::read_table(&dir.join("smoke/observed.parquet")).unwrap();
+    let (ids, start) = (
+        t.strings("case_id").unwrap(),
+        t.strings("start_from").unwrap(),
+    );
+    let (sampled, reason) = (
+        t.f64s("strain_sampled").unwrap(),
+        t.strings("stop_reason").unwrap(),
+    );
+    let chained = start.iter().filter(|s| *s != "packing").count();
+    assert_eq!(
+        chained, 16,
+        "four chains of five, each from I = 0.3: {start:?}"
+    );
+    for i in 0..ids.len() {
+        if start[i] != "packing" {
+            assert!(
+                ids.contains(&start[i]),
+                "{}: unknown upstream {}",
+                ids[i],
+                start[i]
+            );
+        }
+        assert!(
+            ["target_met", "cap_reached", "drifting_at_cap"].contains(&reason[i].as_str()),
+            "{}: {}",
+            ids[i],
+            reason[i]
+        );
+        // Stopped at a check (every 0.5 past the discard, the first at 0.5) or at the cap of 6.
+        assert!(
+            sampled[i] > 0.4 && sampled[i] < 6.01,
+            "{}: {}",
+            ids[i],
+            sampled[i]
+        );
+    }
+    assert!(
+        reason.iter().any(|r| r == "target_met"),
+        "no case stopped early: {reason:?}"
+    );
+
     // Issue 12's interface on the same results: export, import elsewhere, verify, and a run
     // there computes nothing; the Slurm script is a job array.
     let bundle = dir.join("b.bundle");

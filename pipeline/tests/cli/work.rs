@@ -74,10 +74,11 @@ fn work_of_the_shipped_manifests_is_exact_and_quick_is_within_budget() {
     let _ = std::fs::remove_dir_all(&empty);
 }
 
-/// smoke's shear work: Σ over its 20 cases of 278 × ⌈strain_total / (γ̇ dt)⌉.
-const SMOKE_SHEAR_PARTICLE_STEPS: u64 = 231_596_240;
+/// smoke's shear work: Σ over its 20 cases of 278 × ⌈strain_total / (γ̇ dt)⌉ (the chained cases
+/// discard 0.5 strain, the chain heads 1.5; an adaptive run counts its cap).
+const SMOKE_SHEAR_PARTICLE_STEPS: u64 = 202_075_976;
 /// smoke's total work: the shear work and the packing's estimate (278 × its estimated steps).
-const SMOKE_TOTAL_PARTICLE_STEPS: u64 = 239_436_952;
+const SMOKE_TOTAL_PARTICLE_STEPS: u64 = 209_916_688;
 
 /// What the engine really ran: the shear stage's recorded steps and the packing's sphere count
 /// agree with the plan's estimate (steps within 1 %: the engine's dt and γ̇ use the packing's
