@@ -32,7 +32,7 @@ use crate::profile::{
 };
 use crate::records::{SnapshotFrame, WallSeries, KIND_MOBILE};
 use crate::regime::{flow_regime, RegimeBoundaries};
-use crate::slab::{solid_fraction, Slab};
+use crate::slab::{column_grid, column_solid_fractions, solid_fraction, Slab};
 use crate::steady::{steady_state, SteadyState};
 
 /// What the case is, as far as the analysis needs to know.
@@ -301,6 +301,42 @@ fn snapshot_estimate(values: &[f64], min_blocks: usize) -> Estimate {
     }
 }
 
+/// Fewest footprint columns for the spatial standard error of φ.
+const MIN_COLUMNS: usize = 4;
+
+/// A solid fraction's estimate with its standard error the larger of the time-blocked one and
+/// the spatial one: the scatter of the columns' time means over √(columns). The time series of
+/// one run cannot see the structure the run keeps for longer than it lasts (its packing, its
+/// wall layer): replica pairs of `error_calibration` differ by 3.4 time-blocked se (rms over
+/// 10 pairs, docs/measurements.md §15) and by 1.3 of these. n_eff is scaled with the se.
+fn solid_fraction_estimate(values: &[f64], columns: &[Vec<f64>], min_blocks: usize) -> Estimate {
+    let time = snapshot_estimate(values, min_blocks);
+    let k = columns.first().map_or(0, Vec::len);
+    // One snapshot: no error bar of either kind.
+    if k < MIN_COLUMNS || columns.len() < 2 || columns.iter().any(|c| c.len() != k) {
+        return time;
+    }
+    let means: Vec<f64> = (0..k)
+        .map(|j| mean(&columns.iter().map(|c| c[j]).collect::<Vec<f64>>()))
+        .collect();
+    let spatial = (crate::blocks::sample_variance(&means) / k as f64).sqrt();
+    if !spatial.is_finite() || spatial <= time.se {
+        return time;
+    }
+    // Too few snapshots for a blocked se (an adaptive run that stopped early): the spatial one
+    // alone, with one effective sample per snapshot.
+    let n_eff = if time.se.is_finite() {
+        time.n_eff * (time.se / spatial).powi(2)
+    } else {
+        time.n_eff
+    };
+    Estimate {
+        mean: time.mean,
+        se: spatial,
+        n_eff,
+    }
+}
+
 /// Scales an estimate by a constant factor.
 fn scaled(e: Estimate, factor: f64) -> Estimate {
     Estimate {
@@ -315,6 +351,9 @@ fn scaled(e: Estimate, factor: f64) -> Estimate {
 struct SnapshotSeries {
     phi_s: Vec<f64>,
     phi_gap: Vec<f64>,
+    /// Per steady snapshot, φ_s and φ_gap of each footprint column (`slab::column_grid`).
+    phi_s_columns: Vec<Vec<f64>>,
+    phi_gap_columns: Vec<Vec<f64>>,
     t_g: Vec<f64>,
     gamma_bulk: Vec<f64>,
     z_c: Vec<f64>,
@@ -357,6 +396,11 @@ fn collect_snapshots(
         if wanted.solid_fraction {
             out.phi_s.push(solid_fraction(frame, slab));
             out.phi_gap.push(solid_fraction(frame, Slab::gap(frame)));
+            let grid = column_grid(frame.lx_m, frame.ly_m, d);
+            out.phi_s_columns
+                .push(column_solid_fractions(frame, slab, grid));
+            out.phi_gap_columns
+                .push(column_solid_fractions(frame, Slab::gap(frame), grid));
         }
         let need_profile = wanted.temperature || wanted.bulk_stress;
         let profile = need_profile.then(|| velocity_profile(frame, n_bins));
@@ -621,8 +665,8 @@ pub fn observe_case(
         inertial_number_bulk: i_bulk,
         bulk_shear_rate_per_s: gamma_bulk,
         frictional_number: scaled(i_est, m_factor),
-        phi_s: snapshot_estimate(&snaps.phi_s, sb),
-        phi_gap: snapshot_estimate(&snaps.phi_gap, sb),
+        phi_s: solid_fraction_estimate(&snaps.phi_s, &snaps.phi_s_columns, sb),
+        phi_gap: solid_fraction_estimate(&snaps.phi_gap, &snaps.phi_gap_columns, sb),
         eta_eff_pa_s: eta_b.estimate(),
         granular_temperature_m2_s2: t_g,
         theta,

@@ -85,6 +85,34 @@ pub fn solid_fraction(frame: &SnapshotFrame, slab: Slab) -> f64 {
     mobile_volume_in_slab(frame, slab) / volume
 }
 
+/// Side of the columns [`column_solid_fractions`] splits the footprint into, in d̄: wide enough
+/// that assigning each sphere wholly to the column of its centre adds little noise.
+pub const COLUMN_SIDE_D: f64 = 3.0;
+
+/// The footprint's split into columns of side ≥ [`COLUMN_SIDE_D`] d̄: (n_x, n_y).
+pub fn column_grid(lx_m: f64, ly_m: f64, mean_diameter_m: f64) -> (usize, usize) {
+    let n = |l: f64| ((l / (COLUMN_SIDE_D * mean_diameter_m)).floor() as usize).max(1);
+    (n(lx_m), n(ly_m))
+}
+
+/// Solid fraction of the mobile spheres in `slab` within each of the n_x × n_y columns of the
+/// footprint (row-major in x), each sphere counted in the column of its centre (its slab
+/// volume exact in z). Their mean over columns is [`solid_fraction`]'s value up to the
+/// centre assignment; their scatter measures the quenched structure one run cannot average.
+pub fn column_solid_fractions(frame: &SnapshotFrame, slab: Slab, grid: (usize, usize)) -> Vec<f64> {
+    let (nx, ny) = grid;
+    let mut volume = vec![0.0; nx * ny];
+    let s = &frame.spheres;
+    let cell = |x: f64, l: f64, n: usize| ((x.rem_euclid(l) / l * n as f64) as usize).min(n - 1);
+    for i in (0..s.len()).filter(|&i| s.kind[i] == KIND_MOBILE) {
+        let p = s.pos_m[i];
+        let k = cell(p[0], frame.lx_m, nx) * ny + cell(p[1], frame.ly_m, ny);
+        volume[k] += sphere_slab_volume(p[2], s.radius_m[i], slab);
+    }
+    let column = frame.lx_m * frame.ly_m / (nx * ny) as f64 * slab.thickness_m();
+    volume.iter().map(|v| v / column).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,6 +146,28 @@ mod tests {
             spheres: s,
             ..SnapshotFrame::default()
         }
+    }
+
+    #[test]
+    fn column_fractions_of_a_lattice_are_its_solid_fraction() {
+        // Simple cubic: every column of whole lattice cells holds φ = π/6 in a slab of whole
+        // layers; the grid for a 12-sphere-wide box of d = 1 is 4 × 4 columns of 3 d.
+        let r = 0.5;
+        let frame = simple_cubic(r, 12, 4);
+        let grid = column_grid(frame.lx_m, frame.ly_m, 2.0 * r);
+        assert_eq!(grid, (4, 4));
+        let slab = Slab {
+            z_low_m: -r,
+            z_high_m: 3.0 * 2.0 * r + r,
+        };
+        let columns = column_solid_fractions(&frame, slab, grid);
+        assert_eq!(columns.len(), 16);
+        for c in &columns {
+            assert!((c - PI / 6.0).abs() < 1e-12, "{c}");
+        }
+        assert!((solid_fraction(&frame, slab) - PI / 6.0).abs() < 1e-12);
+        // A box narrower than one column is one column.
+        assert_eq!(column_grid(2.0, 7.0, 1.0), (1, 2));
     }
 
     #[test]

@@ -30,7 +30,7 @@ pub const PHYSICS_REVISION_PACK: u32 = 2;
 /// Physics revision of the shear stage.
 pub const PHYSICS_REVISION_SHEAR: u32 = 2;
 /// Physics revision of the observe stage.
-pub const PHYSICS_REVISION_OBSERVE: u32 = 2;
+pub const PHYSICS_REVISION_OBSERVE: u32 = 3;
 /// Physics revision of the fit stage.
 pub const PHYSICS_REVISION_FIT: u32 = 1;
 /// Physics revision of the report (figures + report) stage. 2: the report leads with the

@@ -481,10 +481,10 @@ mod tests {
         let expected = (0.01 / (gamma_dot * dt)).floor() as u64;
         assert_eq!(spec.record.sample_every_steps, expected);
         assert!(expected > 10, "{expected}");
-        // 10 snapshots over 6 strain of sampling.
+        // 20 snapshots over 6 strain of sampling.
         assert_eq!(
             spec.record.snapshot_every_steps,
-            (0.6 / (gamma_dot * dt)).floor() as u64
+            (0.3 / (gamma_dot * dt)).floor() as u64
         );
         assert!(spec.record.snapshot_particles && spec.record.snapshot_contacts);
         assert!(spec.record.bulk_stress);
