@@ -167,6 +167,7 @@ const WALL: WallControl = WallControl {
     mass_factor: 1.0,
     damping_ratio: 0.1,
     contact_mass: WallContactMass::Body,
+    layer: granrheo_sim::spec::WallLayer::NO_PASSABLE_HOLES,
 };
 
 /// The reference cell's pack spec.

@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 
 use granrheo_sim::spec::{
     CellSpec, ContactSpec, Dissipation, Material, NormalFloor, Numerics, PackSpec, RecordRequest,
-    SizeDistribution, WallContactMass, WallControl,
+    SizeDistribution, WallContactMass, WallControl, WallLayer,
 };
 
 /// Accumulates canonical text. Create with [`CanonWriter::new`], visit values, then
@@ -232,6 +232,15 @@ impl Canonical for WallControl {
         w.f64("mass_factor", self.mass_factor);
         w.f64("damping_ratio", self.damping_ratio);
         w.value("contact_mass", &self.contact_mass);
+        // Written only when not the default layer, so that every earlier key is unchanged.
+        if self.layer != WallLayer::NO_PASSABLE_HOLES {
+            w.f64(
+                "layer.rsa_attempts_per_disk",
+                self.layer.rsa_attempts_per_disk,
+            );
+            w.f64("layer.hole_fill_fraction", self.layer.hole_fill_fraction);
+            w.bool("layer.monodisperse", self.layer.monodisperse);
+        }
     }
 }
 

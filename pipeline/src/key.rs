@@ -35,7 +35,7 @@ pub const PHYSICS_REVISION_OBSERVE: u32 = 3;
 pub const PHYSICS_REVISION_FIT: u32 = 1;
 /// Physics revision of the report (figures + report) stage. 2: the report leads with the
 /// headline constants, figures sit next to their equations.
-pub const PHYSICS_REVISION_REPORT: u32 = 2;
+pub const PHYSICS_REVISION_REPORT: u32 = 3;
 
 /// A stage of the DAG.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]

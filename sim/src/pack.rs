@@ -31,7 +31,7 @@ use crate::rng::CaseRng;
 use crate::spec::{Material, PackSpec, SizeDistribution, WallControl};
 use crate::system::{System, SystemConfig, TopWallMode};
 use crate::validate::validate_pack;
-use crate::wall::{rough_monolayer, Disk};
+use crate::wall::{layer, Disk};
 
 /// Solid fraction of the dilute insertion column.
 pub const INSERT_SOLID_FRACTION: f64 = 0.30;
@@ -236,8 +236,8 @@ pub const SETTLE_STEPS_PER_APPROACH_STEP: f64 = 2.8;
 pub fn sphere_count(spec: &PackSpec) -> usize {
     let mut rng = CaseRng::new(spec.seed);
     let (lx, ly) = (spec.cell.lx_m, spec.cell.ly_m);
-    let bottom = rough_monolayer(&mut rng, &spec.sizes, lx, ly).len();
-    let top = rough_monolayer(&mut rng, &spec.sizes, lx, ly).len();
+    let bottom = layer(&mut rng, &spec.sizes, lx, ly, &spec.wall.layer).len();
+    let top = layer(&mut rng, &spec.sizes, lx, ly, &spec.wall.layer).len();
     bottom + spec.cell.n_mobile + top
 }
 
@@ -289,8 +289,8 @@ pub fn pack_observed(
     let area = lx * ly;
     let d_mean = mean_diameter_m(&sizes);
     let mut rng = CaseRng::new(spec.seed);
-    let bottom = rough_monolayer(&mut rng, &sizes, lx, ly);
-    let top = rough_monolayer(&mut rng, &sizes, lx, ly);
+    let bottom = layer(&mut rng, &sizes, lx, ly, &spec.wall.layer);
+    let top = layer(&mut rng, &sizes, lx, ly, &spec.wall.layer);
     let n = spec.cell.n_mobile;
     let h_solid = n as f64 * mean_sphere_volume_m3(&sizes) / area;
     let h_col = h_solid / INSERT_SOLID_FRACTION + sizes.d_max_m;

@@ -106,6 +106,41 @@ pub struct WallControl {
     pub damping_ratio: f64,
     /// The wall sphere's share of a mobile–wall contact's reduced mass.
     pub contact_mass: WallContactMass,
+    /// How each wall's layer of glued spheres is built.
+    pub layer: WallLayer,
+}
+
+/// Construction of a rough wall layer (see `wall::rough_monolayer`): random sequential
+/// adsorption, then hole filling. The paper says only "one layer of particles glued on the
+/// boundary walls"; how dense and how smooth it is, is a systematic of every number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallLayer {
+    /// Adsorption attempts per disk of mean size that would fit by area (coverage).
+    pub rsa_attempts_per_disk: f64,
+    /// Holes are filled while a sphere of this fraction of d_min could sit in them, centred
+    /// in the wall's plane: 1 fills exactly the holes a d_min sphere could pass; smaller
+    /// values fill ever smaller holes (a denser, smoother layer, as LAMMPS users build it).
+    pub hole_fill_fraction: f64,
+    /// Glued spheres all of the mean diameter d̄ (true), or drawn from the mobile
+    /// distribution (false).
+    pub monodisperse: bool,
+}
+
+impl WallLayer {
+    /// The layer every campaign used before the choice existed: 40 attempts, holes filled
+    /// that a d_min sphere could pass, sizes from the distribution (544 spheres per wall in
+    /// the paper's box, seed 1).
+    pub const NO_PASSABLE_HOLES: WallLayer = WallLayer {
+        rsa_attempts_per_disk: 40.0,
+        hole_fill_fraction: 1.0,
+        monodisperse: false,
+    };
+}
+
+impl Default for WallLayer {
+    fn default() -> Self {
+        WallLayer::NO_PASSABLE_HOLES
+    }
 }
 
 /// The pack stage: insertion and compression at σ_n. Independent of μ_p by design, so that a

@@ -76,6 +76,7 @@ const CELL_WALL: crate::spec::WallControl = crate::spec::WallControl {
     mass_factor: 1.0,
     damping_ratio: 0.5,
     contact_mass: WallContactMass::Body,
+    layer: crate::spec::WallLayer::NO_PASSABLE_HOLES,
 };
 
 fn cell_contact(kappa: f64, mu_p: f64) -> ContactSpec {

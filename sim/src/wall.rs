@@ -13,7 +13,7 @@
 
 use crate::neighbor::min_image;
 use crate::rng::CaseRng;
-use crate::spec::SizeDistribution;
+use crate::spec::{SizeDistribution, WallLayer};
 
 /// A glued sphere in the wall's plane: (x, y, radius), m.
 pub type Disk = (f64, f64, f64);
@@ -23,9 +23,29 @@ pub const HOLE_GRID_FRACTION: f64 = 1.0 / 40.0;
 
 /// Builds one rough wall layer (x, y in [0, L)).
 pub fn rough_monolayer(rng: &mut CaseRng, sizes: &SizeDistribution, lx: f64, ly: f64) -> Vec<Disk> {
+    layer(rng, sizes, lx, ly, &WallLayer::NO_PASSABLE_HOLES)
+}
+
+/// Builds one wall layer as `spec` says (x, y in [0, L)). [`WallLayer::NO_PASSABLE_HOLES`]
+/// draws exactly what [`rough_monolayer`] always drew.
+pub fn layer(
+    rng: &mut CaseRng,
+    sizes: &SizeDistribution,
+    lx: f64,
+    ly: f64,
+    spec: &WallLayer,
+) -> Vec<Disk> {
     let (r_lo, r_hi) = (0.5 * sizes.d_min_m, 0.5 * sizes.d_max_m);
     let r_mean = 0.5 * (r_lo + r_hi);
-    let attempts = (40.0 * lx * ly / (std::f64::consts::PI * r_mean * r_mean)).ceil() as usize;
+    let radius = |rng: &mut CaseRng| {
+        if spec.monodisperse {
+            r_mean
+        } else {
+            rng.uniform_in(r_lo, r_hi)
+        }
+    };
+    let attempts = (spec.rsa_attempts_per_disk * lx * ly / (std::f64::consts::PI * r_mean * r_mean))
+        .ceil() as usize;
     // Bucket grid for overlap tests, cell ≥ d_max.
     let nbx = ((lx / sizes.d_max_m).floor() as usize).max(1);
     let nby = ((ly / sizes.d_max_m).floor() as usize).max(1);
@@ -54,7 +74,7 @@ pub fn rough_monolayer(rng: &mut CaseRng, sizes: &SizeDistribution, lx: f64, ly:
     for _ in 0..attempts {
         let x = rng.uniform_in(0.0, lx);
         let y = rng.uniform_in(0.0, ly);
-        let r = rng.uniform_in(r_lo, r_hi);
+        let r = radius(rng);
         let (bx, by) = bucket_of(x, y);
         let free = neighbours(bx, by).into_iter().all(|b| {
             buckets[b].iter().all(|&k| {
@@ -103,7 +123,8 @@ pub fn rough_monolayer(rng: &mut CaseRng, sizes: &SizeDistribution, lx: f64, ly:
     for &d in &disks {
         stamp(&mut clearance, d);
     }
-    let threshold = r_lo - h;
+    // 1.0 × r_lo is r_lo exactly: the default threshold is what it always was.
+    let threshold = spec.hole_fill_fraction * r_lo - h;
     loop {
         let mut best = (f64::NEG_INFINITY, 0usize);
         for (k, &c) in clearance.iter().enumerate() {
@@ -114,7 +135,7 @@ pub fn rough_monolayer(rng: &mut CaseRng, sizes: &SizeDistribution, lx: f64, ly:
         if best.0 < threshold {
             break;
         }
-        let r_draw = rng.uniform_in(r_lo, r_hi);
+        let r_draw = radius(rng);
         let r = best.0.min(r_draw);
         let (kx, ky) = (best.1 % gx, best.1 / gx);
         let d = (kx as f64 * hx, ky as f64 * hy, r);

@@ -764,3 +764,30 @@ fn adaptive_sampling_and_chaining_change_shear_keys_only_when_asked() {
         assert_ne!(a.shear, b.shear);
     }
 }
+
+#[test]
+fn the_wall_layer_is_a_pack_input_and_its_default_changes_nothing() {
+    let (_, k0) = keys_of(&minimal());
+    let named = |layer: &str| {
+        edit(
+            &minimal(),
+            "wall_damping_ratio = 0.5\n",
+            &format!("wall_damping_ratio = 0.5\nwall_layer = {layer}\n"),
+        )
+    };
+    let (_, k1) = keys_of(&named("\"no_passable_holes\""));
+    assert_eq!(k0, k1, "the default layer named is no change");
+    let (_, k2) = keys_of(&named(
+        "{ hole_fill_fraction = 1.0, sizes = \"distribution\" }",
+    ));
+    assert_eq!(k0, k2, "the default layer spelt out is no change");
+    let (c3, k3) = keys_of(&named("\"dense\""));
+    assert_eq!(c3.cases[0].pack.wall.layer.hole_fill_fraction, 0.85);
+    for (a, b) in k0.cases.iter().zip(&k3.cases) {
+        assert_ne!(a.pack, b.pack);
+        assert_ne!(a.shear, b.shear);
+    }
+    let (c4, k4) = keys_of(&named("{ sizes = \"mean\", rsa_attempts_per_disk = 80.0 }"));
+    assert!(c4.cases[0].pack.wall.layer.monodisperse);
+    assert_ne!(k4.cases[0].pack, k3.cases[0].pack);
+}

@@ -59,6 +59,7 @@ pub fn wall_control() -> WallControl {
         mass_factor: 1.0,
         damping_ratio: 0.1,
         contact_mass: WallContactMass::Body,
+        layer: granrheo_sim::spec::WallLayer::NO_PASSABLE_HOLES,
     }
 }
 

@@ -121,6 +121,7 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
             None | Some(RawWallContactMass::Body) => WallContactMass::Body,
             Some(RawWallContactMass::GluedSphere) => WallContactMass::GluedSphere,
         },
+        layer: checked.wall_layer,
     };
     let protocol = ShearProtocol {
         strain_discard: raw.protocol.strain_discard,

@@ -93,6 +93,55 @@ pub struct RawGeometry {
     pub wall_damping_ratio: f64,
     /// Which mass a glued sphere brings to a mobile–wall contact's m_eff (default `"body"`).
     pub wall_contact_mass: Option<RawWallContactMass>,
+    /// How the wall layers are built: a named layer or a table (default
+    /// `"no_passable_holes"`).
+    #[serde(default)]
+    pub wall_layer: Option<RawWallLayer>,
+}
+
+/// `geometry.wall_layer`: a named layer, or its three choices.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum RawWallLayer {
+    /// A named layer.
+    Named(RawWallLayerName),
+    /// The choices one by one (each defaults to the `no_passable_holes` value).
+    Custom(RawWallLayerTable),
+}
+
+/// The named wall layers.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RawWallLayerName {
+    /// Random sequential adsorption (40 attempts per disk), then every hole a d_min sphere
+    /// could pass filled, sizes from the distribution: the layer of every earlier campaign.
+    NoPassableHoles,
+    /// As `no_passable_holes`, but holes filled down to 0.85 d_min: 640 spheres for both walls
+    /// of the paper's box (seed 1) against 544, the count (636) of the random layer with holes
+    /// filled that a LAMMPS user built there (issue 10).
+    Dense,
+}
+
+/// `geometry.wall_layer` as a table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawWallLayerTable {
+    /// Adsorption attempts per disk that would fit by area, (0, 1000].
+    pub rsa_attempts_per_disk: Option<f64>,
+    /// Fill holes while a sphere of this fraction of d_min fits, [0.1, 1].
+    pub hole_fill_fraction: Option<f64>,
+    /// `"distribution"` (default) or `"mean"` (every glued sphere of diameter d̄).
+    pub sizes: Option<RawWallSizes>,
+}
+
+/// `geometry.wall_layer.sizes`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RawWallSizes {
+    /// Drawn from the mobile size distribution.
+    Distribution,
+    /// All of the mean diameter.
+    Mean,
 }
 
 /// `geometry.wall_contact_mass` as written in the manifest.

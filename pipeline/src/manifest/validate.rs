@@ -14,8 +14,10 @@
 
 use super::raw::{
     RawChainOrder, RawManifest, RawNormalFloor, RawProtocol, RawStart, RawStrainSample,
+    RawWallLayer, RawWallLayerName, RawWallSizes,
 };
 use super::{AdaptiveStop, SampleInterval, ShearTarget};
+use granrheo_sim::spec::WallLayer;
 
 /// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
 /// engine's measured stability bound with its margin.
@@ -308,6 +310,8 @@ pub struct Checked {
     pub chain: Option<(RawChainOrder, f64)>,
     /// Adaptive sampling.
     pub adaptive: Option<AdaptiveStop>,
+    /// Construction of the wall layers.
+    pub wall_layer: WallLayer,
 }
 
 /// `protocol.start`, `chain_order` and `chain_strain_discard`: the chain order and the strain
@@ -1297,7 +1301,44 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         sample_every,
         chain,
         adaptive,
+        wall_layer: check_wall_layer(raw.geometry.wall_layer.as_ref())?,
     })
+}
+
+/// The dense named layer's hole-fill fraction.
+pub const DENSE_HOLE_FILL_FRACTION: f64 = 0.85;
+
+/// `geometry.wall_layer`.
+fn check_wall_layer(raw: Option<&RawWallLayer>) -> Check<WallLayer> {
+    let base = WallLayer::NO_PASSABLE_HOLES;
+    let t = match raw {
+        None | Some(RawWallLayer::Named(RawWallLayerName::NoPassableHoles)) => return Ok(base),
+        Some(RawWallLayer::Named(RawWallLayerName::Dense)) => {
+            return Ok(WallLayer {
+                hole_fill_fraction: DENSE_HOLE_FILL_FRACTION,
+                ..base
+            })
+        }
+        Some(RawWallLayer::Custom(t)) => t,
+    };
+    let layer = WallLayer {
+        rsa_attempts_per_disk: t
+            .rsa_attempts_per_disk
+            .unwrap_or(base.rsa_attempts_per_disk),
+        hole_fill_fraction: t.hole_fill_fraction.unwrap_or(base.hole_fill_fraction),
+        monodisperse: t.sizes == Some(RawWallSizes::Mean),
+    };
+    check_range(
+        "geometry.wall_layer.rsa_attempts_per_disk",
+        layer.rsa_attempts_per_disk,
+        Interval::open_closed(0.0, 1000.0),
+    )?;
+    check_range(
+        "geometry.wall_layer.hole_fill_fraction",
+        layer.hole_fill_fraction,
+        Interval::closed(0.1, 1.0),
+    )?;
+    Ok(layer)
 }
 
 #[cfg(test)]

@@ -137,6 +137,29 @@ fn tau_series(rows: &[ObservedCase], shear: &[&Entry]) -> Result<Option<ShearStr
     }))
 }
 
+/// The fidelity note naming the wall layer and its measured systematic.
+fn wall_layer_note(layer: &granrheo_sim::spec::WallLayer) -> String {
+    let what = if *layer == granrheo_sim::spec::WallLayer::NO_PASSABLE_HOLES {
+        "no_passable_holes (random sequential adsorption, then every hole a d_min sphere could pass filled; sizes from the distribution)".to_string()
+    } else {
+        format!(
+            "{} adsorption attempts per disk, holes filled down to {} d_min, sizes {}",
+            layer.rsa_attempts_per_disk,
+            layer.hole_fill_fraction,
+            if layer.monodisperse {
+                "all d̄"
+            } else {
+                "from the distribution"
+            }
+        )
+    };
+    format!("wall layer: {what}. {WALL_LAYER_SYSTEMATIC}")
+}
+
+/// What the wall layer is worth, measured (docs/measurements.md §17): a systematic of every
+/// number the report gives.
+pub const WALL_LAYER_SYSTEMATIC: &str = "Systematic, measured (docs/measurements.md §17: a ≈ 7 d̄ cell, κ = 2e3, μ_p = 1e-3 and 0.4, I = 0.03 and 0.3, two packings each): the denser `dense` layer (1.17× the glued spheres, holes filled down to 0.85 d_min) lowers μ_eff by 2–5 % (1.8–4 σ), raises φ_s by 0.2–1.6 % and Z_c by up to 3 %, and lowers Θ by 2–12 %; in a taller cell it should shrink with the wall's share of the gap (not yet measured).";
+
 fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
     let first = &campaign.cases[0];
     let kappa = campaign
@@ -177,6 +200,28 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
     };
     let mut notes = vec![format!("normal force floor: {:?}", contact.normal_floor)];
     notes.push(format!("dissipation: {:?}", contact.dissipation));
+    notes.push(wall_layer_note(&first.pack.wall.layer));
+    if let Some(head) = campaign
+        .cases
+        .iter()
+        .find(|c| c.start == crate::manifest::CaseStart::Packing && c.protocol.final_state)
+    {
+        let chained = campaign
+            .cases
+            .iter()
+            .find(|c| c.start != crate::manifest::CaseStart::Packing);
+        notes.push(format!(
+            "chained: each μ_p's state points run as one chain, each case from the previous one's final state; a chain's first case discards {} strain, the others {} (observed.parquet: start_from)",
+            head.protocol.strain_discard,
+            chained.map_or(head.protocol.strain_discard, |c| c.protocol.strain_discard)
+        ));
+    }
+    if let Some(a) = first.protocol.adaptive {
+        notes.push(format!(
+            "adaptive sampling: a case stops at the first check (every {} strain) where its wall series are stationary and se(μ_eff)/μ_eff ≤ {}; the sampled strain above is the cap (observed.parquet: strain_sampled, stop_reason)",
+            a.check_every_strain, a.target_mu_rel_se
+        ));
+    }
     Ok(Fidelity {
         manifest: campaign.name.clone(),
         kappa,
