@@ -9,6 +9,7 @@ mod cli {
     pub mod support;
 
     mod cache_behaviour;
+    mod chain;
     mod concurrency;
     mod determinism;
     mod lammps;

@@ -206,7 +206,8 @@ fn dirty_reason_after_each_kind_of_edit() {
     assert_eq!(
         states[3],
         NodeState::Dirty(DirtyReason::UpstreamChanged {
-            stage: "shear".into()
+            stage: "shear".into(),
+            label: "a".into()
         })
     );
 
@@ -225,7 +226,8 @@ fn dirty_reason_after_each_kind_of_edit() {
     assert_eq!(
         states[1],
         NodeState::Dirty(DirtyReason::UpstreamChanged {
-            stage: "pack".into()
+            stage: "pack".into(),
+            label: "p".into()
         })
     );
 

@@ -356,6 +356,13 @@ pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String], jobs: usize) 
     let work = plan_work(&campaign, &dag, &states);
     out(campaign_line(&campaign, results));
     for ((node, state), w) in dag.nodes.iter().zip(&states).zip(&work.per_node) {
+        // A chained case's shear node: deps = [pack, upstream shear] (stages::campaign_dag).
+        let chained = match (node.job, node.deps.get(1)) {
+            (Job::Shear { .. }, Some(&up)) => {
+                format!("  [starts from {}'s final state]", dag.nodes[up].label)
+            }
+            _ => String::new(),
+        };
         let what = match (state, w) {
             (NodeState::Cached, _) => "cached".to_string(),
             (NodeState::Dirty(r), Some(w)) => format!(
@@ -366,7 +373,7 @@ pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String], jobs: usize) 
             ),
             (NodeState::Dirty(r), None) => format!("run: {r}"),
         };
-        out(node_line(node, &what));
+        out(node_line(node, &format!("{what}{chained}")));
     }
     out(export_line(results, &campaign.name)?);
     out(work.estimate_line(&campaign, &dag, &states, store.as_ref(), jobs));

@@ -33,6 +33,8 @@ pub enum DirtyReason {
     UpstreamChanged {
         /// The upstream stage.
         stage: String,
+        /// The upstream node's label (a chained case's upstream case id, a packing's label).
+        label: String,
     },
     /// The stage's physics revision was bumped.
     RevisionBumped {
@@ -76,8 +78,11 @@ impl fmt::Display for DirtyReason {
                 }
                 Ok(())
             }
-            DirtyReason::UpstreamChanged { stage } => {
-                write!(f, "input changed: upstream {stage} artifact changed")
+            DirtyReason::UpstreamChanged { stage, label } => {
+                write!(
+                    f,
+                    "input changed: upstream {stage} {label} artifact changed"
+                )
             }
             DirtyReason::RevisionBumped { old, new } => {
                 write!(f, "revision bumped: physics revision {old} → {new}")
@@ -209,6 +214,7 @@ pub fn plan<J>(dag: &Dag<J>, store: Option<&CacheStore>, force: &Force) -> Vec<N
                         if !recorded.contains(&(dep.stage.name(), dep.key.as_str())) {
                             state = NodeState::Dirty(DirtyReason::UpstreamChanged {
                                 stage: dep.stage.name().into(),
+                                label: dep.label.clone(),
                             });
                             break;
                         }

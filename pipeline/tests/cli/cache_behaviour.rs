@@ -1,7 +1,5 @@
 //! Rerun, verify, checksum mismatch and SIGKILL recovery through the real binary.
 
-use std::time::Duration;
-
 use super::support::*;
 
 #[test]
@@ -81,28 +79,7 @@ fn rerun_recomputes_nothing_and_an_altered_file_is_named_then_recomputed() {
 fn sigkill_at_any_moment_leaves_a_valid_cache_and_rerun_completes_only_the_missing_work() {
     for delay_ms in [150u64, 700, 1500] {
         let dir = temp_dir(&format!("kill{delay_ms}"));
-        let mut child = granrheo()
-            .args([
-                "run",
-                tiny().to_str().unwrap(),
-                "--results",
-                dir.to_str().unwrap(),
-                "--quiet",
-            ])
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(delay_ms));
-        child.kill().unwrap(); // SIGKILL on Unix
-        child.wait().unwrap();
-        if dir.join("cache-v1").is_dir() {
-            let v = run(&["verify", "--results", dir.to_str().unwrap()]);
-            assert_eq!(
-                v.status.code(),
-                Some(0),
-                "after kill at {delay_ms} ms: {}",
-                text(&v)
-            );
-        }
+        kill_run_after(&tiny(), &dir, delay_ms);
         let present = entry_count(&dir);
         let rerun = run_tiny(&dir, &[]);
         assert_eq!(

@@ -35,8 +35,12 @@ fn edits_rerun_exactly_the_dependent_stages_and_say_why() {
             "{l}"
         );
     }
-    assert!(lines_of(&lines, "fit")[0]
-        .contains("run: input changed: upstream observe artifact changed"));
+    // The first upstream whose key moved is named, with its label.
+    let fit = &lines_of(&lines, "fit")[0];
+    assert!(
+        fit.contains("run: input changed: upstream observe mu0.01_I0.15_r0 artifact changed"),
+        "{fit}"
+    );
 
     // A μ_p value: its shears rerun, the packing is not rebuilt.
     let m = edited_tiny(&dir, |t| {

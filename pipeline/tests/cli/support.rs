@@ -164,3 +164,30 @@ pub fn plan_lines(manifest: &Path, results: &Path) -> Vec<String> {
         .map(String::from)
         .collect()
 }
+
+/// Starts `granrheo run MANIFEST --results RESULTS --quiet`, SIGKILLs it after `delay_ms`, and
+/// checks that whatever cache it left verifies (no entry half written).
+pub fn kill_run_after(manifest: &Path, results: &Path, delay_ms: u64) {
+    let mut child = granrheo()
+        .args([
+            "run",
+            manifest.to_str().unwrap(),
+            "--results",
+            results.to_str().unwrap(),
+            "--quiet",
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    if results.join("cache-v1").is_dir() {
+        let v = run(&["verify", "--results", results.to_str().unwrap()]);
+        assert_eq!(
+            v.status.code(),
+            Some(0),
+            "after kill at {delay_ms} ms: {}",
+            text(&v)
+        );
+    }
+}
