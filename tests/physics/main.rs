@@ -2,6 +2,7 @@
 
 mod contact_time;
 mod coulomb;
+mod drift;
 mod energy;
 mod guard;
 mod momentum;
