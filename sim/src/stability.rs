@@ -143,3 +143,129 @@ pub fn sheared_cell_survives(
     };
     sys.advance(steps).is_ok()
 }
+
+/// One cell of the stability map: stiffness, pressure and size range of a 200-sphere cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapCell {
+    /// Stiffness number κ (E from it at `sigma_n_pa`).
+    pub kappa: f64,
+    /// Confining stress σ_n, Pa.
+    pub sigma_n_pa: f64,
+    /// Smallest diameter, m.
+    pub d_min_m: f64,
+    /// Largest diameter, m (d_max/d_min is the polydispersity).
+    pub d_max_m: f64,
+}
+
+impl MapCell {
+    fn contact(&self, mu_p: f64) -> ContactSpec {
+        ContactSpec {
+            material: crate::spec::Material {
+                youngs_pa: crate::material::youngs_from_kappa(self.kappa, 0.2, self.sigma_n_pa),
+                ..cell_contact(self.kappa, mu_p).material
+            },
+            ..cell_contact(self.kappa, mu_p)
+        }
+    }
+
+    fn mean_diameter_m(&self) -> f64 {
+        0.5 * (self.d_min_m + self.d_max_m)
+    }
+}
+
+/// The map cell's packing: 200 mobile spheres in a 7 × 7 d̄ footprint, packed frictionless at
+/// dt 0.1 t_R (as [`stability_cell_packing`], at the cell's κ, σ_n and sizes).
+pub fn map_packing(cell: &MapCell) -> Result<crate::record::Packing, crate::SimError> {
+    let side = 7.0 * cell.mean_diameter_m();
+    crate::pack::pack(&crate::spec::PackSpec {
+        contact: cell.contact(0.0),
+        sizes: crate::spec::SizeDistribution {
+            d_min_m: cell.d_min_m,
+            d_max_m: cell.d_max_m,
+        },
+        cell: crate::spec::CellSpec {
+            lx_m: side,
+            ly_m: side,
+            n_mobile: 200,
+        },
+        sigma_n_pa: cell.sigma_n_pa,
+        seed: 1,
+        numerics: cell_numerics(0.1, 0.1),
+        wall: CELL_WALL,
+        ke_per_sphere_tolerance: 1e-6,
+        max_steps: 20_000_000,
+    })
+}
+
+/// What one point of the stability map did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MapOutcome {
+    /// Ran the whole strain; every sampled scalar finite; the largest overlap seen, in d_min.
+    Stable {
+        /// Largest δ/d_min over the samples.
+        max_overlap_d: f64,
+    },
+    /// Stopped by the engine's guard with this typed error.
+    Stopped(crate::SimError),
+    /// A sampled scalar was NaN or infinite although no guard tripped (a defect).
+    NonFinite {
+        /// Step of the sample.
+        step: u64,
+    },
+}
+
+/// Shears `packing` (from [`map_packing`] of `cell`) at I ≈ 0.1 with friction `mu_p` and
+/// dt = `dt_fraction` t_R for `strain` strain (validation skipped, as in
+/// [`sheared_cell_survives`]; the guard at overlap 0.1 d stops a diverging run), sampling every
+/// scalar 100 times on the way.
+pub fn map_point(
+    packing: &crate::record::Packing,
+    cell: &MapCell,
+    mu_p: f64,
+    dt_fraction: f64,
+    strain: f64,
+) -> MapOutcome {
+    let h = packing.z_top_m - packing.z_bottom_m;
+    let gamma = 0.1 * (cell.sigma_n_pa / 2650.0).sqrt() / cell.mean_diameter_m();
+    let spec = crate::spec::ShearSpec {
+        contact: cell.contact(mu_p),
+        sigma_n_pa: cell.sigma_n_pa,
+        wall_speed_m_s: gamma * h,
+        numerics: cell_numerics(dt_fraction, 0.1),
+        wall: CELL_WALL,
+        strain_total: strain,
+        record: crate::spec::RecordRequest::default(),
+    };
+    let (mut sys, steps) = match crate::shear::shear_system_unchecked(packing, &[], 0.0, &spec) {
+        Ok(s) => s,
+        Err(e) => return MapOutcome::Stopped(e),
+    };
+    let chunk = (steps / 100).max(1);
+    let mut max_overlap = 0.0f64;
+    while sys.step_index() < steps {
+        if let Err(e) = sys.advance(chunk.min(steps - sys.step_index())) {
+            return MapOutcome::Stopped(e);
+        }
+        let s = crate::shear::sample(&sys, true, spec.wall_speed_m_s, 0.0);
+        let scalars = [
+            s.height_m,
+            s.top_force_n[0],
+            s.top_force_n[1],
+            s.top_force_n[2],
+            s.bottom_force_n[0],
+            s.bottom_force_n[1],
+            s.bottom_force_n[2],
+            s.kinetic_translational_j,
+            s.kinetic_rotational_j,
+            s.max_overlap_m,
+        ];
+        let bulk = s.bulk_stress_pa.unwrap_or([0.0; 9]);
+        if !scalars.iter().chain(bulk.iter()).all(|v| v.is_finite()) {
+            return MapOutcome::NonFinite { step: s.step };
+        }
+        max_overlap = max_overlap.max(s.max_overlap_m / cell.d_min_m);
+    }
+    MapOutcome::Stable {
+        max_overlap_d: max_overlap,
+    }
+}

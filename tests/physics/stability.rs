@@ -61,3 +61,32 @@ fn friction_bound_is_measured_and_enforced_with_margin() {
     assert!(max_stable_dt_fraction_friction(1.0, 1e4).is_infinite());
     assert!(max_stable_dt_fraction_friction(0.4, 1e3).is_infinite());
 }
+
+/// A stability-map point either runs with every sample finite or stops with the guard's typed
+/// error, never a NaN (docs/stability-map.md): both ends at κ = 1e3, μ_p = 10.
+#[test]
+fn stability_map_points_are_stable_or_stopped_with_a_typed_error() {
+    use granrheo_sim::stability::{map_packing, map_point, MapCell, MapOutcome};
+    let cell = MapCell {
+        kappa: 1e3,
+        sigma_n_pa: 100.0,
+        d_min_m: 2.0e-3,
+        d_max_m: 2.5e-3,
+    };
+    let packing = map_packing(&cell).unwrap();
+    match map_point(&packing, &cell, 10.0, 0.1, 1.0) {
+        MapOutcome::Stable { max_overlap_d } => {
+            assert!(
+                max_overlap_d > 0.0 && max_overlap_d < 0.1,
+                "{max_overlap_d}"
+            )
+        }
+        other => panic!("dt 0.1 at μ_p = 10, κ = 1e3 must be stable: {other:?}"),
+    }
+    match map_point(&packing, &cell, 10.0, 0.5, 1.0) {
+        MapOutcome::Stopped(granrheo_sim::SimError::Unstable { quantity, .. }) => {
+            assert_eq!(quantity, "overlap/diameter")
+        }
+        other => panic!("dt 0.5 at μ_p = 10 must trip the guard: {other:?}"),
+    }
+}
