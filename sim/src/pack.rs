@@ -35,6 +35,10 @@ use crate::wall::{layer, Disk};
 
 /// Solid fraction of the dilute insertion column.
 pub const INSERT_SOLID_FRACTION: f64 = 0.30;
+
+/// The insertion column grows by 1.5× per failed insertion up to this factor (≈ 5×, an
+/// insertion solid fraction of 0.06) before the pack stage gives up with `InsertionFailed`.
+pub const INSERT_COLUMN_GROWTH_LIMIT: f64 = 5.0;
 /// Placement attempts per sphere before insertion fails.
 pub const INSERT_ATTEMPTS: usize = 100_000;
 /// Overlap (fraction of d̄) of a binary impact at the approach speed.
@@ -293,12 +297,25 @@ pub fn pack_observed(
     let top = layer(&mut rng, &sizes, lx, ly, &spec.wall.layer);
     let n = spec.cell.n_mobile;
     let h_solid = n as f64 * mean_sphere_volume_m3(&sizes) / area;
-    let h_col = h_solid / INSERT_SOLID_FRACTION + sizes.d_max_m;
     let z_bottom = 0.0;
     let z_lo = z_bottom + 0.5 * sizes.d_max_m;
+    // A wide size distribution may not fit the column at INSERT_SOLID_FRACTION (random
+    // insertion jams before the last large spheres find room): the column grows by 1.5× and
+    // insertion goes on from the same stream. A packing that fits at once is what it always
+    // was (the first factor is 1 exactly).
+    let mut factor = 1.0;
+    let (h_col, mut mobile) = loop {
+        let h_col = h_solid / INSERT_SOLID_FRACTION * factor + sizes.d_max_m;
+        match insert_spheres(&mut rng, &sizes, lx, ly, z_lo, z_lo + h_col, n) {
+            Ok(m) => break (h_col, m),
+            Err(SimError::InsertionFailed { .. }) if factor < INSERT_COLUMN_GROWTH_LIMIT => {
+                factor *= 1.5;
+            }
+            Err(e) => return Err(e),
+        }
+    };
     let z_hi = z_lo + h_col;
     let z_top = z_hi + 0.5 * sizes.d_max_m;
-    let mut mobile = insert_spheres(&mut rng, &sizes, lx, ly, z_lo, z_hi, n)?;
     spatial_sort(&mut mobile, sizes.d_max_m);
 
     let mut spheres = wall_spheres(&bottom, z_bottom, SphereKind::BottomWall, sizes.d_max_m, 0);

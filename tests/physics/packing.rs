@@ -71,3 +71,27 @@ fn packing_is_reproducible_and_seed_dependent() {
     assert_eq!(a, b, "same seed, 1 vs 2 threads");
     assert_ne!(a.spheres, c.spheres, "different seeds");
 }
+
+/// A wide size distribution (d_max = 3 d_min) packs: the insertion column grows until random
+/// insertion places every sphere (at 1:3 the first column placed 184 of 200).
+#[test]
+fn a_one_to_three_size_distribution_packs() {
+    use granrheo_sim::stability::{map_packing, MapCell};
+    let packing = map_packing(&MapCell {
+        kappa: 1e3,
+        sigma_n_pa: 100.0,
+        d_min_m: 2.0e-3,
+        d_max_m: 6.0e-3,
+    })
+    .unwrap();
+    let mobile: Vec<_> = packing
+        .spheres
+        .iter()
+        .filter(|s| s.kind == granrheo_sim::SphereKind::Mobile)
+        .collect();
+    assert_eq!(mobile.len(), 200);
+    let largest = mobile.iter().map(|s| s.radius_m).fold(0.0, f64::max);
+    assert!(largest > 2.5e-3, "the large end is there: {largest}");
+    let h = packing.z_top_m - packing.z_bottom_m;
+    assert!(h > 0.0 && h.is_finite());
+}
