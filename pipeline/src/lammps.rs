@@ -54,21 +54,33 @@ pub fn atom_type(kind: SphereKind) -> u8 {
     }
 }
 
-/// The shear stage's starting state: the packing with the linear velocity profile the engine
-/// adds to the mobile spheres (U_w (z − z_mid)/H₀ in x).
-fn start_velocity(p: &Packing, spec: &ShearSpec, s: &granrheo_sim::SphereState) -> [f64; 3] {
+/// The shear stage's starting state: the start's velocities with the linear profile swapped
+/// for the case's, (U_w − U_start)(z − z_mid)/H₀ in x, as the engine does (U_start = 0 for a
+/// packing, the upstream case's U_w for a chained start).
+fn start_velocity(
+    p: &Packing,
+    spec: &ShearSpec,
+    start_wall_speed_m_s: f64,
+    s: &granrheo_sim::SphereState,
+) -> [f64; 3] {
     let mut v = s.vel_m_s;
     if s.kind == SphereKind::Mobile {
         let h0 = p.z_top_m - p.z_bottom_m;
         let z_mid = 0.5 * (p.z_top_m + p.z_bottom_m);
-        v[0] += spec.wall_speed_m_s * (s.pos_m[2] - z_mid) / h0;
+        v[0] += (spec.wall_speed_m_s - start_wall_speed_m_s) * (s.pos_m[2] - z_mid) / h0;
     }
     v
 }
 
 /// `data.lammps` (atom_style sphere): the case's starting state, exact to the last digit
-/// (floats in shortest round-trip form).
-pub fn data_file(label: &str, packing: &Packing, spec: &ShearSpec) -> String {
+/// (floats in shortest round-trip form). `start_wall_speed_m_s` is the U_w the start's
+/// velocities carry (0 for a packing).
+pub fn data_file(
+    label: &str,
+    packing: &Packing,
+    spec: &ShearSpec,
+    start_wall_speed_m_s: f64,
+) -> String {
     let rho = spec.contact.material.density_kg_m3;
     let d_max = packing
         .spheres
@@ -105,7 +117,7 @@ pub fn data_file(label: &str, packing: &Packing, spec: &ShearSpec) -> String {
     }
     let _ = writeln!(t, "\nVelocities\n");
     for s in &packing.spheres {
-        let v = start_velocity(packing, spec, s);
+        let v = start_velocity(packing, spec, start_wall_speed_m_s, s);
         let w = s.omega_rad_s;
         let _ = writeln!(
             t,

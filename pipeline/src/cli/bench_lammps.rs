@@ -92,7 +92,7 @@ pub fn bench_lammps(rounds: usize, steps: u64) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("granrheo-bench-lammps-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, "create", e))?;
     let label = "bench reference cell";
-    std::fs::write(dir.join("data.lammps"), data_file(label, &cell, &spec))
+    std::fs::write(dir.join("data.lammps"), data_file(label, &cell, &spec, 0.0))
         .map_err(|e| Error::io(&dir, "write", e))?;
     std::fs::write(dir.join("in.granrheo"), deck(label, &params))
         .map_err(|e| Error::io(&dir, "write", e))?;

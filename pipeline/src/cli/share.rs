@@ -448,7 +448,37 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
     let packing_path = store.entry_dir("pack", &pack.key);
     granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;
     let table = read_table(&packing_path.join(granrheo_pipeline::stages::pack::PACKING_FILE))?;
-    let packing = granrheo_pipeline::stages::pack::packing_from_table(&table)?;
+    let mut packing = granrheo_pipeline::stages::pack::packing_from_table(&table)?;
+    // A chained case starts from its upstream case's final state (its springs cannot be given
+    // to LAMMPS: they start empty there, a difference the README names).
+    let mut start_wall_speed = 0.0;
+    let mut chained_from = None;
+    if let granrheo_pipeline::manifest::CaseStart::Chain { upstream } = case.start {
+        let up_id = &campaign.cases[upstream].id;
+        let up = dag
+            .nodes
+            .iter()
+            .find(|n| matches!(n.job, Job::Shear { case: c } if c == upstream))
+            .expect("every case has a shear node");
+        let entry = match store.lookup("shear", &up.key) {
+            granrheo_pipeline::cache::Lookup::Hit(e) => e,
+            _ => {
+                return Err(Error::Input {
+                    path: manifest.to_path_buf(),
+                    message: format!(
+                        "case {case_id} starts from case {up_id}'s final state, which is not in {}: run `granrheo run {} --results {} --case {up_id}` first",
+                        results.display(),
+                        manifest.display(),
+                        results.display()
+                    ),
+                })
+            }
+        };
+        let start = granrheo_pipeline::stages::shear::start_from_entry(&entry)?;
+        start_wall_speed = start.wall_speed_m_s;
+        chained_from = Some((up_id.clone(), start.springs.len()));
+        packing = start.packing;
+    }
     let params = deck_parameters(case, &packing).map_err(|message| Error::Input {
         path: manifest.to_path_buf(),
         message: format!("case {case_id}: {message}"),
@@ -459,9 +489,18 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
         granrheo_pipeline::cache::store::write_atomic(&output.join(name), text.as_bytes())
     };
     let label = format!("case {case_id}");
-    write("data.lammps", &data_file(&label, &packing, &spec))?;
+    write(
+        "data.lammps",
+        &data_file(&label, &packing, &spec, start_wall_speed),
+    )?;
     write("in.granrheo", &deck(&label, &params))?;
-    write("README.md", &readme(&label, &params))?;
+    let mut notes = readme(&label, &params);
+    if let Some((up_id, springs)) = &chained_from {
+        notes.push_str(&format!(
+            "\n## Chained start\n\nThis case starts from case {up_id}'s final state (positions, velocities with the\nprofile swapped for this case's U_w, wall positions). granrheo carries its {springs}\ntangential springs into the run; LAMMPS starts them at zero: expect a short transient\ndifference (the springs rebuild within a fraction of a strain).\n"
+        ));
+    }
+    write("README.md", &notes)?;
     out(format!(
         "wrote {}/{{data.lammps, in.granrheo, README.md}}: {} spheres, {} steps of {:e} s (lmp -in in.granrheo -var nsteps N)",
         output.display(),

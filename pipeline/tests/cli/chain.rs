@@ -121,3 +121,67 @@ fn plan_shows_the_chain_and_a_change_reruns_only_that_case_and_below() {
         std::fs::remove_dir_all(&d).unwrap();
     }
 }
+
+#[test]
+fn lammps_export_of_a_chained_case_starts_from_its_upstream_final_state() {
+    let m = temp_dir("chain-lammps-manifest");
+    let manifest = chained_tiny(&m);
+    let results = temp_dir("chain-lammps");
+    let out = results.join("lmp");
+    let export = || {
+        run(&[
+            "lammps",
+            "export",
+            manifest.to_str().unwrap(),
+            "mu0.4_I0.15_r0",
+            "--results",
+            results.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    // Before the chain ran: a clear error naming the upstream case and the command.
+    let o = export();
+    assert!(!o.status.success());
+    let msg = text(&o);
+    assert!(
+        msg.contains("starts from case mu0.4_I0.3_r0's final state")
+            && msg.contains("--case mu0.4_I0.3_r0"),
+        "{msg}"
+    );
+    run_chain(&manifest, &results, &[]);
+    let o = export();
+    assert!(o.status.success(), "{}", text(&o));
+    let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+    assert!(readme.contains("## Chained start"), "{readme}");
+    // The data file holds the upstream's final state, not the packing the chain's head
+    // (exported beside it) starts from: the same atoms, other positions.
+    let head = results.join("lmp-head");
+    let o = run(&[
+        "lammps",
+        "export",
+        manifest.to_str().unwrap(),
+        "mu0.4_I0.3_r0",
+        "--results",
+        results.to_str().unwrap(),
+        "-o",
+        head.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let atoms = |d: &Path| {
+        let t = std::fs::read_to_string(d.join("data.lammps")).unwrap();
+        let n = t
+            .lines()
+            .find(|l| l.ends_with(" atoms"))
+            .unwrap()
+            .to_string();
+        (n, t)
+    };
+    let (n_chained, chained) = atoms(&out);
+    let (n_head, head_text) = atoms(&head);
+    assert_eq!(n_chained, n_head);
+    assert_ne!(chained, head_text);
+    for d in [m, results] {
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}
