@@ -84,6 +84,15 @@ impl Default for Wanted {
 }
 
 impl Wanted {
+    /// Nothing from snapshots: the wall observables only.
+    pub const WALLS_ONLY: Wanted = Wanted {
+        solid_fraction: false,
+        temperature: false,
+        contacts: false,
+        bulk_stress: false,
+        histograms: false,
+    };
+
     /// True when any observable needs snapshots with particles.
     pub fn needs_particles(&self) -> bool {
         self.solid_fraction

@@ -98,13 +98,7 @@ impl Assessment {
 pub fn assess(series: &WallSeries, meta: &CaseMeta) -> Result<Assessment, AnalysisError> {
     let settings = ObserveSettings {
         min_blocks: STOP_MIN_BLOCKS,
-        wanted: Wanted {
-            solid_fraction: false,
-            temperature: false,
-            contacts: false,
-            bulk_stress: false,
-            histograms: false,
-        },
+        wanted: Wanted::WALLS_ONLY,
         ..ObserveSettings::default()
     };
     let obs = match observe_case(series, &[], meta, &settings) {

@@ -15,6 +15,7 @@
 
 use std::fmt::Write as _;
 
+use granrheo_analysis::records::WallSeries;
 use granrheo_sim::{Packing, ShearSpec, SphereKind};
 
 use crate::manifest::Case;
@@ -352,6 +353,62 @@ pub fn readme(label: &str, p: &DeckParameters) -> String {
         load = p.load_per_top_sphere_n,
         damp = p.damping_per_top_sphere_n_s_m,
     )
+}
+
+/// The samples file the deck writes (`fix print … file samples.txt`).
+pub const SAMPLES_FILE: &str = "samples.txt";
+
+/// The wall series of a LAMMPS run from its `samples.txt` (columns: time_s, height_m,
+/// top_force_x_n, top_force_z_with_load_n, bottom_force_x_n, bottom_force_z_n; `#` lines are
+/// comments), with strain U_w t / H₀. LAMMPS's top-wall z force includes the applied load, so
+/// both walls' z forces are taken from the bottom wall (top = −bottom): `comparable_series`
+/// does the same to our series, so that one estimator reads both. y forces are not written
+/// by the deck and are zero. Errors name the line.
+pub fn samples_series(text: &str, wall_speed_m_s: f64) -> Result<WallSeries, String> {
+    let mut s = WallSeries::default();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("line {}: {e}: `{line}`", n + 1))?;
+        if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
+            return Err(format!(
+                "line {}: expected 6 finite numbers (time_s height_m top_force_x_n top_force_z_with_load_n bottom_force_x_n bottom_force_z_n), found `{line}`",
+                n + 1
+            ));
+        }
+        s.time_s.push(v[0]);
+        s.height_m.push(v[1]);
+        s.top_force_x_n.push(v[2]);
+        s.top_force_y_n.push(0.0);
+        s.top_force_z_n.push(-v[5]);
+        s.bottom_force_x_n.push(v[4]);
+        s.bottom_force_y_n.push(0.0);
+        s.bottom_force_z_n.push(v[5]);
+        s.kinetic_translational_j.push(0.0);
+        s.kinetic_rotational_j.push(0.0);
+        s.contacts.push(0);
+    }
+    let Some(&h0) = s.height_m.first() else {
+        return Err("no samples".into());
+    };
+    s.strain = s.time_s.iter().map(|t| wall_speed_m_s * t / h0).collect();
+    Ok(s)
+}
+
+/// Our series made comparable with [`samples_series`]: the top wall's z force replaced by the
+/// bottom's (negated), y forces and the bulk stress dropped.
+pub fn comparable_series(mut s: WallSeries) -> WallSeries {
+    s.top_force_z_n = s.bottom_force_z_n.iter().map(|f| -f).collect();
+    s.top_force_y_n.iter_mut().for_each(|f| *f = 0.0);
+    s.bottom_force_y_n.iter_mut().for_each(|f| *f = 0.0);
+    s.bulk_stress_pa = None;
+    s
 }
 
 #[cfg(test)]

@@ -63,6 +63,12 @@ fn main() {
             results,
             output,
         } => cli::share::lammps_export(manifest, case, results, output),
+        Command::LammpsImport {
+            manifest,
+            case,
+            results,
+            dir,
+        } => cli::share::lammps_import(manifest, case, results, dir),
         Command::Recompute {
             manifest,
             results,

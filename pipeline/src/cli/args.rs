@@ -22,6 +22,7 @@ Usage:
   granrheo export MANIFEST [--results DIR] -o FILE [--stages pack,shear,observe,fit,report]
   granrheo import FILE [--results DIR]
   granrheo lammps export MANIFEST CASE_ID [--results DIR] -o OUT
+  granrheo lammps import MANIFEST CASE_ID [--results DIR] -o DIR
   granrheo snapshot export MANIFEST CASE_ID [--results DIR] -o OUT
   granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
@@ -98,6 +99,18 @@ pub enum Command {
         results: PathBuf,
         /// Output directory.
         output: PathBuf,
+    },
+    /// `lammps import MANIFEST CASE_ID -o DIR`: a LAMMPS run of an exported case read back
+    /// through our own observe stage, beside our run of the same case.
+    LammpsImport {
+        /// Manifest.
+        manifest: PathBuf,
+        /// Case id.
+        case: String,
+        /// Results directory (our run of the case).
+        results: PathBuf,
+        /// The directory `lammps export` wrote and LAMMPS ran in (its `samples.txt`).
+        dir: PathBuf,
     },
     /// `snapshot export MANIFEST CASE_ID -o OUT`: the case's snapshots as XYZ and VTK files.
     SnapshotExport {
@@ -266,20 +279,33 @@ fn number<T: std::str::FromStr + PartialOrd + std::fmt::Display>(
 
 /// `<command> export MANIFEST CASE_ID -o OUT` (lammps, snapshot): manifest, case id, output.
 fn case_export(command: &str, o: &Options) -> Result<(PathBuf, String, PathBuf), String> {
+    case_action(command, o, &["export"]).map(|(_, m, c, out)| (m, c, out))
+}
+
+/// `<command> ACTION MANIFEST CASE_ID -o DIR` with ACTION one of `actions`.
+fn case_action(
+    command: &str,
+    o: &Options,
+    actions: &[&str],
+) -> Result<(String, PathBuf, String, PathBuf), String> {
     only(command, o, &["--results", "-o"])?;
     positionals(
         command,
         o,
         3,
         3,
-        &format!("export MANIFEST CASE_ID ({command} export MANIFEST CASE_ID -o OUT)"),
+        &format!(
+            "ACTION MANIFEST CASE_ID ({command} {} MANIFEST CASE_ID -o DIR)",
+            actions.join("|")
+        ),
     )?;
-    if o.positional[0] != "export" {
+    if !actions.contains(&o.positional[0].as_str()) {
         return Err(usage_error(
             command,
             format!(
-                "unknown {command} action `{}` (known: export)",
-                o.positional[0]
+                "unknown {command} action `{}` (known: {})",
+                o.positional[0],
+                actions.join(", ")
             ),
         ));
     }
@@ -290,6 +316,7 @@ fn case_export(command: &str, o: &Options) -> Result<(PathBuf, String, PathBuf),
         ));
     };
     Ok((
+        o.positional[0].clone(),
         PathBuf::from(&o.positional[1]),
         o.positional[2].clone(),
         output,
@@ -379,7 +406,7 @@ pub fn command_help(command: &str) -> Option<String> {
         ),
         "lammps" => (
             "Writes a case's starting state (data.lammps) and a deck that shears it as granrheo does\n(in.granrheo, run length `-var nsteps N`), with a README of the remaining convention differences.",
-            "granrheo lammps export MANIFEST CASE_ID [--results DIR] -o OUT",
+            "granrheo lammps export MANIFEST CASE_ID [--results DIR] -o OUT\n  granrheo lammps import MANIFEST CASE_ID [--results DIR] -o DIR   (DIR: where LAMMPS ran the exported deck)",
             &["--results", "-o"],
         ),
         "slurm" => (
@@ -694,12 +721,21 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             })
         }
         "lammps" => {
-            let (manifest, case, output) = case_export(command, &o)?;
-            Ok(Command::LammpsExport {
-                manifest,
-                case,
-                results,
-                output,
+            let (action, manifest, case, output) = case_action(command, &o, &["export", "import"])?;
+            Ok(if action == "import" {
+                Command::LammpsImport {
+                    manifest,
+                    case,
+                    results,
+                    dir: output,
+                }
+            } else {
+                Command::LammpsExport {
+                    manifest,
+                    case,
+                    results,
+                    output,
+                }
             })
         }
         "slurm" => {

@@ -423,67 +423,13 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
     let campaign = load_campaign(manifest)?;
     let index = case_index(&campaign, case_id, manifest, "lammps export")?;
     let case = &campaign.cases[index];
-    let dag = campaign_dag(&campaign);
-    let pack = dag
-        .nodes
-        .iter()
-        .find(|n| matches!(n.job, Job::Shear { case: c } if c == index))
-        .map(|n| &dag.nodes[n.deps[0]])
-        .expect("every case has a shear node on a pack node");
-    // The starting state is the case's packing: from the cache, or computed into it now (the
-    // pack node alone, exactly as `run` would).
-    let store = CacheStore::open(results)?;
-    let pack_index = dag
-        .find(Stage::Pack, &pack.key)
-        .expect("the pack node is in the DAG");
-    let mut keep = vec![false; dag.nodes.len()];
-    keep[pack_index] = true;
-    let sub = dag.subset(&keep);
-    let runner = CampaignRunner {
-        campaign: &campaign,
-        threads: campaign.threads,
-        pack_threads: campaign.threads,
-    };
-    execute(&sub, &store, &[false], 1, &runner, &Silent).ok()?;
-    let packing_path = store.entry_dir("pack", &pack.key);
-    granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;
-    let table = read_table(&packing_path.join(granrheo_pipeline::stages::pack::PACKING_FILE))?;
-    let mut packing = granrheo_pipeline::stages::pack::packing_from_table(&table)?;
-    // A chained case starts from its upstream case's final state (its springs cannot be given
-    // to LAMMPS: they start empty there, a difference the README names).
-    let mut start_wall_speed = 0.0;
-    let mut chained_from = None;
-    if let granrheo_pipeline::manifest::CaseStart::Chain { upstream } = case.start {
-        let up_id = &campaign.cases[upstream].id;
-        let up = dag
-            .nodes
-            .iter()
-            .find(|n| matches!(n.job, Job::Shear { case: c } if c == upstream))
-            .expect("every case has a shear node");
-        let entry = match store.lookup("shear", &up.key) {
-            granrheo_pipeline::cache::Lookup::Hit(e) => e,
-            _ => {
-                return Err(Error::Input {
-                    path: manifest.to_path_buf(),
-                    message: format!(
-                        "case {case_id} starts from case {up_id}'s final state, which is not in {}: run `granrheo run {} --results {} --case {up_id}` first",
-                        results.display(),
-                        manifest.display(),
-                        results.display()
-                    ),
-                })
-            }
-        };
-        let start = granrheo_pipeline::stages::shear::start_from_entry(&entry)?;
-        start_wall_speed = start.wall_speed_m_s;
-        chained_from = Some((up_id.clone(), start.springs.len()));
-        packing = start.packing;
-    }
-    let params = deck_parameters(case, &packing).map_err(|message| Error::Input {
+    let start = case_start(&campaign, index, manifest, results)?;
+    let packing = &start.packing;
+    let params = deck_parameters(case, packing).map_err(|message| Error::Input {
         path: manifest.to_path_buf(),
         message: format!("case {case_id}: {message}"),
     })?;
-    let spec = case.shear_spec(&packing);
+    let spec = case.shear_spec(packing);
     std::fs::create_dir_all(output).map_err(|e| Error::io(output, "create", e))?;
     let write = |name: &str, text: &str| {
         granrheo_pipeline::cache::store::write_atomic(&output.join(name), text.as_bytes())
@@ -491,13 +437,15 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
     let label = format!("case {case_id}");
     write(
         "data.lammps",
-        &data_file(&label, &packing, &spec, start_wall_speed),
+        &data_file(&label, packing, &spec, start.wall_speed_m_s),
     )?;
     write("in.granrheo", &deck(&label, &params))?;
     let mut notes = readme(&label, &params);
-    if let Some((up_id, springs)) = &chained_from {
+    if let granrheo_pipeline::manifest::CaseStart::Chain { upstream } = case.start {
         notes.push_str(&format!(
-            "\n## Chained start\n\nThis case starts from case {up_id}'s final state (positions, velocities with the\nprofile swapped for this case's U_w, wall positions). granrheo carries its {springs}\ntangential springs into the run; LAMMPS starts them at zero: expect a short transient\ndifference (the springs rebuild within a fraction of a strain).\n"
+            "\n## Chained start\n\nThis case starts from case {}'s final state (positions, velocities with the\nprofile swapped for this case's U_w, wall positions). granrheo carries its {}\ntangential springs into the run; LAMMPS starts them at zero: expect a short transient\ndifference (the springs rebuild within a fraction of a strain).\n",
+            campaign.cases[upstream].id,
+            start.springs.len()
         ));
     }
     write("README.md", &notes)?;
@@ -508,6 +456,185 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
         params.steps,
         params.dt_s
     ));
+    Ok(())
+}
+
+/// Where case `index`'s shear run starts: its packing (computed into the cache now if it is
+/// missing, the pack node alone, exactly as `run` would), or for a chained case its upstream
+/// case's final state, which must be in the cache.
+fn case_start(
+    campaign: &Campaign,
+    index: usize,
+    manifest: &Path,
+    results: &Path,
+) -> Result<granrheo_sim::ShearStart> {
+    let case = &campaign.cases[index];
+    let dag = campaign_dag(campaign);
+    let shear_node = |c: usize| {
+        dag.nodes
+            .iter()
+            .find(|n| matches!(n.job, Job::Shear { case } if case == c))
+            .expect("every case has a shear node")
+    };
+    let store = CacheStore::open(results)?;
+    if let granrheo_pipeline::manifest::CaseStart::Chain { upstream } = case.start {
+        let up_id = &campaign.cases[upstream].id;
+        return match store.lookup("shear", &shear_node(upstream).key) {
+            granrheo_pipeline::cache::Lookup::Hit(entry) => {
+                Ok(granrheo_pipeline::stages::shear::start_from_entry(&entry)?)
+            }
+            _ => Err(Error::Input {
+                path: manifest.to_path_buf(),
+                message: format!(
+                    "case {} starts from case {up_id}'s final state, which is not in {}: run `granrheo run {} --results {} --case {up_id}` first",
+                    case.id,
+                    results.display(),
+                    manifest.display(),
+                    results.display()
+                ),
+            }),
+        };
+    }
+    let pack = &dag.nodes[shear_node(index).deps[0]];
+    let pack_index = dag
+        .find(Stage::Pack, &pack.key)
+        .expect("the pack node is in the DAG");
+    let mut keep = vec![false; dag.nodes.len()];
+    keep[pack_index] = true;
+    let sub = dag.subset(&keep);
+    let runner = CampaignRunner {
+        campaign,
+        threads: campaign.threads,
+        pack_threads: campaign.threads,
+    };
+    execute(&sub, &store, &[false], 1, &runner, &Silent).ok()?;
+    let packing_path = store.entry_dir("pack", &pack.key);
+    granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;
+    let table = read_table(&packing_path.join(granrheo_pipeline::stages::pack::PACKING_FILE))?;
+    Ok(granrheo_sim::ShearStart::from_packing(
+        granrheo_pipeline::stages::pack::packing_from_table(&table)?,
+    ))
+}
+
+/// `granrheo lammps import MANIFEST CASE_ID --results DIR -o LXDIR`: the LAMMPS run in LXDIR
+/// (its `samples.txt`) and our cached run of the same case read by one estimator — our observe
+/// stage's wall part, with both series' z forces from the bottom wall — side by side, printed
+/// and written to LXDIR/crosscheck.toml.
+pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path) -> Result<()> {
+    use granrheo_pipeline::lammps::{comparable_series, samples_series, SAMPLES_FILE};
+    let campaign = load_campaign(manifest)?;
+    let index = case_index(&campaign, case_id, manifest, "lammps import")?;
+    let case = &campaign.cases[index];
+    let start = case_start(&campaign, index, manifest, results)?;
+    let spec = case.shear_spec(&start.packing);
+    let samples_path = dir.join(SAMPLES_FILE);
+    let text =
+        std::fs::read_to_string(&samples_path).map_err(|e| Error::io(&samples_path, "read", e))?;
+    let lammps = samples_series(&text, spec.wall_speed_m_s).map_err(|message| Error::Input {
+        path: samples_path.clone(),
+        message,
+    })?;
+    let dag = campaign_dag(&campaign);
+    let shear = dag
+        .nodes
+        .iter()
+        .find(|n| matches!(n.job, Job::Shear { case } if case == index))
+        .expect("every case has a shear node");
+    let store = CacheStore::open(results)?;
+    let ours = match store.lookup("shear", &shear.key) {
+        granrheo_pipeline::cache::Lookup::Hit(entry) => {
+            let t = entry.read_table(granrheo_pipeline::stages::shear::TIMESERIES_FILE)?;
+            comparable_series(granrheo_pipeline::stages::shear::wall_series(&t)?)
+        }
+        _ => {
+            return Err(Error::Input {
+                path: manifest.to_path_buf(),
+                message: format!(
+                    "case {case_id} has not run in {}: run `granrheo run {} --results {} --case {case_id}` first",
+                    results.display(),
+                    manifest.display(),
+                    results.display()
+                ),
+            })
+        }
+    };
+    let mut settings = granrheo_pipeline::stages::observe::observe_settings(&campaign, case);
+    settings.wanted = granrheo_analysis::Wanted::WALLS_ONLY;
+    let meta = granrheo_pipeline::stages::observe::case_meta(
+        case,
+        spec.wall_speed_m_s,
+        start.packing.lx_m,
+        start.packing.ly_m,
+    );
+    let observe = |s: &granrheo_analysis::WallSeries, who: &str| {
+        granrheo_analysis::observe_case(s, &[], &meta, &settings).map_err(|e| Error::Input {
+            path: if who == "LAMMPS" {
+                samples_path.clone()
+            } else {
+                results.to_path_buf()
+            },
+            message: format!("{who}'s series of case {case_id}: {e}"),
+        })
+    };
+    let (l, g) = (observe(&lammps, "LAMMPS")?, observe(&ours, "granrheo")?);
+    let mean_h = |s: &granrheo_analysis::WallSeries, from: usize| {
+        let h = &s.height_m[from..];
+        h.iter().sum::<f64>() / h.len() as f64
+    };
+    let rows = [
+        ("mu_eff", l.row.mu_eff, g.row.mu_eff),
+        ("sigma_n_pa", l.row.sigma_n_pa, g.row.sigma_n_pa),
+        ("tau_pa", l.row.tau_pa, g.row.tau_pa),
+        (
+            "inertial_number",
+            l.row.inertial_number,
+            g.row.inertial_number,
+        ),
+    ];
+    let mut toml = format!(
+        "# granrheo lammps import: case {case_id}, LAMMPS ({}) and granrheo ({}) read by one\n# estimator (the observe stage's wall part, z forces from the bottom wall in both).\n",
+        samples_path.display(),
+        results.display()
+    );
+    out(format!(
+        "case {case_id}: LAMMPS against granrheo, one estimator"
+    ));
+    out("| quantity | LAMMPS | granrheo | LAMMPS − granrheo | in σ |");
+    out("|---|---|---|---|---|");
+    for (name, a, b) in rows {
+        let d = a.mean - b.mean;
+        let sigma = (a.se * a.se + b.se * b.se).sqrt();
+        out(format!(
+            "| {name} | {:.5} ± {:.5} | {:.5} ± {:.5} | {d:+.5} | {:+.2} |",
+            a.mean,
+            a.se,
+            b.mean,
+            b.se,
+            d / sigma
+        ));
+        toml.push_str(&format!(
+            "\n[{name}]\nlammps = {:?}\nlammps_se = {:?}\ngranrheo = {:?}\ngranrheo_se = {:?}\n",
+            a.mean, a.se, b.mean, b.se
+        ));
+    }
+    let (hl, hg) = (
+        mean_h(&lammps, l.steady.onset_index),
+        mean_h(&ours, g.steady.onset_index),
+    );
+    out(format!(
+        "| height_m (steady mean) | {hl:.6} | {hg:.6} | {:+.6} | |",
+        hl - hg
+    ));
+    out(format!(
+        "onset strain {:.2} (LAMMPS) / {:.2} (granrheo); trusted {} / {}",
+        l.steady.onset_strain, g.steady.onset_strain, l.row.trusted, g.row.trusted
+    ));
+    toml.push_str(&format!(
+        "\n[height_m]\nlammps = {hl:?}\ngranrheo = {hg:?}\n\n[onset_strain]\nlammps = {:?}\ngranrheo = {:?}\n",
+        l.steady.onset_strain, g.steady.onset_strain
+    ));
+    granrheo_pipeline::cache::store::write_atomic(&dir.join("crosscheck.toml"), toml.as_bytes())?;
+    out(format!("wrote {}", dir.join("crosscheck.toml").display()));
     Ok(())
 }
 

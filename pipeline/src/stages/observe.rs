@@ -446,6 +446,26 @@ pub fn observation_table(obs: &CaseObservation) -> Table {
     t
 }
 
+/// The case as the analysis sees it, for a run at wall speed `wall_speed_m_s` in an
+/// `lx_m` × `ly_m` box.
+pub fn case_meta(
+    case: &Case,
+    wall_speed_m_s: f64,
+    lx_m: f64,
+    ly_m: f64,
+) -> granrheo_analysis::CaseMeta {
+    granrheo_analysis::CaseMeta {
+        case_id: case.id.clone(),
+        mu_p: case.mu_p,
+        sigma_n_target_pa: case.sigma_n_pa(),
+        wall_speed_m_s,
+        density_kg_m3: case.pack.contact.material.density_kg_m3,
+        mean_diameter_m: case.mean_diameter_m(),
+        lx_m,
+        ly_m,
+    }
+}
+
 /// Computes an observe node from its shear entry.
 pub fn run(
     campaign: &Campaign,
@@ -466,16 +486,12 @@ pub fn run(
     } else {
         Vec::new()
     };
-    let meta = granrheo_analysis::CaseMeta {
-        case_id: case.id.clone(),
-        mu_p: case.mu_p,
-        sigma_n_target_pa: case.sigma_n_pa(),
-        wall_speed_m_s: series_table.meta_f64("wall_speed_m_s")?,
-        density_kg_m3: case.pack.contact.material.density_kg_m3,
-        mean_diameter_m: case.mean_diameter_m(),
-        lx_m: series_table.meta_f64("lx_m")?,
-        ly_m: series_table.meta_f64("ly_m")?,
-    };
+    let meta = case_meta(
+        case,
+        series_table.meta_f64("wall_speed_m_s")?,
+        series_table.meta_f64("lx_m")?,
+        series_table.meta_f64("ly_m")?,
+    );
     let mut obs = granrheo_analysis::observe_case(&series, &frames, &meta, &settings)?;
     let stop_reason = super::shear::stop_reason_of(&series_table)?;
     let row = &mut obs.row;

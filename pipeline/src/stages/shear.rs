@@ -583,16 +583,7 @@ pub fn run(
     spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, packing.spheres.len());
     let mut recorder = ColumnRecorder::new(spec.strain_total, ctx.progress);
     if let Some(rule) = case.protocol.adaptive {
-        let meta = CaseMeta {
-            case_id: case.id.clone(),
-            mu_p: case.mu_p,
-            sigma_n_target_pa: case.sigma_n_pa(),
-            wall_speed_m_s: spec.wall_speed_m_s,
-            density_kg_m3: case.pack.contact.material.density_kg_m3,
-            mean_diameter_m: case.mean_diameter_m(),
-            lx_m: packing.lx_m,
-            ly_m: packing.ly_m,
-        };
+        let meta = super::observe::case_meta(case, spec.wall_speed_m_s, packing.lx_m, packing.ly_m);
         recorder = recorder.with_adaptive_stop(rule, case.protocol.strain_discard, meta);
     }
     let summary = granrheo_sim::shear_from(&start, &spec, &mut recorder)?;

@@ -4,6 +4,25 @@
 
 use super::support::{run, run_tiny, temp_dir, text, tiny};
 
+/// `granrheo lammps ACTION tiny.toml CASE --results RESULTS -o DIR`.
+fn lammps(
+    action: &str,
+    case: &str,
+    results: &std::path::Path,
+    dir: &std::path::Path,
+) -> std::process::Output {
+    run(&[
+        "lammps",
+        action,
+        tiny().to_str().unwrap(),
+        case,
+        "--results",
+        results.to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn lammps_export_writes_the_exact_start_and_a_deck_lammps_runs() {
     let dir = temp_dir("lammps");
@@ -11,16 +30,7 @@ fn lammps_export_writes_the_exact_start_and_a_deck_lammps_runs() {
     let campaign = granrheo_pipeline::manifest::load_campaign(&tiny()).unwrap();
     let case = &campaign.cases[0];
     let out = dir.join("lmp");
-    let o = run(&[
-        "lammps",
-        "export",
-        tiny().to_str().unwrap(),
-        &case.id,
-        "--results",
-        dir.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = lammps("export", &case.id, &dir, &out);
     assert!(o.status.success(), "{}", text(&o));
 
     // The packing the export started from, read through the pipeline.
@@ -137,5 +147,66 @@ fn lammps_export_writes_the_exact_start_and_a_deck_lammps_runs() {
             assert!(samples.lines().count() >= 2, "{samples}");
         }
     }
+
+    // `lammps import` reads a samples file through our observe stage. Fed our own run written
+    // in the deck's format, it must read exactly what it reads from our cache.
+    let shear_dir = std::fs::read_dir(dir.join("cache-v1/shear"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| {
+            std::fs::read_to_string(p.join("meta.toml"))
+                .unwrap()
+                .contains(&case.id)
+        })
+        .expect("the case's shear entry");
+    let t =
+        granrheo_pipeline::parquet_io::read_table(&shear_dir.join("timeseries.parquet")).unwrap();
+    let col = |n: &str| t.f64s(n).unwrap().to_vec();
+    let (time, h, tx, tz, bx, bz) = (
+        col("time_s"),
+        col("height_m"),
+        col("top_force_x_n"),
+        col("top_force_z_n"),
+        col("bottom_force_x_n"),
+        col("bottom_force_z_n"),
+    );
+    let mut samples = String::from("# time_s height_m top_force_x_n top_force_z_with_load_n bottom_force_x_n bottom_force_z_n\n");
+    for i in 0..time.len() {
+        // The load LAMMPS adds to the top wall's z force: the importer must not read it.
+        samples.push_str(&format!(
+            "{:?} {:?} {:?} {:?} {:?} {:?}\n",
+            time[i],
+            h[i],
+            tx[i],
+            tz[i] + 123.0,
+            bx[i],
+            bz[i]
+        ));
+    }
+    let mirror = dir.join("mirror");
+    std::fs::create_dir_all(&mirror).unwrap();
+    std::fs::write(mirror.join("samples.txt"), samples).unwrap();
+    let o = lammps("import", &case.id, &dir, &mirror);
+    assert!(o.status.success(), "{}", text(&o));
+    let cross: toml::Table = std::fs::read_to_string(mirror.join("crosscheck.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    for q in ["mu_eff", "sigma_n_pa", "tau_pa", "inertial_number"] {
+        let (a, b) = (
+            cross[q]["lammps"].as_float().unwrap(),
+            cross[q]["granrheo"].as_float().unwrap(),
+        );
+        assert!((a - b).abs() <= 1e-12 * b.abs(), "{q}: {a} against {b}");
+    }
+    // A broken samples file is refused with its line.
+    std::fs::write(mirror.join("samples.txt"), "0.0 0.01 1 2 3\n").unwrap();
+    let o = lammps("import", &case.id, &dir, &mirror);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("line 1: expected 6 finite numbers"),
+        "{}",
+        text(&o)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
