@@ -8,13 +8,13 @@
 //! | stage   | reads                                                                   |
 //! |---------|-------------------------------------------------------------------------|
 //! | pack    | the case's [`PackSpec`](granrheo_sim::spec::PackSpec) (material, dissipation, floor, pack μ_p, sizes, cell, σ_n, seed, numerics, wall control, KE tolerance, step limit) |
-//! | shear   | pack key, shear μ_p, target (I or U_w), the contact law with μ_p, σ_n, numerics, wall control, protocol (strains, sample interval, snapshot count, record switches) |
+//! | shear   | pack key, the upstream shear key of a chained case, shear μ_p, target (I or U_w), the contact law with μ_p, σ_n, numerics, wall control (and layer when not the default), protocol (strains, sample interval, snapshot count, record switches; the adaptive stop with its [`STOPPING_REVISION`] and whether the final state is kept, each only when set) |
 //! | observe | shear key, case id, analysis settings                                   |
 //! | fit     | observe keys (in campaign order), fit settings                          |
 //! | report  | fit key, campaign name                                                  |
 //!
-//! Thread counts never enter a key (results do not depend on them), nor do paths, times or
-//! output-keeping switches. A physics revision is bumped whenever the stage's code would give
+//! Thread counts never enter a key (results do not depend on them), nor do paths or times.
+//! (Keeping a chained case's start, `final_state`, changes what the entry holds, so it is in.) A physics revision is bumped whenever the stage's code would give
 //! different results for the same inputs.
 
 use std::fmt;
@@ -29,6 +29,9 @@ use crate::manifest::{
 pub const PHYSICS_REVISION_PACK: u32 = 2;
 /// Physics revision of the shear stage.
 pub const PHYSICS_REVISION_SHEAR: u32 = 2;
+/// Revision of the adaptive stopping rule (`analysis::stopping`), in the shear key of adaptive
+/// cases only: bump it when the rule or the trust criteria it borrows change.
+pub const STOPPING_REVISION: u32 = 1;
 /// Physics revision of the observe stage.
 pub const PHYSICS_REVISION_OBSERVE: u32 = 3;
 /// Physics revision of the fit stage.
@@ -195,6 +198,9 @@ impl Canonical for ShearProtocol {
         w.bool("bulk_stress", self.bulk_stress);
         // Written only when set, so that the keys of campaigns without them are unchanged.
         if let Some(a) = &self.adaptive {
+            // When an adaptive run stops is the stopping rule's code (analysis::stopping and
+            // the observe stage's trust criteria it uses): its revision is in the key.
+            w.u64("adaptive.revision", u64::from(STOPPING_REVISION));
             w.f64("adaptive.target_mu_rel_se", a.target_mu_rel_se);
             w.f64("adaptive.check_every_strain", a.check_every_strain);
         }

@@ -123,7 +123,8 @@ pub trait Recorder {
     fn on_snapshot(&mut self, snapshot: &Snapshot);
     /// Progress: strain (or, while packing, a 0..1 fraction) reached. Default: ignore.
     fn on_progress(&mut self, _fraction_done: f64) {}
-    /// Asked after every scalar sample: true ends the run there (adaptive sampling). The
+    /// Asked after every scalar sample but the run's last: true ends the run there (adaptive
+    /// sampling). The
     /// answer must depend only on what was recorded, so that a run stops at the same step
     /// every time. Default: never.
     fn should_stop(&mut self) -> bool {

@@ -185,7 +185,7 @@ pub struct RecordRequest {
     pub final_state: bool,
 }
 
-/// The shear stage, from a packing.
+/// The shear stage, from a packing or a chained start (`shear::shear_from`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShearSpec {
     /// Contact law (with this case's μ_p).

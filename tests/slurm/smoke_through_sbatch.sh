@@ -24,7 +24,9 @@ cleanup() {
   scancel --quiet --user=root >/dev/null 2>&1 || true
   for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
   for f in "$WORK"/slurmctld.pid "$WORK"/slurmd.pid; do [ -f "$f" ] && kill "$(cat "$f")" 2>/dev/null; done
-  rm -rf "$WORK"
+  # The daemons may still be writing their state as they exit: wait briefly, then remove.
+  sleep 1
+  rm -rf "$WORK" 2>/dev/null || { sleep 2; rm -rf "$WORK" 2>/dev/null || true; }
 }
 trap cleanup EXIT
 # munge: a key, its directories, the daemon as the munge user (no systemd here).
@@ -68,11 +70,11 @@ sinfo -h -o %T | grep -q idle || skip "the Slurm node did not come up"
 RES="$WORK/results"
 mkdir -p "$RES"
 "$BIN" slurm manifests/smoke.toml --results "$RES" -o "$WORK/job.sh" || fail "granrheo slurm failed"
-grep -q -- "--array=0-19%8" "$WORK/job.sh" || fail "job.sh has no --array over smoke's 20 cases"
+grep -q -- "--array=0-3%8" "$WORK/job.sh" || fail "job.sh has no --array over smoke's 4 chains"
 bash "$WORK/job.sh" || fail "submitting job.sh failed"
 for _ in $(seq 1 120); do [ -z "$(squeue -h)" ] && break; sleep 5; done
 [ -z "$(squeue -h)" ] || skip "jobs still queued after 10 minutes (the node does not run them here): $(squeue -h | head -3 | tr "\n" " ")"
 [ -f "$RES/smoke/report/index.html" ] || fail "no report after the aggregation job ($(cat "$RES"/slurm-logs/*.out 2>/dev/null | head -5))"
 OUT=$("$BIN" run manifests/smoke.toml --results "$RES" 2>&1)
 echo "$OUT" | grep -q "0 computed, 43 cached" || fail "a rerun computed something: $OUT"
-echo "ok: smoke through sbatch (array of 20 tasks + afterok aggregation), report written, rerun computes nothing"
+echo "ok: smoke through sbatch (array of 4 chain tasks + afterok aggregation), report written, rerun computes nothing"

@@ -100,6 +100,31 @@ pub fn import_cmd(bundle: &Path, results: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The task list for `pending` case ids: each chained case replaced by the last case of its
+/// chain, duplicates dropped, order kept.
+fn chain_tasks(campaign: &Campaign, pending: &[&str]) -> Vec<String> {
+    let mut next = vec![None; campaign.cases.len()];
+    for (i, c) in campaign.cases.iter().enumerate() {
+        if let granrheo_pipeline::manifest::CaseStart::Chain { upstream } = c.start {
+            next[upstream] = Some(i);
+        }
+    }
+    let mut out: Vec<String> = Vec::new();
+    for id in pending {
+        let Some(mut at) = campaign.cases.iter().position(|c| c.id == *id) else {
+            continue;
+        };
+        while let Some(n) = next[at] {
+            at = n;
+        }
+        let last = campaign.cases[at].id.clone();
+        if !out.contains(&last) {
+            out.push(last);
+        }
+    }
+    out
+}
+
 /// Default array throttle.
 pub const DEFAULT_MAX_PARALLEL: usize = 8;
 
@@ -136,6 +161,10 @@ pub fn slurm_cmd(
     if all_cached {
         pending = campaign.cases.iter().map(|c| c.id.as_str()).collect();
     }
+    // A chain is one task: its last case (`--case LAST` runs the whole chain, in order), so
+    // that no two tasks compute the same chained case.
+    let pending = chain_tasks(&campaign, &pending);
+    let pending: Vec<&str> = pending.iter().map(String::as_str).collect();
     let threads = threads.unwrap_or(campaign.threads).max(1);
     let throttle = max_parallel.unwrap_or(DEFAULT_MAX_PARALLEL);
     let exe = std::env::current_exe()

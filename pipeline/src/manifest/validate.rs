@@ -1134,7 +1134,10 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             Some(format!("at most {MAX_CASES} cases; split the study into several manifests")),
         );
     }
-    let per_state_point: f64 = strain_samples.iter().map(|s| p.strain_discard + s).sum();
+    // A chained case may discard more than a chain's first (chain_strain_discard has its own
+    // range): the budget takes the larger of the two for every case.
+    let discard = chain.map_or(p.strain_discard, |(_, d)| d.max(p.strain_discard));
+    let per_state_point: f64 = strain_samples.iter().map(|s| discard + s).sum();
     let total_strain = (cases / targets.len().max(1) as u64) as f64 * per_state_point;
     if total_strain > MAX_TOTAL_STRAIN {
         return fail(
@@ -1187,8 +1190,17 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     // [analysis]
     let a = &raw.analysis;
-    let strain_total = p.strain_discard + strain_sample_min;
+    // The shortest run: a chained case discards chain_strain_discard.
+    let shortest_discard = chain.map_or(p.strain_discard, |(_, d)| d.min(p.strain_discard));
+    let strain_total = shortest_discard + strain_sample_min;
     if let Some(onset) = a.steady_onset_strain {
+        if adaptive.is_some() {
+            return fail(
+                "analysis.steady_onset_strain",
+                "is given with adaptive sampling (protocol.target_mu_rel_se): an adaptive run may stop before any fixed onset, and its stopping test detects the onset itself",
+                Some("delete one of them".to_owned()),
+            );
+        }
         check_range(
             "analysis.steady_onset_strain",
             onset,

@@ -211,7 +211,7 @@ fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
             .iter()
             .find(|c| c.start != crate::manifest::CaseStart::Packing);
         notes.push(format!(
-            "chained: each μ_p's state points run as one chain, each case from the previous one's final state; a chain's first case discards {} strain, the others {} (observed.parquet: start_from)",
+            "chained: the state points of each μ_p on each packing run as one chain, each case from the previous one's final state; a chain's first case discards {} strain, the others {} (observed.parquet: start_from)",
             head.protocol.strain_discard,
             chained.map_or(head.protocol.strain_discard, |c| c.protocol.strain_discard)
         ));

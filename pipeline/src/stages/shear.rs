@@ -49,9 +49,14 @@ pub const CONTACTS_FILE: &str = "contacts.parquet";
 
 const STRESS_NAMES: [&str; 9] = ["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"];
 
+/// Fewest snapshots past the discarded strain before an adaptive run may stop: the observe
+/// stage's default fewest blocks of a snapshot series, so that φ_s, Z_c and Θ get an error bar.
+pub const MIN_STOP_SNAPSHOTS: usize = 4;
+
 /// The adaptive stop of one run: the rule, the case as the analysis sees it, the next check.
 struct StopCheck {
     rule: AdaptiveStop,
+    strain_discard: f64,
     meta: CaseMeta,
     next_check_strain: f64,
     /// The last assessment (what the run's end is reported with).
@@ -91,6 +96,7 @@ impl<'a> ColumnRecorder<'a> {
     ) -> Self {
         self.stop = Some(StopCheck {
             rule,
+            strain_discard,
             meta,
             next_check_strain: strain_discard + rule.check_every_strain,
             last: None,
@@ -111,7 +117,11 @@ impl<'a> ColumnRecorder<'a> {
             return Ok(StopReason::TargetMet);
         }
         let series = series_of(&self.samples);
-        let a = stopping::assess(&series, &stop.meta)?;
+        // A series the test cannot assess at the cap is "still drifting", not a lost run: the
+        // observe stage reports what is wrong with it.
+        let Ok(a) = stopping::assess(&series, &stop.meta) else {
+            return Ok(StopReason::DriftingAtCap);
+        };
         let reason = if a.target_met(stop.rule.target_mu_rel_se) {
             StopReason::CapReached
         } else {
@@ -159,6 +169,16 @@ impl Recorder for ColumnRecorder<'_> {
         }
         while stop.next_check_strain <= last.strain {
             stop.next_check_strain += stop.rule.check_every_strain;
+        }
+        // The snapshot observables (φ_s, Z_c, Θ) need a few steady snapshots too.
+        if self
+            .snapshots
+            .iter()
+            .filter(|s| s.strain >= stop.strain_discard)
+            .count()
+            < MIN_STOP_SNAPSHOTS
+        {
+            return false;
         }
         // An analysis error (a degenerate series) is "keep running": the observe stage
         // reports it on the whole run.

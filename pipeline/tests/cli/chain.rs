@@ -185,3 +185,34 @@ fn lammps_export_of_a_chained_case_starts_from_its_upstream_final_state() {
         std::fs::remove_dir_all(&d).unwrap();
     }
 }
+
+#[test]
+fn slurm_runs_each_chain_as_one_task() {
+    let m = temp_dir("chain-slurm-manifest");
+    let manifest = chained_tiny(&m);
+    let results = temp_dir("chain-slurm");
+    let script = results.join("job.sh");
+    let o = run(&[
+        "slurm",
+        manifest.to_str().unwrap(),
+        "--results",
+        results.to_str().unwrap(),
+        "-o",
+        script.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let job = std::fs::read_to_string(&script).unwrap();
+    // Two chains (I = 0.3 → 0.15 for each μ_p): two tasks, each the chain's last case.
+    assert!(job.contains("--array=0-1%8"), "{job}");
+    assert!(
+        job.contains("'mu0.01_I0.15_r0'") && job.contains("'mu0.4_I0.15_r0'"),
+        "{job}"
+    );
+    assert!(
+        !job.contains("'mu0.01_I0.3_r0'"),
+        "a chain head is no task of its own: {job}"
+    );
+    for d in [m, results] {
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

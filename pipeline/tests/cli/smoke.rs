@@ -124,9 +124,10 @@ fn smoke_reproduction_fits_every_equation_group() {
     let script = other.join("job.sh");
     let o = run(&["slurm", m, "--results", d, "-o", script.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
+    // Every case cached: one task per chain (smoke's four μ_p chains), each verifying.
     assert!(std::fs::read_to_string(&script)
         .unwrap()
-        .contains("--array=0-19%8"));
+        .contains("--array=0-3%8"));
     let _ = std::fs::remove_dir_all(&other);
 }
 
