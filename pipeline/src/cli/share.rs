@@ -8,7 +8,7 @@ use std::path::Path;
 use granrheo_pipeline::cache::bundle::{import_bundle, write_bundle};
 use granrheo_pipeline::cache::{CacheStore, EntryMeta};
 use granrheo_pipeline::dag::exec::Silent;
-use granrheo_pipeline::dag::{execute, plan, Force, NodeState, Stage};
+use granrheo_pipeline::dag::{execute, plan, Dag, Force, Node, NodeState, Stage};
 use granrheo_pipeline::error::{Error, Result};
 use granrheo_pipeline::manifest::{load_campaign, Campaign};
 use granrheo_pipeline::parquet_io::{read_table, Table};
@@ -452,7 +452,9 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
     let campaign = load_campaign(manifest)?;
     let index = case_index(&campaign, case_id, manifest, "lammps export")?;
     let case = &campaign.cases[index];
-    let start = case_start(&campaign, index, manifest, results)?;
+    let dag = campaign_dag(&campaign);
+    let store = CacheStore::open(results)?;
+    let start = case_start(&campaign, &dag, &store, index, manifest, results)?;
     let packing = &start.packing;
     let params = deck_parameters(case, packing).map_err(|message| Error::Input {
         path: manifest.to_path_buf(),
@@ -488,24 +490,27 @@ pub fn lammps_export(manifest: &Path, case_id: &str, results: &Path, output: &Pa
     Ok(())
 }
 
+/// The shear node of case `index`.
+fn shear_node_of(dag: &Dag<Job>, index: usize) -> &Node<Job> {
+    dag.nodes
+        .iter()
+        .find(|n| matches!(n.job, Job::Shear { case } if case == index))
+        .expect("every case has a shear node")
+}
+
 /// Where case `index`'s shear run starts: its packing (computed into the cache now if it is
 /// missing, the pack node alone, exactly as `run` would), or for a chained case its upstream
 /// case's final state, which must be in the cache.
 fn case_start(
     campaign: &Campaign,
+    dag: &Dag<Job>,
+    store: &CacheStore,
     index: usize,
     manifest: &Path,
     results: &Path,
 ) -> Result<granrheo_sim::ShearStart> {
     let case = &campaign.cases[index];
-    let dag = campaign_dag(campaign);
-    let shear_node = |c: usize| {
-        dag.nodes
-            .iter()
-            .find(|n| matches!(n.job, Job::Shear { case } if case == c))
-            .expect("every case has a shear node")
-    };
-    let store = CacheStore::open(results)?;
+    let shear_node = |c: usize| shear_node_of(dag, c);
     if let granrheo_pipeline::manifest::CaseStart::Chain { upstream } = case.start {
         let up_id = &campaign.cases[upstream].id;
         return match store.lookup("shear", &shear_node(upstream).key) {
@@ -536,7 +541,7 @@ fn case_start(
         threads: campaign.threads,
         pack_threads: campaign.threads,
     };
-    execute(&sub, &store, &[false], 1, &runner, &Silent).ok()?;
+    execute(&sub, store, &[false], 1, &runner, &Silent).ok()?;
     let packing_path = store.entry_dir("pack", &pack.key);
     granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;
     let table = read_table(&packing_path.join(granrheo_pipeline::stages::pack::PACKING_FILE))?;
@@ -554,7 +559,9 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
     let campaign = load_campaign(manifest)?;
     let index = case_index(&campaign, case_id, manifest, "lammps import")?;
     let case = &campaign.cases[index];
-    let start = case_start(&campaign, index, manifest, results)?;
+    let dag = campaign_dag(&campaign);
+    let store = CacheStore::open(results)?;
+    let start = case_start(&campaign, &dag, &store, index, manifest, results)?;
     let spec = case.shear_spec(&start.packing);
     let samples_path = dir.join(SAMPLES_FILE);
     let text =
@@ -563,13 +570,7 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
         path: samples_path.clone(),
         message,
     })?;
-    let dag = campaign_dag(&campaign);
-    let shear = dag
-        .nodes
-        .iter()
-        .find(|n| matches!(n.job, Job::Shear { case } if case == index))
-        .expect("every case has a shear node");
-    let store = CacheStore::open(results)?;
+    let shear = shear_node_of(&dag, index);
     let ours = match store.lookup("shear", &shear.key) {
         granrheo_pipeline::cache::Lookup::Hit(entry) => {
             let t = entry.read_table(granrheo_pipeline::stages::shear::TIMESERIES_FILE)?;

@@ -59,8 +59,6 @@ struct StopCheck {
     strain_discard: f64,
     meta: CaseMeta,
     next_check_strain: f64,
-    /// The last assessment (what the run's end is reported with).
-    last: Option<stopping::Assessment>,
     stopped: bool,
 }
 
@@ -99,7 +97,6 @@ impl<'a> ColumnRecorder<'a> {
             strain_discard,
             meta,
             next_check_strain: strain_discard + rule.check_every_strain,
-            last: None,
             stopped: false,
         });
         self
@@ -122,13 +119,8 @@ impl<'a> ColumnRecorder<'a> {
         let Ok(a) = stopping::assess(&series, &stop.meta) else {
             return Ok(StopReason::DriftingAtCap);
         };
-        let reason = if a.target_met(stop.rule.target_mu_rel_se) {
-            StopReason::CapReached
-        } else {
-            a.reason_at_cap()
-        };
-        stop.last = Some(a);
-        Ok(reason)
+        // Met at the last sample (never asked) is stationary too: cap reached.
+        Ok(a.reason_at_cap())
     }
 
     /// Samples recorded so far.
@@ -186,7 +178,6 @@ impl Recorder for ColumnRecorder<'_> {
             return false;
         };
         stop.stopped = a.target_met(stop.rule.target_mu_rel_se);
-        stop.last = Some(a);
         stop.stopped
     }
 
