@@ -213,6 +213,10 @@ impl ExecObserver for Progress {
 
     fn busy_elsewhere(&self, _index: usize, _pid: u32) {}
 
+    fn note(&self, _index: usize, stage: Stage, label: &str, text: &str) {
+        self.line(&format!("{stage:>7} {label}: {text}"));
+    }
+
     fn halted(&self, _index: usize, error: &crate::error::Error) {
         // Said even under --quiet: the run is cut short.
         eprintln!(

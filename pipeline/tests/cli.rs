@@ -10,6 +10,7 @@ mod cli {
 
     mod cache_behaviour;
     mod chain;
+    mod checkpoint;
     mod concurrency;
     mod determinism;
     mod lammps;

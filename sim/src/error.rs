@@ -20,6 +20,11 @@ pub enum SimError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A checkpoint that does not belong to the run it was to continue.
+    InvalidCheckpoint {
+        /// What does not fit.
+        reason: String,
+    },
     /// The numerical guard stopped the run.
     Unstable {
         /// Step index (since the start of the stage) at which the guard fired.
@@ -66,6 +71,7 @@ impl fmt::Display for SimError {
                 write!(f, "invalid parameter {parameter} = {value:e}: allowed {allowed}")
             }
             SimError::InvalidPacking { reason } => write!(f, "invalid packing: {reason}"),
+            SimError::InvalidCheckpoint { reason } => write!(f, "invalid checkpoint: {reason}"),
             SimError::Unstable { step, tags, quantity, value, limit } => write!(
                 f,
                 "numerical guard at step {step}: {quantity} = {value:e} (limit {limit:e}) for sphere tag(s) {tags:?}"

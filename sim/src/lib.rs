@@ -6,7 +6,9 @@
 //! Entry points:
 //! - [`pack`]`(&PackSpec) -> Result<Packing, SimError>`: walls, insertion, compression at σ_n
 //!   ([`pack_observed`] also reports [`PackProgress`]).
-//! - [`shear`]`(&Packing, &ShearSpec, &mut dyn Recorder) -> Result<ShearSummary, SimError>`.
+//! - [`shear`]`(&Packing, &ShearSpec, &mut dyn Recorder) -> Result<ShearSummary, SimError>`
+//!   ([`shear_from`] from a chained start; [`resume_shear`] from a [`SystemCheckpoint`] the
+//!   recorder was handed, to the same bytes as a run never stopped).
 //! - [`validate_pack`], [`validate_shear`]: every check, before any work.
 //!
 //! Symbols (SI units throughout): δ overlap, n unit normal from j to i, R_eff, E_eff, G_eff,
@@ -19,6 +21,7 @@
 //! reductions run in a fixed order; non-integer powers in the contact law use square roots only.
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod collision;
 pub mod contact;
 pub mod error;
@@ -37,6 +40,7 @@ pub mod validate;
 pub mod vec3;
 pub mod wall;
 
+pub use checkpoint::{PairRecord, SystemCheckpoint};
 pub use collision::{
     binary_collision, hertz_contact_time_s, impact, measure_restitution, CollisionOutcome, Impact,
     ImpactOutcome, ImpactPartner,
@@ -49,7 +53,7 @@ pub use material::{
 };
 pub use pack::{pack, pack_observed, PackProgress};
 pub use record::*;
-pub use shear::{shear, shear_from, shear_system, shear_system_from};
+pub use shear::{resume_shear, shear, shear_from, shear_system, shear_system_from};
 pub use spec::*;
 pub use system::{contact_mass_kg, System, SystemConfig, TopWallMode};
 /// Heap bytes a vector holds (its capacity, not its length).

@@ -4,6 +4,7 @@
 /// Which body a sphere belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 #[repr(u8)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SphereKind {
     /// Free sphere.
     Mobile = 0,
@@ -15,6 +16,7 @@ pub enum SphereKind {
 
 /// State of one sphere. Wall spheres store their position at the time of the record.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SphereState {
     /// Stable identity; never changes, outputs are sorted by it.
     pub tag: u32,
@@ -53,6 +55,7 @@ pub struct Packing {
 
 /// Scalars sampled during a run.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Sample {
     /// Step index since the start of the stage.
     pub step: u64,
@@ -81,6 +84,7 @@ pub struct Sample {
 
 /// One touching pair at a snapshot. Forces act on `tag_i` (the opposite on `tag_j`).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactState {
     /// Smaller tag of the pair.
     pub tag_i: u32,
@@ -98,6 +102,7 @@ pub struct ContactState {
 
 /// A full snapshot (only the parts asked for are filled).
 #[derive(Clone, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Snapshot {
     /// Step index.
     pub step: u64,
@@ -133,6 +138,16 @@ pub trait Recorder {
     /// The state at the end of the run, when the spec asked for it
     /// ([`crate::spec::RecordRequest::final_state`]). Default: ignore.
     fn on_final_state(&mut self, _state: &ShearStart) {}
+    /// Asked after every scalar sample at which the run goes on (after
+    /// [`Recorder::should_stop`]), with the strain reached: true hands the recorder the
+    /// system's state there ([`Recorder::on_checkpoint`]). When to checkpoint changes no
+    /// result, so the answer may depend on anything (a wall clock too). Default: never.
+    fn checkpoint_due(&mut self, _strain: f64) -> bool {
+        false
+    }
+    /// The state after the sample just recorded: [`crate::resume_shear`] from it, with a
+    /// recorder holding everything recorded up to here, continues the run bit for bit.
+    fn on_checkpoint(&mut self, _checkpoint: &crate::checkpoint::SystemCheckpoint) {}
 }
 
 /// A tangential spring ξ of a touching pair, carried from one run into the next.

@@ -8,14 +8,17 @@
 //! (U_w − U_old)(z − z_mid)/H₀, and its springs are kept. The top wall starts with the start's
 //! ż. Wall mass and damping as in `pack::wall_mass_and_damping`.
 //!
-//! The recorder may end the run after any sample ([`Recorder::should_stop`]), and receives the
-//! final state when the spec asks for it.
+//! The recorder may end the run after any sample ([`Recorder::should_stop`]), may take a
+//! checkpoint after any sample at which the run goes on ([`Recorder::checkpoint_due`]; the run
+//! continues from it through [`resume_shear`]), and receives the final state when the spec
+//! asks for it.
 //!
 //! Recorded (only on request): scalar samples every `sample_every_steps` steps (step > 0), the
 //! bulk Love–Weber stress σ = (Σ_contacts f ⊗ b + Σ_mobile m u′ ⊗ u′)/(L_x L_y H),
 //! compressive positive, u′ = u − u_x(z) e_x with the current H, only when asked; snapshots
 //! every `snapshot_every_steps` steps with particles and/or contacts.
 
+use crate::checkpoint::SystemCheckpoint;
 use crate::contact::ContactLaw;
 use crate::error::SimError;
 use crate::material::{rayleigh_time_s, resolve_alpha};
@@ -187,6 +190,29 @@ pub fn shear_from(
     run_shear(sys, total_steps, &start.packing, spec, recorder)
 }
 
+/// Continues a run from a checkpoint it handed its recorder ([`Recorder::on_checkpoint`]):
+/// `start` and `spec` as that run's, and a recorder holding what that run had recorded up to
+/// the checkpoint. Everything recorded from here on, and the summary, is bitwise what the
+/// run would have produced had it never stopped.
+pub fn resume_shear(
+    start: &ShearStart,
+    spec: &ShearSpec,
+    recorder: &mut dyn Recorder,
+    checkpoint: &SystemCheckpoint,
+) -> Result<ShearSummary, SimError> {
+    let (mut sys, total_steps) = shear_system_from(start, spec)?;
+    if checkpoint.step >= total_steps {
+        return Err(SimError::InvalidCheckpoint {
+            reason: format!(
+                "checkpoint at step {} of a run of {total_steps} steps",
+                checkpoint.step
+            ),
+        });
+    }
+    sys.restore(checkpoint)?;
+    run_shear(sys, total_steps, &start.packing, spec, recorder)
+}
+
 fn run_shear(
     mut sys: System,
     total_steps: u64,
@@ -244,6 +270,9 @@ fn run_shear(
             stopped_early = true;
             recorder.on_progress(1.0);
             break;
+        }
+        if sampled && now < total_steps && recorder.checkpoint_due(strain) {
+            recorder.on_checkpoint(&sys.checkpoint());
         }
         if now % progress_every == 0 || now == total_steps {
             recorder.on_progress((strain / spec.strain_total).min(1.0));

@@ -16,6 +16,7 @@
 // `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use crate::checkpoint::{PairRecord, SystemCheckpoint};
 use crate::contact::ContactLaw;
 use crate::error::SimError;
 use crate::force_pass::{force_pass, outranks, Kin, Layout, Motion, PassLaw, PassState};
@@ -944,6 +945,112 @@ impl System {
             }
         }
         out
+    }
+
+    /// The complete dynamic state between two steps (see [`SystemCheckpoint`]).
+    pub fn checkpoint(&self) -> SystemCheckpoint {
+        SystemCheckpoint {
+            step: self.step,
+            rebuilds: self.rebuilds,
+            max_disp2_m2: self.max_disp2,
+            z_top_m: self.z_top,
+            vz_top_m_s: self.vz_top,
+            top_fz_n: self.top_fz,
+            tags: self.tag.clone(),
+            radius_m: self.radius.clone(),
+            pos_m: self.kin.iter().map(|k| k.pos).collect(),
+            vel_m_s: self.kin.iter().map(|k| k.vel).collect(),
+            omega_rad_s: self.kin.iter().map(|k| k.omega).collect(),
+            force_torque: self.ft.clone(),
+            pos_at_build_m: self.pos_at_build.clone(),
+            pairs: self
+                .pairs
+                .iter()
+                .map(|p| PairRecord {
+                    i: p.i,
+                    j: p.j,
+                    shift_x_m: p.shift_x,
+                    shift_y_m: p.shift_y,
+                })
+                .collect(),
+            xi_m: self.xi.clone(),
+            pair_out: self.pair_out.clone(),
+        }
+    }
+
+    /// Puts a checkpoint of this same system (same spheres, same configuration) back, so the
+    /// next step is bitwise the one the checkpointed run took next. A checkpoint of other
+    /// spheres, or one whose arrays do not fit together, is refused and changes nothing.
+    pub fn restore(&mut self, c: &SystemCheckpoint) -> Result<(), SimError> {
+        let n = self.kin.len();
+        let bad = |reason: String| Err(SimError::InvalidCheckpoint { reason });
+        if c.tags != self.tag || c.radius_m != self.radius {
+            return bad("checkpoint of other spheres (tags or radii differ)".into());
+        }
+        let per_sphere = [
+            c.pos_m.len(),
+            c.vel_m_s.len(),
+            c.omega_rad_s.len(),
+            c.force_torque.len(),
+            c.pos_at_build_m.len(),
+        ];
+        if per_sphere.iter().any(|&l| l != n) {
+            return bad(format!(
+                "checkpoint per-sphere arrays of lengths {per_sphere:?} for {n} spheres"
+            ));
+        }
+        let m = c.pairs.len();
+        let want_xi = if self.frictional { m } else { 0 };
+        if c.pair_out.len() != m || c.xi_m.len() != want_xi {
+            return bad(format!(
+                "checkpoint of {m} pairs with {} springs and {} outputs",
+                c.xi_m.len(),
+                c.pair_out.len()
+            ));
+        }
+        let sorted = c
+            .pairs
+            .windows(2)
+            .all(|w| (w[0].i, w[0].j) < (w[1].i, w[1].j));
+        if !sorted || c.pairs.iter().any(|p| p.i >= p.j || p.j as usize >= n) {
+            return bad("checkpoint pair list not sorted (i < j < n)".into());
+        }
+        let law = self.cfg.law;
+        let (radius, mass) = (&self.radius, &self.contact_mass);
+        self.pairs = c
+            .pairs
+            .iter()
+            .map(|p| {
+                let (i, j) = (p.i as usize, p.j as usize);
+                let (k_n, eta_n) = law.pair_constants(radius[i], radius[j], mass[i], mass[j]);
+                Pair {
+                    i: p.i,
+                    j: p.j,
+                    shift_x: p.shift_x_m,
+                    shift_y: p.shift_y_m,
+                    k_n,
+                    eta_n,
+                }
+            })
+            .collect();
+        for (k, kin) in self.kin.iter_mut().enumerate() {
+            kin.pos = c.pos_m[k];
+            kin.vel = c.vel_m_s[k];
+            kin.omega = c.omega_rad_s[k];
+        }
+        self.ft.clone_from(&c.force_torque);
+        self.pos_at_build.clone_from(&c.pos_at_build_m);
+        self.xi.clone_from(&c.xi_m);
+        self.pair_out.clone_from(&c.pair_out);
+        self.layout.build(&self.pairs, n, self.cfg.threads);
+        self.step = c.step;
+        self.time_s = self.step as f64 * self.cfg.dt_s;
+        self.rebuilds = c.rebuilds;
+        self.max_disp2 = c.max_disp2_m2;
+        self.z_top = c.z_top_m;
+        self.vz_top = c.vz_top_m_s;
+        self.top_fz = c.top_fz_n;
+        Ok(())
     }
 
     /// Tangential springs of the touching pairs, ((tag_i, tag_j), ξ in m), sorted.

@@ -298,6 +298,30 @@ fn analysis_settings_change_observe_fit_report_but_no_simulation() {
 }
 
 #[test]
+fn checkpoint_settings_change_no_key() {
+    let base = minimal();
+    let (_, k0) = keys_of(&base);
+    let (c1, k1) = keys_of(&edit(
+        &base,
+        "[protocol]\n",
+        "[protocol]\ncheckpoint_every_strain = 0.3\ncheckpoint_every_minutes = 1.5\n",
+    ));
+    assert_eq!(
+        c1.cases[0].protocol.checkpoint.every_strain,
+        Some(0.3),
+        "the edit took"
+    );
+    assert_eq!(k0, k1);
+    let (c2, k2) = keys_of(&edit(
+        &base,
+        "[protocol]\n",
+        "[protocol]\ncheckpoint_every_minutes = 0\n",
+    ));
+    assert_eq!(c2.cases[0].protocol.checkpoint.every_minutes, None);
+    assert_eq!(k0, k2);
+}
+
+#[test]
 fn fit_settings_change_only_fit_and_report() {
     let base = minimal();
     let (_, k0) = keys_of(&base);

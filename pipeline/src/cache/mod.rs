@@ -4,6 +4,7 @@
 //! that carry entries to another machine checksum-verified.
 
 pub mod bundle;
+pub mod checkpoint;
 pub mod exported;
 pub mod lock;
 pub mod meta;

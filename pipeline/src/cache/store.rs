@@ -220,7 +220,14 @@ impl CacheStore {
     pub fn entries(&self) -> Result<Vec<(String, String)>> {
         let mut out = Vec::new();
         for stage in sorted_dir_names(&self.root)? {
-            if [TMP_DIR, LOCK_DIR, NODES_DIR].contains(&stage.as_str()) {
+            if [
+                TMP_DIR,
+                LOCK_DIR,
+                NODES_DIR,
+                super::checkpoint::CHECKPOINT_DIR,
+            ]
+            .contains(&stage.as_str())
+            {
                 continue;
             }
             let stage_dir = self.root.join(&stage);

@@ -108,7 +108,8 @@ fn remove(path: &PathBuf, dry_run: bool, report: &mut GcReport) -> Result<()> {
     Ok(())
 }
 
-/// Removes: temporary directories of processes that are gone, stale locks, cache roots of
+/// Removes: temporary directories of processes that are gone, stale locks, spent checkpoints
+/// (their entry is committed), cache roots of
 /// unknown layout versions (`cache-v*` other than the current one), report staging folders of
 /// exports whose process is gone (`<campaign>/.report-tmp-<pid>`, `.report-old-<pid>`), and
 /// entries that no node
@@ -135,6 +136,16 @@ pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
         } else if path.is_dir() {
             for leftover in crate::stages::report::dead_staging(&path) {
                 remove(&leftover, dry_run, &mut report)?;
+            }
+        }
+    }
+    // Checkpoints whose entry is already committed are spent (a kill between the commit and
+    // their removal leaves them); others belong to a case still to finish and are kept.
+    let checkpoints = root.join(super::checkpoint::CHECKPOINT_DIR);
+    for stage in sorted_dir_names(&checkpoints)? {
+        for key in sorted_dir_names(&checkpoints.join(&stage))? {
+            if store.entry_dir(&stage, &key).is_dir() {
+                remove(&checkpoints.join(&stage).join(&key), dry_run, &mut report)?;
             }
         }
     }

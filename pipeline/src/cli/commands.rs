@@ -5,6 +5,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
+use granrheo_pipeline::cache::checkpoint::CheckpointDir;
 use granrheo_pipeline::cache::verify::{gc, verify_all};
 use granrheo_pipeline::cache::{CacheStore, Entry};
 use granrheo_pipeline::dag::Dag;
@@ -363,6 +364,16 @@ pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String], jobs: usize) 
             }
             _ => String::new(),
         };
+        // A killed run's checkpoint: the rerun resumes there.
+        let resumes = match (state, &store) {
+            (NodeState::Dirty(_), Some(store)) => {
+                CheckpointDir::new(store.root(), node.stage.name(), &node.key)
+                    .index()
+                    .map(|i| format!("  [resumes from its checkpoint at strain {:.3}]", i.strain))
+                    .unwrap_or_default()
+            }
+            _ => String::new(),
+        };
         let what = match (state, w) {
             (NodeState::Cached, _) => "cached".to_string(),
             (NodeState::Dirty(r), Some(w)) => format!(
@@ -373,7 +384,7 @@ pub fn plan_cmd(manifest: &Path, results: &Path, force: &[String], jobs: usize) 
             ),
             (NodeState::Dirty(r), None) => format!("run: {r}"),
         };
-        out(node_line(node, &format!("{what}{chained}")));
+        out(node_line(node, &format!("{what}{chained}{resumes}")));
     }
     out(export_line(results, &campaign.name)?);
     out(work.estimate_line(&campaign, &dag, &states, store.as_ref(), jobs));

@@ -13,6 +13,7 @@ use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use super::{Dag, Node, Stage};
+use crate::cache::checkpoint::CheckpointDir;
 use crate::cache::lock::TryLock;
 use crate::cache::{
     CacheStore, Entry, EntryInfo, EntryWriter, InputKey, KeyLock, Lookup, NodeRecord,
@@ -30,6 +31,11 @@ pub struct RunContext<'a> {
     pub out: &'a EntryWriter,
     /// Reports progress in [0, 1] (per-case bars).
     pub progress: &'a (dyn Fn(f64) + Sync),
+    /// Where the node may keep a checkpoint to resume from after a kill (removed once the
+    /// node's entry is committed).
+    pub checkpoints: &'a CheckpointDir,
+    /// A line for the user about this node (e.g. that it resumes from a checkpoint).
+    pub note: &'a (dyn Fn(&str) + Sync),
 }
 
 /// Computes nodes. Returns a small summary (shown by `status`, kept in `meta.toml`).
@@ -69,6 +75,8 @@ pub trait ExecObserver: Sync {
     fn started(&self, _index: usize, _stage: Stage, _label: &str) {}
     /// Progress of a computing node in [0, 1].
     fn progress(&self, _index: usize, _fraction: f64) {}
+    /// A line about a computing node (a resume from its checkpoint, say).
+    fn note(&self, _index: usize, _stage: Stage, _label: &str, _text: &str) {}
     /// A node ended (any outcome).
     fn finished(
         &self,
@@ -262,8 +270,13 @@ fn attempt<J>(
 ) -> Attempt {
     let node = &dag.nodes[i];
     let stage = node.stage.name();
+    let checkpoints = CheckpointDir::new(store.root(), stage, &node.key);
     if !forced {
         if let Lookup::Hit(entry) = store.lookup(stage, &node.key) {
+            // A kill between a commit and the checkpoint's removal leaves it spent.
+            if checkpoints.path().exists() {
+                let _ = checkpoints.remove();
+            }
             return Attempt::Done(Box::new(entry), NodeOutcome::Cached);
         }
     }
@@ -292,10 +305,21 @@ fn attempt<J>(
         Err(e) => return Attempt::Failed(e),
     };
     let progress = |f: f64| observer.progress(i, f);
+    let (node_stage, label) = (node.stage, node.label.as_str());
+    let note = |text: &str| observer.note(i, node_stage, label, text);
+    // A forced recompute (verify --recompute) computes from the start, never from a
+    // checkpoint.
+    if forced {
+        if let Err(e) = checkpoints.remove() {
+            return Attempt::Failed(e);
+        }
+    }
     let ctx = RunContext {
         upstream,
         out: &writer,
         progress: &progress,
+        checkpoints: &checkpoints,
+        note: &note,
     };
     let stage_error = |source: BoxedSource| Error::Stage {
         stage: stage.to_string(),
@@ -315,12 +339,16 @@ fn attempt<J>(
         canonical: (!node.canonical.is_empty()).then(|| node.canonical.clone()),
     };
     match writer.commit(info) {
-        Ok(entry) => Attempt::Done(
-            Box::new(entry),
-            NodeOutcome::Computed {
-                wall_s: started.elapsed().as_secs_f64(),
-            },
-        ),
+        Ok(entry) => {
+            // The entry is in place: the checkpoint is spent (a leftover is removed by gc).
+            let _ = checkpoints.remove();
+            Attempt::Done(
+                Box::new(entry),
+                NodeOutcome::Computed {
+                    wall_s: started.elapsed().as_secs_f64(),
+                },
+            )
+        }
         Err(e) => Attempt::Failed(e),
     }
 }

@@ -132,6 +132,7 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
         bulk_stress: raw.protocol.bulk_stress,
         adaptive: checked.adaptive,
         final_state: false,
+        checkpoint: checked.checkpoint,
     };
 
     let mut cases = Vec::new();

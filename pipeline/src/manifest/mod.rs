@@ -89,7 +89,23 @@ pub struct ShearProtocol {
     pub adaptive: Option<AdaptiveStop>,
     /// Keep the final state (a chained case starts from it).
     pub final_state: bool,
+    /// When a running case checkpoints (not part of any key: it changes no result).
+    pub checkpoint: Checkpointing,
 }
+
+/// When a running shear case writes a checkpoint it can resume from after a kill
+/// (`protocol.checkpoint_every_strain`, `protocol.checkpoint_every_minutes`). A resumed run
+/// gives the same bytes as one never stopped, so none of this enters a key.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Checkpointing {
+    /// Every this much strain (None: not by strain).
+    pub every_strain: Option<f64>,
+    /// Every this many wall-clock minutes (None: not by the clock).
+    pub every_minutes: Option<f64>,
+}
+
+/// Wall-clock minutes between checkpoints when the manifest says nothing.
+pub const DEFAULT_CHECKPOINT_EVERY_MINUTES: f64 = 10.0;
 
 /// Adaptive sampling: `strain_sample` is a cap; the run ends at the first check (every
 /// `check_every_strain` past the discarded strain) at which the wall series are stationary and

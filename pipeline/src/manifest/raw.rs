@@ -258,6 +258,14 @@ pub struct RawProtocol {
     /// `target_mu_rel_se`.
     #[serde(default)]
     pub check_every_strain: Option<f64>,
+    /// A running shear case checkpoints every this much strain (default: never by strain).
+    /// Not part of any key.
+    #[serde(default)]
+    pub checkpoint_every_strain: Option<f64>,
+    /// A running shear case checkpoints every this many wall-clock minutes (default 10; 0
+    /// turns the wall-clock checkpoints off). Not part of any key.
+    #[serde(default)]
+    pub checkpoint_every_minutes: Option<f64>,
 }
 
 /// `protocol.start`.

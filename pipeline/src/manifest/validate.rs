@@ -16,7 +16,9 @@ use super::raw::{
     RawChainOrder, RawManifest, RawNormalFloor, RawProtocol, RawStart, RawStrainSample,
     RawWallLayer, RawWallLayerName, RawWallSizes,
 };
-use super::{AdaptiveStop, SampleInterval, ShearTarget};
+use super::{
+    AdaptiveStop, Checkpointing, SampleInterval, ShearTarget, DEFAULT_CHECKPOINT_EVERY_MINUTES,
+};
 use granrheo_sim::spec::WallLayer;
 
 /// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
@@ -310,6 +312,8 @@ pub struct Checked {
     pub chain: Option<(RawChainOrder, f64)>,
     /// Adaptive sampling.
     pub adaptive: Option<AdaptiveStop>,
+    /// When running cases checkpoint.
+    pub checkpoint: Checkpointing,
     /// Construction of the wall layers.
     pub wall_layer: WallLayer,
 }
@@ -378,6 +382,29 @@ fn check_adaptive(p: &RawProtocol, strain_sample_min: f64) -> Check<Option<Adapt
         target_mu_rel_se: target,
         check_every_strain: every,
     }))
+}
+
+/// `protocol.checkpoint_every_strain` and `checkpoint_every_minutes` (0 minutes: off).
+fn check_checkpointing(p: &RawProtocol) -> Check<Checkpointing> {
+    if let Some(every) = p.checkpoint_every_strain {
+        check_range(
+            "protocol.checkpoint_every_strain",
+            every,
+            Interval::open_closed(0.0, 1e4),
+        )?;
+    }
+    let minutes = p
+        .checkpoint_every_minutes
+        .unwrap_or(DEFAULT_CHECKPOINT_EVERY_MINUTES);
+    check_range(
+        "protocol.checkpoint_every_minutes",
+        minutes,
+        Interval::closed(0.0, 1e6),
+    )?;
+    Ok(Checkpointing {
+        every_strain: p.checkpoint_every_strain,
+        every_minutes: (minutes > 0.0).then_some(minutes),
+    })
 }
 
 /// κ = (E/((1−ν²)σ_n))^(2/3) (the engine's definition).
@@ -947,6 +974,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
     check_int("protocol.snapshots", u64::from(p.snapshots), 1, 1_000_000)?;
     let chain = check_chain(p)?;
     let adaptive = check_adaptive(p, strain_sample_min)?;
+    let checkpoint = check_checkpointing(p)?;
 
     // [sweep]
     check_list("sweep.mu_p", &w.mu_p, Interval::closed(0.0, 10.0))?;
@@ -1313,6 +1341,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         sample_every,
         chain,
         adaptive,
+        checkpoint,
         wall_layer: check_wall_layer(raw.geometry.wall_layer.as_ref())?,
     })
 }

@@ -22,16 +22,20 @@
 //! metadata says why the run ended (`stop_reason`).
 
 use std::collections::BTreeMap;
+use std::time::Instant;
 
 use granrheo_analysis::records::{ContactColumns, SnapshotFrame, SphereColumns, WallSeries};
 use granrheo_analysis::stopping::{self, StopReason};
 use granrheo_analysis::CaseMeta;
 use granrheo_sim::record::{Recorder, Sample, ShearStart, ShearSummary, Snapshot, Spring};
+use granrheo_sim::{SimError, SystemCheckpoint};
+use serde::{Deserialize, Serialize};
 
 use super::pack::{kind_code, packing_from_table, packing_table, push_sphere_columns};
+use crate::cache::checkpoint::{CheckpointDir, CheckpointIndex, Loaded};
 use crate::cache::Entry;
 use crate::error::Result;
-use crate::manifest::{AdaptiveStop, CaseStart};
+use crate::manifest::{AdaptiveStop, CaseStart, Checkpointing};
 use crate::parquet_io::{ColumnValues, Table};
 
 /// Scalar samples.
@@ -70,6 +74,76 @@ pub struct ColumnRecorder<'a> {
     snapshots: Vec<Snapshot>,
     stop: Option<StopCheck>,
     final_state: Option<ShearStart>,
+    checkpoints: Option<Checkpointer>,
+}
+
+/// A shear checkpoint's state: the engine's, and the adaptive stop's next check.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct ShearState<S = SystemCheckpoint> {
+    /// The engine's state.
+    pub system: S,
+    /// Strain of the adaptive stop's next check (None without adaptive sampling).
+    pub next_check_strain: Option<f64>,
+}
+
+/// The samples and snapshots recorded between two checkpoints.
+#[derive(Debug, Default, Serialize, Deserialize)]
+pub struct RecordChunk<A = Vec<Sample>, B = Vec<Snapshot>> {
+    /// Scalar samples.
+    pub samples: A,
+    /// Snapshots.
+    pub snapshots: B,
+}
+
+/// A shear checkpoint read back.
+pub type LoadedShear = Loaded<ShearState, RecordChunk>;
+
+/// Writes the recorder's checkpoints when they are due (strain or wall clock).
+struct Checkpointer {
+    dir: CheckpointDir,
+    policy: Checkpointing,
+    /// Next checkpoint by strain (∞ when not by strain).
+    next_strain: f64,
+    last_at: Instant,
+    index: Option<CheckpointIndex>,
+    samples_done: usize,
+    snapshots_done: usize,
+    /// Why checkpointing stopped (a failed write; the run itself goes on).
+    failure: Option<String>,
+}
+
+impl Checkpointer {
+    fn new(dir: CheckpointDir, policy: Checkpointing) -> Self {
+        let mut c = Self {
+            dir,
+            policy,
+            next_strain: f64::INFINITY,
+            last_at: Instant::now(),
+            index: None,
+            samples_done: 0,
+            snapshots_done: 0,
+            failure: None,
+        };
+        c.schedule_after(0.0);
+        c
+    }
+
+    /// The strain checkpoints fall on multiples of `every_strain`: the first one past `strain`.
+    fn schedule_after(&mut self, strain: f64) {
+        self.next_strain = match self.policy.every_strain {
+            Some(every) => ((strain / every).floor() + 1.0) * every,
+            None => f64::INFINITY,
+        };
+    }
+
+    fn due(&self, strain: f64) -> bool {
+        self.failure.is_none()
+            && (strain >= self.next_strain
+                || self
+                    .policy
+                    .every_minutes
+                    .is_some_and(|m| self.last_at.elapsed().as_secs_f64() >= 60.0 * m))
+    }
 }
 
 impl<'a> ColumnRecorder<'a> {
@@ -82,7 +156,37 @@ impl<'a> ColumnRecorder<'a> {
             snapshots: Vec::new(),
             stop: None,
             final_state: None,
+            checkpoints: None,
         }
+    }
+
+    /// Adds checkpoints into `dir` on `policy` (see `cache::checkpoint`).
+    pub fn with_checkpoints(mut self, dir: CheckpointDir, policy: Checkpointing) -> Self {
+        self.checkpoints = Some(Checkpointer::new(dir, policy));
+        self
+    }
+
+    /// Puts back what the run had recorded at a checkpoint (call before resuming from it).
+    pub fn resume_from(&mut self, loaded: LoadedShear) -> SystemCheckpoint {
+        for chunk in loaded.records {
+            self.samples.extend(chunk.samples);
+            self.snapshots.extend(chunk.snapshots);
+        }
+        if let (Some(stop), Some(next)) = (&mut self.stop, loaded.state.next_check_strain) {
+            stop.next_check_strain = next;
+        }
+        if let Some(c) = &mut self.checkpoints {
+            c.schedule_after(loaded.index.strain);
+            c.index = Some(loaded.index);
+            c.samples_done = self.samples.len();
+            c.snapshots_done = self.snapshots.len();
+        }
+        loaded.state.system
+    }
+
+    /// Why checkpointing stopped during the run, if it did.
+    pub fn checkpoint_failure(&self) -> Option<&str> {
+        self.checkpoints.as_ref()?.failure.as_deref()
     }
 
     /// Adds the adaptive stop: checks at `strain_discard + k · check_every_strain`, k ≥ 1.
@@ -183,6 +287,38 @@ impl Recorder for ColumnRecorder<'_> {
 
     fn on_final_state(&mut self, state: &ShearStart) {
         self.final_state = Some(state.clone());
+    }
+
+    fn checkpoint_due(&mut self, strain: f64) -> bool {
+        self.checkpoints.as_ref().is_some_and(|c| c.due(strain))
+    }
+
+    fn on_checkpoint(&mut self, checkpoint: &SystemCheckpoint) {
+        let Some(c) = &mut self.checkpoints else {
+            return;
+        };
+        let strain = self.samples.last().map_or(0.0, |s| s.strain);
+        let state = ShearState {
+            system: checkpoint,
+            next_check_strain: self.stop.as_ref().map(|s| s.next_check_strain),
+        };
+        let chunk = RecordChunk {
+            samples: &self.samples[c.samples_done..],
+            snapshots: &self.snapshots[c.snapshots_done..],
+        };
+        match c
+            .dir
+            .write(c.index.as_ref(), checkpoint.step, strain, &state, &chunk)
+        {
+            Ok(index) => {
+                c.index = Some(index);
+                c.samples_done = self.samples.len();
+                c.snapshots_done = self.snapshots.len();
+                c.last_at = Instant::now();
+                c.schedule_after(strain);
+            }
+            Err(e) => c.failure = Some(e.to_string()),
+        }
     }
 }
 
@@ -576,7 +712,22 @@ pub fn snapshot_frames(entry: &Entry, parts: FrameParts) -> Result<Vec<SnapshotF
     Ok(out)
 }
 
+/// The node's checkpoint, if one verifies; an unusable one is removed with a note saying why.
+fn resume_point(ctx: &crate::dag::RunContext<'_>) -> Option<LoadedShear> {
+    match ctx.checkpoints.load::<ShearState, RecordChunk>() {
+        Ok(loaded) => loaded,
+        Err(why) => {
+            (ctx.note)(&format!(
+                "its checkpoint is unusable ({why}); computing from the start"
+            ));
+            let _ = ctx.checkpoints.remove();
+            None
+        }
+    }
+}
+
 /// Computes a shear node from its packing, or a chained case from its upstream's final state.
+/// A node killed while running resumes from its last checkpoint, to the same bytes.
 pub fn run(
     case: &crate::manifest::Case,
     threads: usize,
@@ -592,12 +743,43 @@ pub fn run(
     let packing = &start.packing;
     let mut spec = case.shear_spec(packing);
     spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, packing.spheres.len());
-    let mut recorder = ColumnRecorder::new(spec.strain_total, ctx.progress);
-    if let Some(rule) = case.protocol.adaptive {
-        let meta = super::observe::case_meta(case, spec.wall_speed_m_s, packing.lx_m, packing.ly_m);
-        recorder = recorder.with_adaptive_stop(rule, case.protocol.strain_discard, meta);
+    let new_recorder = || {
+        let mut r = ColumnRecorder::new(spec.strain_total, ctx.progress)
+            .with_checkpoints(ctx.checkpoints.clone(), case.protocol.checkpoint);
+        if let Some(rule) = case.protocol.adaptive {
+            let meta =
+                super::observe::case_meta(case, spec.wall_speed_m_s, packing.lx_m, packing.ly_m);
+            r = r.with_adaptive_stop(rule, case.protocol.strain_discard, meta);
+        }
+        r
+    };
+    let mut recorder = new_recorder();
+    let summary = match resume_point(ctx) {
+        Some(loaded) => {
+            let (strain, step) = (loaded.index.strain, loaded.index.step);
+            let system = recorder.resume_from(loaded);
+            match granrheo_sim::resume_shear(&start, &spec, &mut recorder, &system) {
+                Err(SimError::InvalidCheckpoint { reason }) => {
+                    (ctx.note)(&format!(
+                        "its checkpoint does not fit this run ({reason}); computing from the start"
+                    ));
+                    ctx.checkpoints.remove()?;
+                    recorder = new_recorder();
+                    granrheo_sim::shear_from(&start, &spec, &mut recorder)?
+                }
+                other => {
+                    (ctx.note)(&format!(
+                        "resumed from its checkpoint at strain {strain:.3} (step {step})"
+                    ));
+                    other?
+                }
+            }
+        }
+        None => granrheo_sim::shear_from(&start, &spec, &mut recorder)?,
+    };
+    if let Some(why) = recorder.checkpoint_failure() {
+        (ctx.note)(&format!("checkpoints stopped during the run: {why}"));
     }
-    let summary = granrheo_sim::shear_from(&start, &spec, &mut recorder)?;
     let stop_reason = recorder.stop_reason()?;
     let info = ShearRunInfo {
         lx_m: packing.lx_m,

@@ -47,17 +47,7 @@ pub fn text(o: &Output) -> String {
 
 /// `granrheo run tiny --results DIR [extra…]`, asserted successful.
 pub fn run_tiny(results: &Path, extra: &[&str]) -> Output {
-    let manifest = tiny();
-    let mut args = vec![
-        "run",
-        manifest.to_str().unwrap(),
-        "--results",
-        results.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let o = run(&args);
-    assert!(o.status.success(), "{}", text(&o));
-    o
+    run_manifest(&tiny(), results, extra)
 }
 
 /// `(stage, short key)` of every node a run's stderr says it computed.
@@ -168,16 +158,7 @@ pub fn plan_lines(manifest: &Path, results: &Path) -> Vec<String> {
 /// Starts `granrheo run MANIFEST --results RESULTS --quiet`, SIGKILLs it after `delay_ms`, and
 /// checks that whatever cache it left verifies (no entry half written).
 pub fn kill_run_after(manifest: &Path, results: &Path, delay_ms: u64) {
-    let mut child = granrheo()
-        .args([
-            "run",
-            manifest.to_str().unwrap(),
-            "--results",
-            results.to_str().unwrap(),
-            "--quiet",
-        ])
-        .spawn()
-        .unwrap();
+    let mut child = spawn_quiet_run(manifest, results);
     std::thread::sleep(std::time::Duration::from_millis(delay_ms));
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
@@ -190,4 +171,37 @@ pub fn kill_run_after(manifest: &Path, results: &Path, delay_ms: u64) {
             text(&v)
         );
     }
+}
+
+/// Starts `granrheo run MANIFEST --results RESULTS --quiet` in the background.
+pub fn spawn_quiet_run(manifest: &Path, results: &Path) -> std::process::Child {
+    granrheo()
+        .args([
+            "run",
+            manifest.to_str().unwrap(),
+            "--results",
+            results.to_str().unwrap(),
+            "--quiet",
+        ])
+        .spawn()
+        .unwrap()
+}
+
+/// `granrheo run MANIFEST --results RESULTS [extra…]`, asserted successful.
+pub fn run_manifest(manifest: &Path, results: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        manifest.to_str().unwrap(),
+        "--results",
+        results.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    o
+}
+
+/// [`run_manifest`]'s stderr.
+pub fn run_to_end(manifest: &Path, results: &Path, extra: &[&str]) -> String {
+    String::from_utf8_lossy(&run_manifest(manifest, results, extra).stderr).into_owned()
 }
