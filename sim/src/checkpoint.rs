@@ -9,6 +9,30 @@
 //! pair constants (k_n, η_n) and the thread domains are recomputed from these, by the same
 //! functions, so they are not stored.
 
+impl PairOutput {
+    /// Whether the pair touched at its last evaluation.
+    #[inline(always)]
+    pub fn is_touching(&self) -> bool {
+        self.touching != 0.0
+    }
+}
+
+/// What the force pass leaves per pair: the force on i and the torque per radius of its last
+/// evaluation (left from an earlier evaluation when not touching: read them only when
+/// `touching`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct PairOutput {
+    /// Force on sphere i, N (the opposite acts on j).
+    pub force_on_i_n: [f64; 3],
+    /// Torque on each sphere per its radius, N (the same for i and j).
+    pub torque_per_radius_n: [f64; 3],
+    /// 1.0 when the pair touched at the evaluation, else 0.0 (a float, not a bool: the
+    /// 56-byte all-f64 record keeps the force pass's copies plain vector moves; with a bool
+    /// the pass ran 3.8 % more instructions, measured with callgrind).
+    pub touching: f64,
+}
+
 /// One Verlet pair as stored: indices (tag order) and the periodic image shift.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -58,6 +82,6 @@ pub struct SystemCheckpoint {
     pub pairs: Vec<PairRecord>,
     /// Tangential spring of each pair, m (empty without friction).
     pub xi_m: Vec<[f64; 3]>,
-    /// Per-pair output of the last evaluation (force on i, torque per radius, touching).
-    pub pair_out: Vec<[f64; 7]>,
+    /// Per-pair output of the last evaluation.
+    pub pair_out: Vec<PairOutput>,
 }

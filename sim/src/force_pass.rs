@@ -31,7 +31,9 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use crate::checkpoint::PairOutput;
 use crate::contact::{pair_force, ContactLaw, PairKinematics};
+use crate::integrator;
 use crate::neighbor::Pair;
 use crate::parallel::{Disjoint, Pool};
 use crate::vec3::{is_finite, norm2, Vec3};
@@ -89,7 +91,7 @@ pub(crate) struct Layout {
     pub cross_in: Vec<u32>,
     pub cross_in_bounds: Vec<usize>,
     /// Output of each cross pair (as `pair_out`), written in step 1 by the domain of its j.
-    pub cross_out: Vec<[f64; 7]>,
+    pub cross_out: Vec<PairOutput>,
     /// Per domain, the pass that last claimed it and the pass that last published step 1.
     claim: Vec<AtomicU64>,
     ready: Vec<AtomicU64>,
@@ -140,7 +142,7 @@ impl Layout {
             self.cross_in.extend(list);
             self.cross_in_bounds.push(self.cross_in.len());
         }
-        self.cross_out = vec![[0.0; 7]; self.cross_rows.len()];
+        self.cross_out = vec![PairOutput::default(); self.cross_rows.len()];
         self.claim = (0..d).map(|_| AtomicU64::new(0)).collect();
         self.ready = (0..d).map(|_| AtomicU64::new(0)).collect();
     }
@@ -254,23 +256,15 @@ impl Motion<'_> {
             }
             let im = self.inv_mass[i] * h;
             let ii = self.inv_inertia[i] * h;
-            for c in 0..3 {
-                k.vel[c] += f[c] * im;
-                k.omega[c] += f[c + 3] * ii;
-            }
+            integrator::half_kick(k, f, im, ii);
             if !(is_finite(k.vel) && is_finite(k.omega) && is_finite(k.pos)) && first_bad.is_none()
             {
                 first_bad = Some(i);
             }
             if self.fuse_next {
-                for c in 0..3 {
-                    k.vel[c] += f[c] * im;
-                    k.omega[c] += f[c + 3] * ii;
-                    k.pos[c] += k.vel[c] * dt;
-                }
-                let b = &self.pos_at_build[i];
-                let d = [k.pos[0] - b[0], k.pos[1] - b[1], k.pos[2] - b[2]];
-                md2 = md2.max(norm2(d));
+                integrator::half_kick(k, f, im, ii);
+                integrator::drift(k, dt);
+                md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[i]));
             }
         }
         (first_bad, md2)
@@ -286,7 +280,7 @@ pub(crate) struct PassState<'a> {
     /// Springs, one per pair (empty when not frictional).
     pub xi: &'a mut [Vec3],
     /// Output per pair (see `System::pair_out`).
-    pub out: &'a mut [[f64; 7]],
+    pub out: &'a mut [PairOutput],
 }
 
 /// Runs the force pass (module docs); returns one report per domain, in domain order.
@@ -361,7 +355,7 @@ fn scatter_pairs(
     kin: &[Kin],
     ft: &mut [[f64; 6]],
     xi: &mut [Vec3],
-    out: &mut [[f64; 7]],
+    out: &mut [PairOutput],
 ) -> Option<(f64, usize)> {
     let mut worst: Option<(f64, usize)> = None;
     let mut dummy = [0.0; 3];
@@ -372,7 +366,7 @@ fn scatter_pairs(
         let j = p.j as usize;
         let spring = if frictional { &mut xi[k] } else { &mut dummy };
         match eval_pair(&law, dt, frictional, p, &kin[i], &kin[j], spring) {
-            None => out[k][6] = 0.0,
+            None => out[k].touching = 0.0,
             Some((o, ratio)) => {
                 out[k] = o;
                 add_i_side(&mut ft[i], &o);
@@ -394,28 +388,27 @@ fn note_overlap(worst: &mut Option<(f64, usize)>, ratio: f64, k: usize, limit: f
 }
 
 #[inline(always)]
-fn add_i_side(f: &mut [f64; 6], o: &[f64; 7]) {
-    f[0] += o[0];
-    f[1] += o[1];
-    f[2] += o[2];
-    f[3] += o[3];
-    f[4] += o[4];
-    f[5] += o[5];
+fn add_i_side(f: &mut [f64; 6], o: &PairOutput) {
+    f[0] += o.force_on_i_n[0];
+    f[1] += o.force_on_i_n[1];
+    f[2] += o.force_on_i_n[2];
+    f[3] += o.torque_per_radius_n[0];
+    f[4] += o.torque_per_radius_n[1];
+    f[5] += o.torque_per_radius_n[2];
 }
 
 #[inline(always)]
-fn add_j_side(f: &mut [f64; 6], o: &[f64; 7]) {
-    f[0] -= o[0];
-    f[1] -= o[1];
-    f[2] -= o[2];
-    f[3] += o[3];
-    f[4] += o[4];
-    f[5] += o[5];
+fn add_j_side(f: &mut [f64; 6], o: &PairOutput) {
+    f[0] -= o.force_on_i_n[0];
+    f[1] -= o.force_on_i_n[1];
+    f[2] -= o.force_on_i_n[2];
+    f[3] += o.torque_per_radius_n[0];
+    f[4] += o.torque_per_radius_n[1];
+    f[5] += o.torque_per_radius_n[2];
 }
 
 /// The force of pair `p` from the kinematics `a` of sphere i and `b` of sphere j, or `None`
-/// (spring reset) when it does not touch: `([force on i (3), torque per radius (3), 1.0],
-/// δ / min(d_i, d_j))`.
+/// (spring reset) when it does not touch: (its output, δ / min(d_i, d_j)).
 #[inline(always)]
 fn eval_pair(
     law: &ContactLaw,
@@ -425,7 +418,7 @@ fn eval_pair(
     a: &Kin,
     b: &Kin,
     spring: &mut Vec3,
-) -> Option<([f64; 7], f64)> {
+) -> Option<(PairOutput, f64)> {
     let branch = [
         a.pos[0] - b.pos[0] + p.shift_x,
         a.pos[1] - b.pos[1] + p.shift_y,
@@ -449,15 +442,11 @@ fn eval_pair(
         omega_j: b.omega,
     };
     let pf = pair_force(law, p.k_n, p.eta_n, &kinm, spring, dt, frictional);
-    let o = [
-        pf.force_on_i[0],
-        pf.force_on_i[1],
-        pf.force_on_i[2],
-        pf.torque_per_radius[0],
-        pf.torque_per_radius[1],
-        pf.torque_per_radius[2],
-        1.0,
-    ];
+    let o = PairOutput {
+        force_on_i_n: pf.force_on_i,
+        torque_per_radius_n: pf.torque_per_radius,
+        touching: 1.0,
+    };
     Some((o, pf.delta / (2.0 * a.radius.min(b.radius))))
 }
 
@@ -477,8 +466,8 @@ struct Shared<'a> {
     kin: Disjoint<'a, Kin>,
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
-    out: Disjoint<'a, [f64; 7]>,
-    cross_out: Disjoint<'a, [f64; 7]>,
+    out: Disjoint<'a, PairOutput>,
+    cross_out: Disjoint<'a, PairOutput>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
 }
@@ -528,8 +517,8 @@ impl Shared<'_> {
             let (o, out) = unsafe { (self.cross_out.get(c as usize), self.out.get(k)) };
             match eval_pair(&l, law.dt, law.frictional, p, a, b, spring) {
                 None => {
-                    o[6] = 0.0;
-                    out[6] = 0.0;
+                    o.touching = 0.0;
+                    out.touching = 0.0;
                 }
                 Some((v, ratio)) => {
                     *o = v;
@@ -548,7 +537,7 @@ impl Shared<'_> {
         for &c in incoming {
             // SAFETY: written in step 1 of this job.
             let o = unsafe { self.cross_out.get_ref(c as usize) };
-            if o[6] != 0.0 {
+            if o.is_touching() {
                 let j = self.pairs[self.cross_rows[c as usize] as usize].j as usize;
                 add_j_side(&mut ft[j - s0], o);
             }
@@ -575,7 +564,7 @@ impl Shared<'_> {
             };
             let out = unsafe { self.out.get(k) };
             match eval_pair(&l, law.dt, law.frictional, p, &kin[i], &kin[j], spring) {
-                None => out[6] = 0.0,
+                None => out.touching = 0.0,
                 Some((o, ratio)) => {
                     *out = o;
                     add_i_side(&mut ft[i], &o);
@@ -602,7 +591,7 @@ impl Shared<'_> {
         for c in c0..c1 {
             // SAFETY: published by the domain of its j (step 4).
             let o = unsafe { self.cross_out.get_ref(c) };
-            if o[6] != 0.0 {
+            if o.is_touching() {
                 let i = self.pairs[self.cross_rows[c] as usize].i as usize;
                 add_i_side(&mut ft[i - s0], o);
             }

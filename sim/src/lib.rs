@@ -26,6 +26,7 @@ pub mod collision;
 pub mod contact;
 pub mod error;
 mod force_pass;
+mod integrator;
 pub mod material;
 pub mod neighbor;
 pub mod pack;
@@ -40,7 +41,7 @@ pub mod validate;
 pub mod vec3;
 pub mod wall;
 
-pub use checkpoint::{PairRecord, SystemCheckpoint};
+pub use checkpoint::{PairOutput, PairRecord, SystemCheckpoint};
 pub use collision::{
     binary_collision, hertz_contact_time_s, impact, measure_restitution, CollisionOutcome, Impact,
     ImpactOutcome, ImpactPartner,

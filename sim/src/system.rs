@@ -16,10 +16,11 @@
 // `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::checkpoint::{PairRecord, SystemCheckpoint};
+use crate::checkpoint::{PairOutput, PairRecord, SystemCheckpoint};
 use crate::contact::ContactLaw;
 use crate::error::SimError;
 use crate::force_pass::{force_pass, outranks, Kin, Layout, Motion, PassLaw, PassState};
+use crate::integrator;
 use crate::material::sphere_mass_kg;
 use crate::neighbor::{CellList, Pair};
 use crate::parallel::Pool;
@@ -124,8 +125,8 @@ pub struct System {
     cells: CellList,
     pairs: Vec<Pair>,
     xi: Vec<Vec3>,
-    /// Per pair: force on i (0..3), torque per radius (3..6), touching flag (6: 1 or 0).
-    pair_out: Vec<[f64; 7]>,
+    /// Per pair: the output of its last evaluation.
+    pair_out: Vec<PairOutput>,
     /// Domains (one per thread) and cross pairs of the current pair list.
     layout: Layout,
     scratch_pairs: Vec<Pair>,
@@ -463,20 +464,14 @@ impl System {
         for i in 0..self.kin.len() {
             if self.mobile[i] {
                 let k = &mut self.kin[i];
-                let f = &self.ft[i];
-                let im = self.inv_mass[i] * h;
-                let ii = self.inv_inertia[i] * h;
-                for c in 0..3 {
-                    k.vel[c] += f[c] * im;
-                    k.omega[c] += f[c + 3] * ii;
-                    k.pos[c] += k.vel[c] * dt;
-                }
-                let d = [
-                    k.pos[0] - self.pos_at_build[i][0],
-                    k.pos[1] - self.pos_at_build[i][1],
-                    k.pos[2] - self.pos_at_build[i][2],
-                ];
-                md2 = md2.max(norm2(d));
+                integrator::half_kick(
+                    k,
+                    &self.ft[i],
+                    self.inv_mass[i] * h,
+                    self.inv_inertia[i] * h,
+                );
+                integrator::drift(k, dt);
+                md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[i]));
             }
         }
         self.max_disp2 = md2;
@@ -487,15 +482,7 @@ impl System {
     fn walls_first_half_and_drift(&mut self) {
         let h = 0.5 * self.cfg.dt_s;
         let dt = self.cfg.dt_s;
-        if let TopWallMode::Pressure {
-            sigma_n_pa,
-            mass_kg,
-            damping_n_s_m,
-        } = self.cfg.top_wall
-        {
-            let load = sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m;
-            self.vz_top += (self.top_fz - load - damping_n_s_m * self.vz_top) / mass_kg * h;
-        }
+        self.vz_top = self.top_wall_half_kick(self.top_fz, h);
         self.z_top += self.vz_top * dt;
         let half_u = 0.5 * self.cfg.wall_speed_m_s;
         let mut md2 = self.max_disp2;
@@ -503,12 +490,7 @@ impl System {
             let b = b as usize;
             let k = &mut self.kin[b];
             k.pos[0] -= half_u * dt;
-            let d = [
-                k.pos[0] - self.pos_at_build[b][0],
-                k.pos[1] - self.pos_at_build[b][1],
-                k.pos[2] - self.pos_at_build[b][2],
-            ];
-            md2 = md2.max(norm2(d));
+            md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[b]));
         }
         for &t in &self.top_idx {
             let t = t as usize;
@@ -516,12 +498,7 @@ impl System {
             k.pos[0] += half_u * dt;
             k.pos[2] = self.z_top + self.top_dz[t];
             k.vel = [half_u, 0.0, self.vz_top];
-            let d = [
-                k.pos[0] - self.pos_at_build[t][0],
-                k.pos[1] - self.pos_at_build[t][1],
-                k.pos[2] - self.pos_at_build[t][2],
-            ];
-            md2 = md2.max(norm2(d));
+            md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[t]));
         }
         self.max_disp2 = md2;
     }
@@ -589,7 +566,7 @@ impl System {
         }
         self.scratch_pairs = Vec::new();
         self.scratch_xi = Vec::new();
-        self.pair_out = vec![[0.0; 7]; self.pairs.len()];
+        self.pair_out = vec![PairOutput::default(); self.pairs.len()];
         self.layout
             .build(&self.pairs, self.kin.len(), self.cfg.threads);
         self.max_disp2 = 0.0;
@@ -670,14 +647,8 @@ impl System {
             fz += self.ft[t as usize][2];
         }
         self.top_fz = fz;
-        if let TopWallMode::Pressure {
-            sigma_n_pa,
-            mass_kg,
-            damping_n_s_m,
-        } = self.cfg.top_wall
-        {
-            let load = sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m;
-            self.vz_top += (fz - load - damping_n_s_m * self.vz_top) / mass_kg * h;
+        if let TopWallMode::Pressure { .. } = self.cfg.top_wall {
+            self.vz_top = self.top_wall_half_kick(fz, h);
             if !self.vz_top.is_finite() {
                 return Err(SimError::Unstable {
                     step: self.step + 1,
@@ -700,6 +671,26 @@ impl System {
             self.walls_first_half_and_drift();
         }
         Ok(())
+    }
+
+    /// The top wall's ż after a half kick from the contact force `fz_n` (unchanged when its z
+    /// is driven kinematically).
+    fn top_wall_half_kick(&self, fz_n: f64, h: f64) -> f64 {
+        match self.cfg.top_wall {
+            TopWallMode::Fixed => self.vz_top,
+            TopWallMode::Pressure {
+                sigma_n_pa,
+                mass_kg,
+                damping_n_s_m,
+            } => integrator::pressure_half_kick(
+                self.vz_top,
+                fz_n,
+                sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m,
+                damping_n_s_m,
+                mass_kg,
+                h,
+            ),
+        }
     }
 
     fn check_kinetic_energy(&self) -> Result<(), SimError> {
@@ -789,8 +780,7 @@ impl System {
 
     /// Force on sphere i of pair k from the last evaluation, N.
     fn force_on_i(&self, k: usize) -> Vec3 {
-        let o = &self.pair_out[k];
-        [o[0], o[1], o[2]]
+        self.pair_out[k].force_on_i_n
     }
 
     #[inline]
