@@ -15,7 +15,7 @@
 
 use std::fmt::Write as _;
 
-use granrheo_analysis::records::WallSeries;
+use granrheo_analysis::records::{SnapshotFrame, SphereColumns, WallSeries};
 use granrheo_sim::{Packing, ShearSpec, SphereKind};
 
 use crate::manifest::Case;
@@ -164,6 +164,8 @@ pub struct DeckParameters {
     pub steps: u64,
     /// Steps between samples.
     pub sample_every_steps: u64,
+    /// Steps between particle snapshots (0: none).
+    pub snapshot_every_steps: u64,
 }
 
 /// The deck's parameters for `case` starting from `packing`.
@@ -210,6 +212,11 @@ pub fn deck_parameters_for(spec: &ShearSpec, packing: &Packing) -> Result<DeckPa
         damping_per_top_sphere_n_s_m: damping / n_top as f64,
         steps,
         sample_every_steps: spec.record.sample_every_steps.max(1),
+        snapshot_every_steps: if spec.record.snapshot_particles {
+            spec.record.snapshot_every_steps
+        } else {
+            0
+        },
     })
 }
 
@@ -298,6 +305,19 @@ pub fn deck(label: &str, p: &DeckParameters) -> String {
         "fix samples all print {} \"${{t}} $H $(c_f_top[1]) $(c_f_top[2]) $(c_f_bottom[1]) $(c_f_bottom[2])\" file samples.txt screen no title \"# time_s height_m top_force_x_n top_force_z_with_load_n bottom_force_x_n bottom_force_z_n\"",
         p.sample_every_steps
     );
+    if p.snapshot_every_steps > 0 {
+        let _ = writeln!(
+            t,
+            "# Snapshots as our engine records them (every sphere, sorted by id = tag + 1), read\n\
+             # back by `granrheo lammps import` through our observe stage (φ_s, Θ)."
+        );
+        let _ = writeln!(
+            t,
+            "dump snaps all custom {} {SNAPSHOTS_DUMP} id type radius x y z vx vy vz omegax omegay omegaz",
+            p.snapshot_every_steps
+        );
+        let _ = writeln!(t, "dump_modify snaps sort id format float %.17g");
+    }
     let _ = writeln!(t, "thermo {}", p.sample_every_steps.max(100));
     let _ = writeln!(
         t,
@@ -317,8 +337,10 @@ pub fn readme(label: &str, p: &DeckParameters) -> String {
          type 2, top-wall spheres type 3; exact positions, diameters, density and velocities.\n\
          Tangential springs start empty in both codes. `in.granrheo` shears it for\n\
          {steps} steps of dt = {dt:e} s (override: `lmp -in in.granrheo -var nsteps N`) and writes\n\
-         `samples.txt` every {every} steps (wall contact forces, gap H).\n\n\
+         `samples.txt` every {every} steps (wall contact forces, gap H){dump}.\n\n\
          ```sh\nlmp -in in.granrheo -var nsteps 2000\n```\n\n\
+         `granrheo lammps import MANIFEST CASE --results DIR -o THIS_DIR` then reads the run\n\
+         through our observe stage beside our own run of the case (`crosscheck.toml`).\n\n\
          ## Mapped exactly\n\n\
          - Hertz normal force, Tsuji damping with α from e = {e} (the root of LAMMPS's Tsuji\n\
            polynomial at our α), Mindlin tangential spring k_t = 8 G_eff = {kt:e} Pa, η_t = x_t η_n\n\
@@ -345,6 +367,14 @@ pub fn readme(label: &str, p: &DeckParameters) -> String {
         steps = p.steps,
         dt = p.dt_s,
         every = p.sample_every_steps,
+        dump = if p.snapshot_every_steps > 0 {
+            format!(
+                ", and every sphere every {} steps into `{SNAPSHOTS_DUMP}` (our snapshots)",
+                p.snapshot_every_steps
+            )
+        } else {
+            String::new()
+        },
         e = p.tsuji_restitution,
         kt = p.k_t_pa,
         xt = p.x_t,
@@ -357,6 +387,150 @@ pub fn readme(label: &str, p: &DeckParameters) -> String {
 
 /// The samples file the deck writes (`fix print … file samples.txt`).
 pub const SAMPLES_FILE: &str = "samples.txt";
+
+/// The snapshots the deck dumps (`dump custom`, one frame per snapshot interval).
+pub const SNAPSHOTS_DUMP: &str = "snapshots.dump";
+
+/// What reading the dump needs from the run's start: the box, the wall planes, U_w, dt, H₀.
+#[derive(Clone, Copy, Debug)]
+pub struct DumpGeometry {
+    /// Periodic lengths, m.
+    pub lx_m: f64,
+    /// Periodic length in y, m.
+    pub ly_m: f64,
+    /// Bottom wall plane (fixed in z), m.
+    pub z_bottom_m: f64,
+    /// Mean z of the top wall's spheres minus its plane, m (the wall is rigid: constant).
+    pub top_offset_m: f64,
+    /// Relative wall speed, m/s.
+    pub wall_speed_m_s: f64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Initial gap H₀, m.
+    pub initial_height_m: f64,
+}
+
+impl DumpGeometry {
+    /// The geometry of a run from `packing` at `wall_speed_m_s` with step `dt_s`.
+    pub fn of(packing: &Packing, wall_speed_m_s: f64, dt_s: f64) -> Self {
+        let top: Vec<f64> = packing
+            .spheres
+            .iter()
+            .filter(|s| s.kind == SphereKind::TopWall)
+            .map(|s| s.pos_m[2])
+            .collect();
+        let mean_top = top.iter().sum::<f64>() / top.len().max(1) as f64;
+        DumpGeometry {
+            lx_m: packing.lx_m,
+            ly_m: packing.ly_m,
+            z_bottom_m: packing.z_bottom_m,
+            top_offset_m: mean_top - packing.z_top_m,
+            wall_speed_m_s,
+            dt_s,
+            initial_height_m: packing.z_top_m - packing.z_bottom_m,
+        }
+    }
+}
+
+/// The frames of the deck's dump ([`SNAPSHOTS_DUMP`]) as our observe stage reads snapshots:
+/// tag = id − 1, kind = type − 1, time = step dt, strain = U_w t / H₀, the top plane from the
+/// mean z of the top wall's spheres. Errors name the line.
+pub fn dump_frames(text: &str, g: &DumpGeometry) -> Result<Vec<SnapshotFrame>, String> {
+    const COLUMNS: &str = "id type radius x y z vx vy vz omegax omegay omegaz";
+    let mut frames = Vec::new();
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    while let Some((n, line)) = lines.next() {
+        expect_item(n, line, "ITEM: TIMESTEP")?;
+        let step: u64 = parse_line(next_line(&mut lines, "the timestep")?)?;
+        let (n, line) = next_line(&mut lines, "ITEM: NUMBER OF ATOMS")?;
+        expect_item(n, line, "ITEM: NUMBER OF ATOMS")?;
+        let count: usize = parse_line(next_line(&mut lines, "the number of atoms")?)?;
+        let (n, line) = next_line(&mut lines, "ITEM: BOX BOUNDS")?;
+        expect_item(n, line.get(..16).unwrap_or(line), "ITEM: BOX BOUNDS")?;
+        for _ in 0..3 {
+            next_line(&mut lines, "a box bound")?;
+        }
+        let (n, line) = next_line(&mut lines, "ITEM: ATOMS")?;
+        expect_item(n, line, &format!("ITEM: ATOMS {COLUMNS}"))?;
+        let mut s = SphereColumns::default();
+        let (mut top_z, mut n_top) = (0.0, 0usize);
+        for _ in 0..count {
+            let (n, line) = next_line(&mut lines, "an atom line")?;
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(str::parse)
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("line {}: {e}: `{line}`", n + 1))?;
+            if v.len() != 12 || v.iter().any(|x| !x.is_finite()) || !(1.0..=3.0).contains(&v[1]) {
+                return Err(format!(
+                    "line {}: expected 12 finite numbers ({COLUMNS}) with type 1–3, found `{line}`",
+                    n + 1
+                ));
+            }
+            let kind = v[1] as u8 - 1;
+            if kind == crate::stages::pack::kind_code(SphereKind::TopWall) {
+                top_z += v[5];
+                n_top += 1;
+            }
+            s.tag.push(v[0] as u32 - 1);
+            s.kind.push(kind);
+            s.radius_m.push(v[2]);
+            s.pos_m.push([v[3], v[4], v[5]]);
+            s.vel_m_s.push([v[6], v[7], v[8]]);
+            s.omega_rad_s.push([v[9], v[10], v[11]]);
+        }
+        if n_top == 0 {
+            return Err(format!(
+                "the frame at step {step} has no top-wall sphere (type 3)"
+            ));
+        }
+        let time_s = step as f64 * g.dt_s;
+        frames.push(SnapshotFrame {
+            time_s,
+            strain: g.wall_speed_m_s * time_s / g.initial_height_m,
+            lx_m: g.lx_m,
+            ly_m: g.ly_m,
+            z_bottom_m: g.z_bottom_m,
+            z_top_m: top_z / n_top as f64 - g.top_offset_m,
+            wall_speed_m_s: g.wall_speed_m_s,
+            spheres: s,
+            contacts: Default::default(),
+        });
+    }
+    Ok(frames)
+}
+
+/// The next (numbered) line of a dump, or an error saying what was expected there.
+fn next_line<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    what: &str,
+) -> Result<(usize, &'a str), String> {
+    lines
+        .next()
+        .ok_or_else(|| format!("the dump ends where {what} was expected"))
+}
+
+/// Checks that dump line `n` is the item header `want`.
+fn expect_item(n: usize, line: &str, want: &str) -> Result<(), String> {
+    if line.trim() == want {
+        Ok(())
+    } else {
+        Err(format!("line {}: expected `{want}`, found `{line}`", n + 1))
+    }
+}
+
+/// A line holding one number.
+fn parse_line<T: std::str::FromStr>((n, line): (usize, &str)) -> Result<T, String>
+where
+    T::Err: std::fmt::Display,
+{
+    line.trim()
+        .parse()
+        .map_err(|e| format!("line {}: `{line}`: {e}", n + 1))
+}
 
 /// The wall series of a LAMMPS run from its `samples.txt` (columns: time_s, height_m,
 /// top_force_x_n, top_force_z_with_load_n, bottom_force_x_n, bottom_force_z_n; `#` lines are
@@ -414,6 +588,52 @@ pub fn comparable_series(mut s: WallSeries) -> WallSeries {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn geometry() -> DumpGeometry {
+        DumpGeometry {
+            lx_m: 0.01,
+            ly_m: 0.01,
+            z_bottom_m: 0.0,
+            top_offset_m: 1e-4,
+            wall_speed_m_s: 0.5,
+            dt_s: 1e-6,
+            initial_height_m: 0.02,
+        }
+    }
+
+    const HEADER: &str = "ITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS pp pp mm\n0 0.01\n0 0.01\n-0.003 0.03\nITEM: ATOMS id type radius x y z vx vy vz omegax omegay omegaz\n";
+
+    #[test]
+    fn the_dump_reads_back_as_our_snapshot_frames() {
+        let frame = |step: u64, z_top: f64| {
+            format!(
+                "ITEM: TIMESTEP\n{step}\n{HEADER}1 2 0.001 0.001 0.002 0 -0.25 0 0 0 0 0\n2 1 0.0011 0.005 0.005 0.01 0.1 0.2 -0.3 1 2 3\n3 3 0.00125 0.009 0.001 {z_top:?} 0.25 0 0.01 0 0 0\n"
+            )
+        };
+        let text = format!("{}{}", frame(0, 0.0201), frame(4000, 0.0211));
+        let frames = dump_frames(&text, &geometry()).unwrap();
+        assert_eq!(frames.len(), 2);
+        let f = &frames[1];
+        assert_eq!(f.spheres.tag, vec![0, 1, 2]);
+        assert_eq!(f.spheres.kind, vec![1, 0, 2]);
+        assert_eq!(f.spheres.radius_m[2], 0.00125);
+        assert_eq!(f.spheres.vel_m_s[1], [0.1, 0.2, -0.3]);
+        assert_eq!(f.spheres.omega_rad_s[1], [1.0, 2.0, 3.0]);
+        assert!((f.time_s - 4e-3).abs() < 1e-15);
+        assert!((f.strain - 0.5 * 4e-3 / 0.02).abs() < 1e-12);
+        assert!((f.z_top_m - 0.021).abs() < 1e-12, "{}", f.z_top_m);
+        assert!(f.validate().is_ok());
+        // A short atom line is named by its line number.
+        let bad = frame(0, 0.0201).replace("0.25 0 0.01 0 0 0", "0.25 0 0.01 0 0");
+        let e = dump_frames(&bad, &geometry()).unwrap_err();
+        assert!(
+            e.starts_with("line 12:") && e.contains("12 finite numbers"),
+            "{e}"
+        );
+        let cut = &frame(0, 0.0201)[..60];
+        let e = dump_frames(cut, &geometry()).unwrap_err();
+        assert!(e.contains("ends where"), "{e}");
+    }
 
     #[test]
     fn tsuji_root_for_the_papers_alpha_is_the_documented_value() {

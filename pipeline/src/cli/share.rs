@@ -555,7 +555,10 @@ fn case_start(
 /// stage's wall part, with both series' z forces from the bottom wall — side by side, printed
 /// and written to LXDIR/crosscheck.toml.
 pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path) -> Result<()> {
-    use granrheo_pipeline::lammps::{comparable_series, samples_series, SAMPLES_FILE};
+    use granrheo_pipeline::lammps::{
+        comparable_series, dump_frames, samples_series, DumpGeometry, SAMPLES_FILE, SNAPSHOTS_DUMP,
+    };
+    use granrheo_pipeline::stages::shear::{snapshot_frames, FrameParts};
     let campaign = load_campaign(manifest)?;
     let index = case_index(&campaign, case_id, manifest, "lammps import")?;
     let case = &campaign.cases[index];
@@ -570,11 +573,26 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
         path: samples_path.clone(),
         message,
     })?;
+    // The snapshots too when the deck dumped them: φ_s and Θ from both codes' particles.
+    let dump_path = dir.join(SNAPSHOTS_DUMP);
+    let with_frames = dump_path.is_file();
+    let parts = FrameParts {
+        spheres: true,
+        contacts: false,
+    };
     let shear = shear_node_of(&dag, index);
-    let ours = match store.lookup("shear", &shear.key) {
+    let (ours, our_frames) = match store.lookup("shear", &shear.key) {
         granrheo_pipeline::cache::Lookup::Hit(entry) => {
             let t = entry.read_table(granrheo_pipeline::stages::shear::TIMESERIES_FILE)?;
-            comparable_series(granrheo_pipeline::stages::shear::wall_series(&t)?)
+            let frames = if with_frames {
+                snapshot_frames(&entry, parts)?
+            } else {
+                Vec::new()
+            };
+            (
+                comparable_series(granrheo_pipeline::stages::shear::wall_series(&t)?),
+                frames,
+            )
         }
         _ => {
             return Err(Error::Input {
@@ -588,16 +606,40 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
             })
         }
     };
+    let lammps_frames = if with_frames {
+        let text =
+            std::fs::read_to_string(&dump_path).map_err(|e| Error::io(&dump_path, "read", e))?;
+        let dt_s = granrheo_sim::shear_system(&start.packing, &spec)
+            .map_err(|e| Error::Input {
+                path: manifest.to_path_buf(),
+                message: format!("case {case_id}: {e}"),
+            })?
+            .0
+            .dt_s();
+        let geometry = DumpGeometry::of(&start.packing, spec.wall_speed_m_s, dt_s);
+        dump_frames(&text, &geometry).map_err(|message| Error::Input {
+            path: dump_path.clone(),
+            message,
+        })?
+    } else {
+        Vec::new()
+    };
     let mut settings = granrheo_pipeline::stages::observe::observe_settings(&campaign, case);
-    settings.wanted = granrheo_analysis::Wanted::WALLS_ONLY;
+    settings.wanted = granrheo_analysis::Wanted {
+        solid_fraction: with_frames,
+        temperature: with_frames,
+        ..granrheo_analysis::Wanted::WALLS_ONLY
+    };
     let meta = granrheo_pipeline::stages::observe::case_meta(
         case,
         spec.wall_speed_m_s,
         start.packing.lx_m,
         start.packing.ly_m,
     );
-    let observe = |s: &granrheo_analysis::WallSeries, who: &str| {
-        granrheo_analysis::observe_case(s, &[], &meta, &settings).map_err(|e| Error::Input {
+    let observe = |s: &granrheo_analysis::WallSeries,
+                   frames: &[granrheo_analysis::records::SnapshotFrame],
+                   who: &str| {
+        granrheo_analysis::observe_case(s, frames, &meta, &settings).map_err(|e| Error::Input {
             path: if who == "LAMMPS" {
                 samples_path.clone()
             } else {
@@ -606,12 +648,15 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
             message: format!("{who}'s series of case {case_id}: {e}"),
         })
     };
-    let (l, g) = (observe(&lammps, "LAMMPS")?, observe(&ours, "granrheo")?);
+    let (l, g) = (
+        observe(&lammps, &lammps_frames, "LAMMPS")?,
+        observe(&ours, &our_frames, "granrheo")?,
+    );
     let mean_h = |s: &granrheo_analysis::WallSeries, from: usize| {
         let h = &s.height_m[from..];
         h.iter().sum::<f64>() / h.len() as f64
     };
-    let rows = [
+    let mut rows = vec![
         ("mu_eff", l.row.mu_eff, g.row.mu_eff),
         ("sigma_n_pa", l.row.sigma_n_pa, g.row.sigma_n_pa),
         ("tau_pa", l.row.tau_pa, g.row.tau_pa),
@@ -621,6 +666,13 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
             g.row.inertial_number,
         ),
     ];
+    if with_frames {
+        rows.extend([
+            ("phi_s", l.row.phi_s, g.row.phi_s),
+            ("phi_gap", l.row.phi_gap, g.row.phi_gap),
+            ("theta", l.row.theta, g.row.theta),
+        ]);
+    }
     let mut toml = format!(
         "# granrheo lammps import: case {case_id}, LAMMPS ({}) and granrheo ({}) read by one\n# estimator (the observe stage's wall part, z forces from the bottom wall in both).\n",
         samples_path.display(),
