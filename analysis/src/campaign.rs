@@ -56,77 +56,7 @@ pub enum InertialNumberSource {
     Bulk,
 }
 
-/// The paper's reported values (mirrors `shared/reference/paper.toml`; a test checks them).
-#[derive(Clone, Debug, PartialEq)]
-pub struct PaperValues {
-    /// Eq. 3 μ_c.
-    pub mu_c: f64,
-    /// Eq. 3 Δμ.
-    pub delta_mu: f64,
-    /// Eqs. 3–4 μ_0.
-    pub mu_0: f64,
-    /// Eq. 4 φ_1.
-    pub phi_1: f64,
-    /// Eq. 4 Δφ.
-    pub delta_phi: f64,
-    /// Eq. 7 μ_fl.
-    pub mu_fl: f64,
-    /// Eq. 7 β.
-    pub beta: f64,
-    /// Eq. 8a Δμ_m.
-    pub delta_mu_m: f64,
-    /// Eq. 8a M_0.
-    pub m0: f64,
-    /// Eq. 8b φ_J.
-    pub phi_j: f64,
-    /// Eq. 8b β_φ.
-    pub beta_phi: f64,
-    /// Eq. 8b α.
-    pub alpha: f64,
-    /// Eq. 9 prefactor.
-    pub viscosity_prefactor: f64,
-    /// Eq. 9 ζ.
-    pub zeta: f64,
-    /// φ_s(I) α (typical).
-    pub alpha_phi_of_i: f64,
-    /// Θ ∝ I^ξ: ξ at μ_p = 1e-5.
-    pub xi_at_mu_p_1e_5: f64,
-    /// Θ ∝ I^ξ: ξ at μ_p = 0.4.
-    pub xi_at_mu_p_0_4: f64,
-    /// Metastable-to-liquid transition Θ.
-    pub liquid_transition_theta: f64,
-    /// Z_cΘ^0.5 against M transition.
-    pub zc_theta_vs_m_transition: f64,
-    /// μ_eff as I → 0 at μ_p = 0.4 (≈ μ_s there).
-    pub mu_p_04_mu_eff_at_i_to_0: f64,
-}
-
-impl Default for PaperValues {
-    fn default() -> Self {
-        Self {
-            mu_c: 0.13,
-            delta_mu: 0.28,
-            mu_0: 0.1,
-            phi_1: 0.625,
-            delta_phi: 0.048,
-            mu_fl: 0.1,
-            beta: 3.5,
-            delta_mu_m: 0.35,
-            m0: 0.45,
-            phi_j: 0.634,
-            beta_phi: 0.12,
-            alpha: 0.7,
-            viscosity_prefactor: 0.08,
-            zeta: 1.25,
-            alpha_phi_of_i: 1.0,
-            xi_at_mu_p_1e_5: 1.0,
-            xi_at_mu_p_0_4: 2.0,
-            liquid_transition_theta: 1.0e-2,
-            zc_theta_vs_m_transition: 0.1,
-            mu_p_04_mu_eff_at_i_to_0: 0.36,
-        }
-    }
-}
+pub use crate::paper::PaperValues;
 
 /// Settings of the fit stage.
 #[derive(Clone, Debug, PartialEq)]

@@ -13,6 +13,7 @@ pub mod histogram;
 pub mod models;
 pub mod observables;
 pub mod observe;
+pub mod paper;
 pub mod profile;
 pub mod records;
 pub mod regime;

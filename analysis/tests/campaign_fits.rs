@@ -266,60 +266,23 @@ fn too_few_points_are_skipped_with_a_reason() {
         .all(|f| !matches!(f.status, FitStatus::NotConverged(_))));
 }
 
-/// The constants in `PaperValues` match the repository's copy of paper.toml.
+/// The constants the fits use are the ones the paper prints (Eqs. 3, 4, 7, 8), read from the
+/// one reference file; a reference file without one of them is refused, naming the key.
 #[test]
-fn paper_values_match_paper_toml() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../pipeline/paper_reference.toml"
-    );
-    let text = std::fs::read_to_string(path).expect("paper_reference.toml");
-    let t: toml::Table = text.parse().expect("toml");
-    // A bare key with a dot is a dotted key in TOML (`xi_at_mu_p_0.4` is xi_at_mu_p_0 → 4).
-    let get = |s: &str, k: &str| {
-        let mut v = &t[s];
-        for part in k.split('.') {
-            v = v.get(part).unwrap_or_else(|| panic!("{s}.{k}"));
-        }
-        v.as_float()
-            .unwrap_or_else(|| panic!("{s}.{k} is not a float"))
-    };
+fn paper_values_are_the_papers_printed_constants() {
     let p = PaperValues::default();
-    assert_eq!(p.mu_c, get("mu_s_of_mu_p", "mu_c"));
-    assert_eq!(p.delta_mu, get("mu_s_of_mu_p", "delta_mu"));
-    assert_eq!(p.mu_0, get("mu_s_of_mu_p", "mu_0"));
-    assert_eq!(p.mu_0, get("phi_m_of_mu_p", "mu_0"));
-    assert_eq!(p.phi_1, get("phi_m_of_mu_p", "phi_1"));
-    assert_eq!(p.delta_phi, get("phi_m_of_mu_p", "delta_phi"));
-    assert_eq!(p.mu_fl, get("frictional_number", "mu_fl"));
-    assert_eq!(p.beta, get("frictional_number", "beta"));
-    assert_eq!(p.delta_mu_m, get("mu_of_M", "delta_mu_m"));
-    assert_eq!(p.m0, get("mu_of_M", "M0"));
-    assert_eq!(p.phi_j, get("phi_of_M", "phi_J"));
-    assert_eq!(p.beta_phi, get("phi_of_M", "beta_phi"));
-    assert_eq!(p.alpha, get("phi_of_M", "alpha"));
-    assert_eq!(p.viscosity_prefactor, get("viscosity", "prefactor"));
-    assert_eq!(p.zeta, get("viscosity", "zeta"));
-    assert_eq!(p.alpha_phi_of_i, get("phi_of_I", "alpha_typical"));
+    // Printed in the paper's text: μ_c ≈ 0.13, Δμ ≈ 0.28, μ_0 ≈ 0.1, φ_1 ≈ 0.625, Δφ ≈ 0.048.
     assert_eq!(
-        p.xi_at_mu_p_1e_5,
-        get("granular_temperature", "xi_at_mu_p_1e-5")
+        (p.mu_c, p.delta_mu, p.mu_0, p.phi_1, p.delta_phi),
+        (0.13, 0.28, 0.1, 0.625, 0.048)
     );
+    let without = granrheo_analysis::paper::PAPER_REFERENCE_TOML.replace("M0 = 0.45", "");
+    let e = PaperValues::from_reference_toml(&without).unwrap_err();
+    assert!(e.contains("mu_of_M.M0"), "{e}");
+    // Printed in Eqs. 7 and 8: μ_fl ≈ 0.1, β ≈ 3.5, Δμ_m ≈ 0.35, M_0 ≈ 0.45.
     assert_eq!(
-        p.xi_at_mu_p_0_4,
-        get("granular_temperature", "xi_at_mu_p_0.4")
-    );
-    assert_eq!(
-        p.liquid_transition_theta,
-        get("granular_temperature", "liquid_transition_theta")
-    );
-    assert_eq!(
-        p.zc_theta_vs_m_transition,
-        get("coordination", "zc_theta_vs_M_transition")
-    );
-    assert_eq!(
-        p.mu_p_04_mu_eff_at_i_to_0,
-        get("mu_of_I", "mu_p_04_mu_eff_at_I_to_0")
+        (p.mu_fl, p.beta, p.delta_mu_m, p.m0),
+        (0.1, 3.5, 0.35, 0.45)
     );
 }
 

@@ -1,12 +1,13 @@
-//! The paper's reported values (`paper_reference.toml`, a copy of shared/reference/paper.toml,
-//! embedded at compile time), parsed with the toml crate: the constants of the published curves
+//! The paper's reported values (`analysis/paper_reference.toml`, a copy of
+//! shared/reference/paper.toml, embedded at compile time by the analysis crate, whose fits read
+//! their constants from the same text), parsed with the toml crate: the constants of the published curves
 //! as typed structs for the figures, and the whole table for looking up any parameter the report
 //! compares against.
 
 use serde::Deserialize;
 
 /// The embedded reference file's text.
-pub const PAPER_REFERENCE_TOML: &str = include_str!("../paper_reference.toml");
+pub use granrheo_analysis::paper::PAPER_REFERENCE_TOML;
 
 /// Eq. (3): μ_s = μ_c + Δμ/(1 + μ_0/μ_p).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
