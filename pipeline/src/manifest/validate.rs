@@ -612,130 +612,11 @@ pub fn reserved_results_name(name: &str) -> Option<&'static str> {
 
 /// Checks everything; returns the resolved manifest or the first failure.
 pub fn validate(raw: &RawManifest) -> Check<Checked> {
-    // [campaign]
-    let name = &raw.campaign.name;
-    let name_ok = !name.is_empty()
-        && name.len() <= 64
-        && !name.starts_with('.')
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
-    if !name_ok {
-        return fail(
-            "campaign.name",
-            format!("value {name:?} is not a usable directory name"),
-            Some(
-                "1 to 64 characters of A–Z, a–z, 0–9, `-`, `_`, `.`, not starting with `.`"
-                    .to_owned(),
-            ),
-        );
-    }
-    if let Some(reserved) = reserved_results_name(name) {
-        return fail(
-            "campaign.name",
-            format!(
-                "value {name:?} is reserved: `<results>/{name}/` would be {reserved}, which the campaign's export would overwrite"
-            ),
-            Some("any name not starting with `cache-v` (any case) and not `README.md`".to_owned()),
-        );
-    }
-
-    // [material]
+    check_campaign(raw)?;
     let m = &raw.material;
-    check_range(
-        "material.density_kg_m3",
-        m.density_kg_m3,
-        Interval::positive(),
-    )?;
-    check_range("material.poisson", m.poisson, Interval::open(-1.0, 0.5))?;
-    if let Some(e) = m.youngs_modulus_pa {
-        check_range("material.youngs_modulus_pa", e, Interval::positive())?;
-    }
-    let normal_floor = match m.normal_floor.unwrap_or(RawNormalFloor::Unclamped) {
-        RawNormalFloor::Unclamped => granrheo_sim::spec::NormalFloor::Unclamped,
-        RawNormalFloor::Clamped => granrheo_sim::spec::NormalFloor::ClampedAtZero,
-    };
-    let mut resolved_alpha = 0.9;
-    let dissipation = match (m.alpha, m.restitution) {
-        (Some(_), Some(_)) => {
-            return fail(
-                "material.restitution",
-                "both material.alpha and material.restitution are given",
-                Some("at most one of them (default: alpha = 0.9)".to_owned()),
-            )
-        }
-        (Some(alpha), None) => {
-            check_range(
-                "material.alpha",
-                alpha,
-                Interval::closed_open(0.0, MAX_ALPHA),
-            )?;
-            resolved_alpha = alpha;
-            granrheo_sim::spec::Dissipation::Alpha(alpha)
-        }
-        (None, Some(e)) => {
-            check_range("material.restitution", e, Interval::open_closed(0.0, 1.0))?;
-            // Solving for α with the clamped floor integrates the collision ~40 times
-            // (about 0.5 s); it is done once here and reused by the engine backstop.
-            let Some(alpha) = granrheo_sim::material::alpha_from_restitution(e, normal_floor)
-            else {
-                let lowest = granrheo_sim::restitution_from_alpha_ode(MAX_ALPHA, normal_floor);
-                return fail(
-                    "material.restitution",
-                    format!(
-                        "value {} cannot be reached with normal_floor = \"clamped\" (the lowest reachable, at α = {}, is {})",
-                        fmt_num(e),
-                        fmt_num(MAX_ALPHA),
-                        fmt_approx(lowest)
-                    ),
-                    Some(format!("(0, 1] unclamped; [{}, 1] clamped", fmt_approx(lowest))),
-                );
-            };
-            resolved_alpha = alpha;
-            granrheo_sim::spec::Dissipation::Restitution(e)
-        }
-        (None, None) => granrheo_sim::spec::Dissipation::Alpha(0.9),
-    };
-
-    // [sizes]
+    let (normal_floor, dissipation, resolved_alpha) = check_material(m)?;
     let s = &raw.sizes;
-    check_range("sizes.d_max_m", s.d_max_m, Interval::open_closed(0.0, 1.0))?;
-    if s.d_min_m.is_finite() && s.d_min_m > s.d_max_m {
-        return fail(
-            "sizes.d_min_m",
-            format!(
-                "value {} is larger than sizes.d_max_m = {}",
-                fmt_num(s.d_min_m),
-                fmt_num(s.d_max_m)
-            ),
-            Some(format!(
-                "(0, {}] (at most sizes.d_max_m)",
-                fmt_num(s.d_max_m)
-            )),
-        );
-    }
-    check_range(
-        "sizes.d_min_m",
-        s.d_min_m,
-        Interval::open_closed(0.0, s.d_max_m),
-    )?;
-    if s.d_max_m > MAX_SIZE_RATIO * s.d_min_m {
-        return fail(
-            "sizes.d_max_m",
-            format!(
-                "value {} is more than {} · sizes.d_min_m",
-                fmt_num(s.d_max_m),
-                fmt_num(MAX_SIZE_RATIO)
-            ),
-            Some(format!(
-                "[{}, {}] (d_min to {} d_min)",
-                fmt_num(s.d_min_m),
-                fmt_num(MAX_SIZE_RATIO * s.d_min_m),
-                fmt_num(MAX_SIZE_RATIO)
-            )),
-        );
-    }
-    let d_mean = 0.5 * (s.d_min_m + s.d_max_m);
+    let d_mean = check_sizes(s)?;
 
     // [numerics] (κ itself is checked per σ_n below)
     let n = &raw.numerics;
@@ -852,49 +733,8 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         }
     }
 
-    // [geometry]
     let g = &raw.geometry;
-    let min_length = 2.0 * (s.d_max_m + n.skin_m);
-    for (key, value) in [("geometry.lx_m", g.lx_m), ("geometry.ly_m", g.ly_m)] {
-        if !(value.is_finite() && value > min_length) {
-            return fail(
-                key,
-                format!(
-                    "value {} is not above 2·(d_max + skin) = {} (a sphere would meet its own periodic image)",
-                    fmt_num(value),
-                    fmt_num(min_length)
-                ),
-                Some(format!("({}, ∞)", fmt_num(min_length))),
-            );
-        }
-    }
-    check_int("geometry.n_mobile", g.n_mobile, 1, 10_000_000)?;
-    check_range(
-        "geometry.wall_mass_factor",
-        g.wall_mass_factor,
-        Interval::open_closed(0.0, 1e6),
-    )?;
-    check_range(
-        "geometry.wall_damping_ratio",
-        g.wall_damping_ratio,
-        Interval::closed(0.0, 10.0),
-    )?;
-    // Thinnest possible mobile layer: everything at random close packing.
-    let volume = mean_sphere_volume_m3(s.d_min_m, s.d_max_m);
-    let layer_d = g.n_mobile as f64 * volume / (PHI_RCP * g.lx_m * g.ly_m) / d_mean;
-    if layer_d < MIN_LAYER_D {
-        let needed = (MIN_LAYER_D * d_mean * PHI_RCP * g.lx_m * g.ly_m / volume).ceil();
-        return fail(
-            "geometry.n_mobile",
-            format!(
-                "value {} fills this box only {:.2} d̄ deep at random close packing; a shear cell needs at least {} d̄",
-                g.n_mobile,
-                layer_d,
-                fmt_num(MIN_LAYER_D)
-            ),
-            Some(format!("[{needed}, 10000000] for this box")),
-        );
-    }
+    let layer_d = check_geometry(g, s, n.skin_m, d_mean)?;
 
     // [protocol]
     let p = &raw.protocol;
@@ -1216,13 +1056,237 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         }
     }
 
-    // [analysis]
-    let a = &raw.analysis;
     // The shortest run: a chained case discards chain_strain_discard.
     let shortest_discard = chain.map_or(p.strain_discard, |(_, d)| d.min(p.strain_discard));
-    let strain_total = shortest_discard + strain_sample_min;
+    check_analysis(
+        &raw.analysis,
+        p,
+        shortest_discard + strain_sample_min,
+        adaptive.is_some(),
+        layer_d,
+    )?;
+    check_fit(&raw.fit)?;
+    check_removed_outputs(raw)?;
+
+    Ok(Checked {
+        raw: raw.clone(),
+        stiffness: stiffness.into_iter().map(|(s, _)| s).collect(),
+        stiffness_swept: w.kappa.is_some(),
+        dt_fractions,
+        dt_swept: w.dt_fraction.is_some(),
+        resolved_alpha,
+        dissipation,
+        normal_floor,
+        targets,
+        strain_samples,
+        seeds,
+        sample_every,
+        chain,
+        adaptive,
+        checkpoint,
+        wall_layer: check_wall_layer(raw.geometry.wall_layer.as_ref())?,
+    })
+}
+
+/// `[campaign]`: the name must be a usable, unreserved directory name.
+fn check_campaign(raw: &RawManifest) -> Check<()> {
+    let name = &raw.campaign.name;
+    let name_ok = !name.is_empty()
+        && name.len() <= 64
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if !name_ok {
+        return fail(
+            "campaign.name",
+            format!("value {name:?} is not a usable directory name"),
+            Some(
+                "1 to 64 characters of A–Z, a–z, 0–9, `-`, `_`, `.`, not starting with `.`"
+                    .to_owned(),
+            ),
+        );
+    }
+    if let Some(reserved) = reserved_results_name(name) {
+        return fail(
+            "campaign.name",
+            format!(
+                "value {name:?} is reserved: `<results>/{name}/` would be {reserved}, which the campaign's export would overwrite"
+            ),
+            Some("any name not starting with `cache-v` (any case) and not `README.md`".to_owned()),
+        );
+    }
+    Ok(())
+}
+
+/// `[material]`: (normal floor, dissipation as given, α resolved).
+fn check_material(
+    m: &super::raw::RawMaterial,
+) -> Check<(
+    granrheo_sim::spec::NormalFloor,
+    granrheo_sim::spec::Dissipation,
+    f64,
+)> {
+    check_range(
+        "material.density_kg_m3",
+        m.density_kg_m3,
+        Interval::positive(),
+    )?;
+    check_range("material.poisson", m.poisson, Interval::open(-1.0, 0.5))?;
+    if let Some(e) = m.youngs_modulus_pa {
+        check_range("material.youngs_modulus_pa", e, Interval::positive())?;
+    }
+    let normal_floor = match m.normal_floor.unwrap_or(RawNormalFloor::Unclamped) {
+        RawNormalFloor::Unclamped => granrheo_sim::spec::NormalFloor::Unclamped,
+        RawNormalFloor::Clamped => granrheo_sim::spec::NormalFloor::ClampedAtZero,
+    };
+    let mut resolved_alpha = 0.9;
+    let dissipation = match (m.alpha, m.restitution) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "material.restitution",
+                "both material.alpha and material.restitution are given",
+                Some("at most one of them (default: alpha = 0.9)".to_owned()),
+            )
+        }
+        (Some(alpha), None) => {
+            check_range(
+                "material.alpha",
+                alpha,
+                Interval::closed_open(0.0, MAX_ALPHA),
+            )?;
+            resolved_alpha = alpha;
+            granrheo_sim::spec::Dissipation::Alpha(alpha)
+        }
+        (None, Some(e)) => {
+            check_range("material.restitution", e, Interval::open_closed(0.0, 1.0))?;
+            // Solving for α with the clamped floor integrates the collision ~40 times
+            // (about 0.5 s); it is done once here and reused by the engine backstop.
+            let Some(alpha) = granrheo_sim::material::alpha_from_restitution(e, normal_floor)
+            else {
+                let lowest = granrheo_sim::restitution_from_alpha_ode(MAX_ALPHA, normal_floor);
+                return fail(
+                    "material.restitution",
+                    format!(
+                        "value {} cannot be reached with normal_floor = \"clamped\" (the lowest reachable, at α = {}, is {})",
+                        fmt_num(e),
+                        fmt_num(MAX_ALPHA),
+                        fmt_approx(lowest)
+                    ),
+                    Some(format!("(0, 1] unclamped; [{}, 1] clamped", fmt_approx(lowest))),
+                );
+            };
+            resolved_alpha = alpha;
+            granrheo_sim::spec::Dissipation::Restitution(e)
+        }
+        (None, None) => granrheo_sim::spec::Dissipation::Alpha(0.9),
+    };
+    Ok((normal_floor, dissipation, resolved_alpha))
+}
+
+/// `[sizes]`: the mean diameter d̄ = (d_min + d_max)/2, m.
+fn check_sizes(s: &super::raw::RawSizes) -> Check<f64> {
+    check_range("sizes.d_max_m", s.d_max_m, Interval::open_closed(0.0, 1.0))?;
+    if s.d_min_m.is_finite() && s.d_min_m > s.d_max_m {
+        return fail(
+            "sizes.d_min_m",
+            format!(
+                "value {} is larger than sizes.d_max_m = {}",
+                fmt_num(s.d_min_m),
+                fmt_num(s.d_max_m)
+            ),
+            Some(format!(
+                "(0, {}] (at most sizes.d_max_m)",
+                fmt_num(s.d_max_m)
+            )),
+        );
+    }
+    check_range(
+        "sizes.d_min_m",
+        s.d_min_m,
+        Interval::open_closed(0.0, s.d_max_m),
+    )?;
+    if s.d_max_m > MAX_SIZE_RATIO * s.d_min_m {
+        return fail(
+            "sizes.d_max_m",
+            format!(
+                "value {} is more than {} · sizes.d_min_m",
+                fmt_num(s.d_max_m),
+                fmt_num(MAX_SIZE_RATIO)
+            ),
+            Some(format!(
+                "[{}, {}] (d_min to {} d_min)",
+                fmt_num(s.d_min_m),
+                fmt_num(MAX_SIZE_RATIO * s.d_min_m),
+                fmt_num(MAX_SIZE_RATIO)
+            )),
+        );
+    }
+    Ok(0.5 * (s.d_min_m + s.d_max_m))
+}
+
+/// `[geometry]`: the thinnest possible mobile layer (at random close packing), in d̄.
+fn check_geometry(
+    g: &super::raw::RawGeometry,
+    s: &super::raw::RawSizes,
+    skin_m: f64,
+    d_mean: f64,
+) -> Check<f64> {
+    let min_length = 2.0 * (s.d_max_m + skin_m);
+    for (key, value) in [("geometry.lx_m", g.lx_m), ("geometry.ly_m", g.ly_m)] {
+        if !(value.is_finite() && value > min_length) {
+            return fail(
+                key,
+                format!(
+                    "value {} is not above 2·(d_max + skin) = {} (a sphere would meet its own periodic image)",
+                    fmt_num(value),
+                    fmt_num(min_length)
+                ),
+                Some(format!("({}, ∞)", fmt_num(min_length))),
+            );
+        }
+    }
+    check_int("geometry.n_mobile", g.n_mobile, 1, 10_000_000)?;
+    check_range(
+        "geometry.wall_mass_factor",
+        g.wall_mass_factor,
+        Interval::open_closed(0.0, 1e6),
+    )?;
+    check_range(
+        "geometry.wall_damping_ratio",
+        g.wall_damping_ratio,
+        Interval::closed(0.0, 10.0),
+    )?;
+    // Thinnest possible mobile layer: everything at random close packing.
+    let volume = mean_sphere_volume_m3(s.d_min_m, s.d_max_m);
+    let layer_d = g.n_mobile as f64 * volume / (PHI_RCP * g.lx_m * g.ly_m) / d_mean;
+    if layer_d < MIN_LAYER_D {
+        let needed = (MIN_LAYER_D * d_mean * PHI_RCP * g.lx_m * g.ly_m / volume).ceil();
+        return fail(
+            "geometry.n_mobile",
+            format!(
+                "value {} fills this box only {:.2} d̄ deep at random close packing; a shear cell needs at least {} d̄",
+                g.n_mobile,
+                layer_d,
+                fmt_num(MIN_LAYER_D)
+            ),
+            Some(format!("[{needed}, 10000000] for this box")),
+        );
+    }
+    Ok(layer_d)
+}
+
+/// `[analysis]`, against the protocol it reads (contacts, bulk stress, the shortest run) and
+/// the layer depth `layer_d` (d̄).
+fn check_analysis(
+    a: &super::raw::RawAnalysis,
+    p: &RawProtocol,
+    strain_total: f64,
+    adaptive: bool,
+    layer_d: f64,
+) -> Check<()> {
     if let Some(onset) = a.steady_onset_strain {
-        if adaptive.is_some() {
+        if adaptive {
             return fail(
                 "analysis.steady_onset_strain",
                 "is given with adaptive sampling (protocol.target_mu_rel_se): an adaptive run may stop before any fixed onset, and its stopping test detects the onset itself",
@@ -1292,9 +1356,11 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             Some("false, or set protocol.bulk_stress = true".to_owned()),
         );
     }
+    Ok(())
+}
 
-    // [fit]
-    let f = &raw.fit;
+/// `[fit]`.
+fn check_fit(f: &super::raw::RawFit) -> Check<()> {
     check_range(
         "fit.verdict_tolerance_sigma",
         f.verdict_tolerance_sigma,
@@ -1311,8 +1377,11 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
         f.relative_tolerance,
         Interval::open_closed(0.0, 0.1),
     )?;
+    Ok(())
+}
 
-    // [outputs]: removed keys.
+/// `[outputs]`: its keys were removed; giving one is an error that says why.
+fn check_removed_outputs(raw: &RawManifest) -> Check<()> {
     for (key, given) in [
         ("outputs.keep_snapshots", raw.outputs.keep_snapshots),
         ("outputs.keep_contacts", raw.outputs.keep_contacts),
@@ -1325,25 +1394,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             );
         }
     }
-
-    Ok(Checked {
-        raw: raw.clone(),
-        stiffness: stiffness.into_iter().map(|(s, _)| s).collect(),
-        stiffness_swept: w.kappa.is_some(),
-        dt_fractions,
-        dt_swept: w.dt_fraction.is_some(),
-        resolved_alpha,
-        dissipation,
-        normal_floor,
-        targets,
-        strain_samples,
-        seeds,
-        sample_every,
-        chain,
-        adaptive,
-        checkpoint,
-        wall_layer: check_wall_layer(raw.geometry.wall_layer.as_ref())?,
-    })
+    Ok(())
 }
 
 /// The dense named layer's hole-fill fraction.
