@@ -621,117 +621,10 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
     // [numerics] (κ itself is checked per σ_n below)
     let n = &raw.numerics;
     let w = &raw.sweep;
-    let stiffness: Vec<(Stiffness, String)> = match (m.youngs_modulus_pa, n.kappa, &w.kappa) {
-        (Some(_), Some(_), _) => {
-            return fail(
-                "numerics.kappa",
-                "both material.youngs_modulus_pa and numerics.kappa are given",
-                Some("exactly one of them".to_owned()),
-            )
-        }
-        (Some(_), None, Some(_)) | (None, Some(_), Some(_)) => return fail(
-            "sweep.kappa",
-            "a κ sweep replaces material.youngs_modulus_pa and numerics.kappa, but one is given",
-            Some("sweep.kappa alone, or one of the other two".to_owned()),
-        ),
-        (None, None, None) => {
-            return fail(
-                "numerics.kappa",
-                "no stiffness given",
-                Some("exactly one of material.youngs_modulus_pa and numerics.kappa".to_owned()),
-            )
-        }
-        (Some(e), None, None) => vec![(
-            Stiffness::Youngs(e),
-            "material.youngs_modulus_pa".to_owned(),
-        )],
-        (None, Some(k), None) => {
-            check_range("numerics.kappa", k, Interval::positive())?;
-            vec![(Stiffness::Kappa(k), "numerics.kappa".to_owned())]
-        }
-        (None, None, Some(list)) => {
-            check_list("sweep.kappa", list, Interval::positive())?;
-            list.iter()
-                .enumerate()
-                .map(|(i, &k)| (Stiffness::Kappa(k), format!("sweep.kappa[{i}]")))
-                .collect()
-        }
-    };
-    let dt_fractions: Vec<f64> = match (n.dt_fraction, &w.dt_fraction) {
-        (Some(_), Some(_)) => {
-            return fail(
-                "sweep.dt_fraction",
-                "a dt sweep replaces numerics.dt_fraction, but that is given too",
-                Some("one of them".to_owned()),
-            )
-        }
-        (None, None) => {
-            return fail(
-                "numerics.dt_fraction",
-                "required key is missing",
-                Some(Interval::open_closed(0.0, MAX_DT_FRACTION).to_string()),
-            )
-        }
-        (Some(dt), None) => {
-            check_range(
-                "numerics.dt_fraction",
-                dt,
-                Interval::open_closed(0.0, MAX_DT_FRACTION),
-            )?;
-            vec![dt]
-        }
-        (None, Some(list)) => {
-            check_list(
-                "sweep.dt_fraction",
-                list,
-                Interval::open_closed(0.0, MAX_DT_FRACTION),
-            )?;
-            list.clone()
-        }
-    };
-    if !Interval::open_closed(0.0, s.d_min_m).contains(n.skin_m) {
-        return fail(
-            "numerics.skin_m",
-            format!("value {} is out of range", fmt_num(n.skin_m)),
-            Some(format!(
-                "(0, {}] (at most sizes.d_min_m)",
-                fmt_num(s.d_min_m)
-            )),
-        );
-    }
-    check_int("numerics.threads", n.threads, 1, 256)?;
-    check_range(
-        "numerics.max_overlap_fraction",
-        n.max_overlap_fraction,
-        Interval::open_closed(0.0, 0.5),
-    )?;
-    // The engine's measured stability bound of the stuck tangential mode depends on α and on
-    // the overlap guard (at α = 0.9: ≈ 0.336 for 0.1, ≈ 0.40 for 0.05).
-    let dt_bound =
-        granrheo_sim::validate::max_stable_dt_fraction(resolved_alpha, n.max_overlap_fraction);
-    // The key a dt came from: the sweep's list entry or the single value.
-    let dt_key = |i: usize| {
-        if w.dt_fraction.is_some() {
-            format!("sweep.dt_fraction[{i}]")
-        } else {
-            "numerics.dt_fraction".to_owned()
-        }
-    };
-    for (i, &dt) in dt_fractions.iter().enumerate() {
-        if dt > dt_bound {
-            return fail(
-                dt_key(i),
-                format!(
-                    "value {} is above the engine's measured stability bound {} for α = {} and numerics.max_overlap_fraction = {}",
-                    fmt_num(dt),
-                    fmt_approx(dt_bound),
-                    fmt_approx(resolved_alpha),
-                    fmt_num(n.max_overlap_fraction)
-                ),
-                Some(format!("(0, {}]", fmt_approx_down(dt_bound))),
-            );
-        }
-    }
+    let stiffness = check_stiffness(m, n, w)?;
+    let dt_fractions = check_dt_fractions(n, w)?;
+    check_numerics(n, s)?;
+    check_dt_bound(n, w, &dt_fractions, resolved_alpha)?;
 
     let g = &raw.geometry;
     let layer_d = check_geometry(g, s, n.skin_m, d_mean)?;
@@ -1041,7 +934,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
             for (i, &dt) in dt_fractions.iter().enumerate() {
                 if dt > bound {
                     return fail(
-                        dt_key(i),
+                        dt_key(w, i),
                         format!(
                             "value {} is above the measured stability bound {} of a sheared cell at sweep.mu_p = {} and κ = {} (sticking contacts at μ_p > 1 couple the spheres' rotations)",
                             fmt_num(dt),
@@ -1431,6 +1324,146 @@ fn check_wall_layer(raw: Option<&RawWallLayer>) -> Check<WallLayer> {
         Interval::closed(0.1, 1.0),
     )?;
     Ok(layer)
+}
+
+/// `numerics.kappa`, `material.youngs_modulus_pa` or `sweep.kappa`: the stiffnesses with the
+/// key each came from.
+fn check_stiffness(
+    m: &super::raw::RawMaterial,
+    n: &super::raw::RawNumerics,
+    w: &super::raw::RawSweep,
+) -> Check<Vec<(Stiffness, String)>> {
+    Ok(match (m.youngs_modulus_pa, n.kappa, &w.kappa) {
+        (Some(_), Some(_), _) => {
+            return fail(
+                "numerics.kappa",
+                "both material.youngs_modulus_pa and numerics.kappa are given",
+                Some("exactly one of them".to_owned()),
+            )
+        }
+        (Some(_), None, Some(_)) | (None, Some(_), Some(_)) => return fail(
+            "sweep.kappa",
+            "a κ sweep replaces material.youngs_modulus_pa and numerics.kappa, but one is given",
+            Some("sweep.kappa alone, or one of the other two".to_owned()),
+        ),
+        (None, None, None) => {
+            return fail(
+                "numerics.kappa",
+                "no stiffness given",
+                Some("exactly one of material.youngs_modulus_pa and numerics.kappa".to_owned()),
+            )
+        }
+        (Some(e), None, None) => vec![(
+            Stiffness::Youngs(e),
+            "material.youngs_modulus_pa".to_owned(),
+        )],
+        (None, Some(k), None) => {
+            check_range("numerics.kappa", k, Interval::positive())?;
+            vec![(Stiffness::Kappa(k), "numerics.kappa".to_owned())]
+        }
+        (None, None, Some(list)) => {
+            check_list("sweep.kappa", list, Interval::positive())?;
+            list.iter()
+                .enumerate()
+                .map(|(i, &k)| (Stiffness::Kappa(k), format!("sweep.kappa[{i}]")))
+                .collect()
+        }
+    })
+}
+
+/// `numerics.dt_fraction` or `sweep.dt_fraction`: the dt fractions, each in range.
+fn check_dt_fractions(n: &super::raw::RawNumerics, w: &super::raw::RawSweep) -> Check<Vec<f64>> {
+    Ok(match (n.dt_fraction, &w.dt_fraction) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "sweep.dt_fraction",
+                "a dt sweep replaces numerics.dt_fraction, but that is given too",
+                Some("one of them".to_owned()),
+            )
+        }
+        (None, None) => {
+            return fail(
+                "numerics.dt_fraction",
+                "required key is missing",
+                Some(Interval::open_closed(0.0, MAX_DT_FRACTION).to_string()),
+            )
+        }
+        (Some(dt), None) => {
+            check_range(
+                "numerics.dt_fraction",
+                dt,
+                Interval::open_closed(0.0, MAX_DT_FRACTION),
+            )?;
+            vec![dt]
+        }
+        (None, Some(list)) => {
+            check_list(
+                "sweep.dt_fraction",
+                list,
+                Interval::open_closed(0.0, MAX_DT_FRACTION),
+            )?;
+            list.clone()
+        }
+    })
+}
+
+/// The rest of `[numerics]`: skin (at most d_min), threads, overlap guard.
+fn check_numerics(n: &super::raw::RawNumerics, s: &super::raw::RawSizes) -> Check<()> {
+    if !Interval::open_closed(0.0, s.d_min_m).contains(n.skin_m) {
+        return fail(
+            "numerics.skin_m",
+            format!("value {} is out of range", fmt_num(n.skin_m)),
+            Some(format!(
+                "(0, {}] (at most sizes.d_min_m)",
+                fmt_num(s.d_min_m)
+            )),
+        );
+    }
+    check_int("numerics.threads", n.threads, 1, 256)?;
+    check_range(
+        "numerics.max_overlap_fraction",
+        n.max_overlap_fraction,
+        Interval::open_closed(0.0, 0.5),
+    )?;
+    Ok(())
+}
+
+/// Every dt fraction below the engine's measured stability bound for α and the overlap guard.
+fn check_dt_bound(
+    n: &super::raw::RawNumerics,
+    w: &super::raw::RawSweep,
+    dt_fractions: &[f64],
+    resolved_alpha: f64,
+) -> Check<()> {
+    // The engine's measured stability bound of the stuck tangential mode depends on α and on
+    // the overlap guard (at α = 0.9: ≈ 0.336 for 0.1, ≈ 0.40 for 0.05).
+    let dt_bound =
+        granrheo_sim::validate::max_stable_dt_fraction(resolved_alpha, n.max_overlap_fraction);
+    for (i, &dt) in dt_fractions.iter().enumerate() {
+        if dt > dt_bound {
+            return fail(
+                dt_key(w, i),
+                format!(
+                    "value {} is above the engine's measured stability bound {} for α = {} and numerics.max_overlap_fraction = {}",
+                    fmt_num(dt),
+                    fmt_approx(dt_bound),
+                    fmt_approx(resolved_alpha),
+                    fmt_num(n.max_overlap_fraction)
+                ),
+                Some(format!("(0, {}]", fmt_approx_down(dt_bound))),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The key dt fraction `i` came from: the sweep's list entry or the single value.
+fn dt_key(w: &super::raw::RawSweep, i: usize) -> String {
+    if w.dt_fraction.is_some() {
+        format!("sweep.dt_fraction[{i}]")
+    } else {
+        "numerics.dt_fraction".to_owned()
+    }
 }
 
 #[cfg(test)]
