@@ -1,8 +1,12 @@
-//! Per-key locks between processes sharing one results directory.
+//! Per-key locks between processes sharing one results directory, on one host or on several
+//! (a cluster's shared file system).
 //!
 //! A lock is a file created with `create_new` (atomic on POSIX file systems) holding the
-//! owner's pid and its start time from `/proc/<pid>/stat`. A lock whose owner is gone (no
-//! `/proc/<pid>`, or a different start time: the pid was reused) is stale and is broken.
+//! owner's pid, its start time from `/proc/<pid>/stat` and its host name. A lock of this host
+//! whose owner is gone (no `/proc/<pid>`, or a different start time: the pid was reused) is
+//! stale and is broken. Another host's processes cannot be seen, so every held lock is
+//! touched every [`HEARTBEAT_EVERY`] by its process, and another host's lock is stale only
+//! when it has not been touched for [`FOREIGN_STALE_AFTER`].
 //! Breaking happens under a short-lived `<lock>.break` guard and re-reads the lock under it,
 //! so two processes that both saw the same stale lock cannot remove each other's fresh locks.
 //! A process killed with SIGKILL leaves its lock files behind; the next process breaks them.
@@ -10,6 +14,7 @@
 use std::fs::OpenOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, Once};
 use std::time::{Duration, Instant, SystemTime};
 
 use crate::error::{Error, Result};
@@ -21,17 +26,70 @@ const UNREADABLE_GRACE: Duration = Duration::from_secs(5);
 /// Poll interval while waiting for another process's lock.
 const POLL: Duration = Duration::from_millis(50);
 
+/// How often a process touches the locks it holds (their mtime is its heartbeat).
+pub const HEARTBEAT_EVERY: Duration = Duration::from_secs(30);
+/// Another host's lock untouched this long belongs to a process that is gone.
+pub const FOREIGN_STALE_AFTER: Duration = Duration::from_secs(300);
+
+/// The locks this process holds, touched by the heartbeat thread.
+static HELD: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+static HEARTBEAT: Once = Once::new();
+
+fn hold(path: &Path) {
+    HELD.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(path.to_path_buf());
+    HEARTBEAT.call_once(|| {
+        std::thread::spawn(|| loop {
+            std::thread::sleep(HEARTBEAT_EVERY);
+            touch_held_locks();
+        });
+    });
+}
+
+fn release(path: &Path) {
+    let mut held = HELD.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(k) = held.iter().position(|p| p == path) {
+        held.swap_remove(k);
+    }
+}
+
+/// Sets the mtime of every lock this process holds to now (the heartbeat's beat).
+pub fn touch_held_locks() {
+    let held = HELD.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    for path in held {
+        let _ = OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .and_then(|f| f.set_modified(SystemTime::now()));
+    }
+}
+
+/// This host's name (`/proc/sys/kernel/hostname`, else `/etc/hostname`, else "localhost").
+fn host_name() -> String {
+    ["/proc/sys/kernel/hostname", "/etc/hostname"]
+        .iter()
+        .find_map(|p| {
+            let t = std::fs::read_to_string(p).ok()?;
+            let t = t.trim();
+            (!t.is_empty() && !t.contains(char::is_whitespace)).then(|| t.to_owned())
+        })
+        .unwrap_or_else(|| "localhost".to_owned())
+}
+
 /// A held lock; removed on drop.
 #[derive(Debug)]
 pub struct KeyLock {
     path: PathBuf,
 }
 
-/// Identity of a process: pid and kernel start time (clock ticks since boot).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Identity of a process: pid, kernel start time (clock ticks since boot) and host (None in
+/// locks written before hosts were recorded: this host).
+#[derive(Clone, Debug, PartialEq, Eq)]
 struct Owner {
     pid: u32,
     start_ticks: u64,
+    host: Option<String>,
 }
 
 fn start_ticks(pid: u32) -> Option<u64> {
@@ -47,6 +105,7 @@ fn me() -> Owner {
     Owner {
         pid,
         start_ticks: start_ticks(pid).unwrap_or(0),
+        host: Some(host_name()),
     }
 }
 
@@ -54,7 +113,12 @@ fn parse_owner(text: &str) -> Option<Owner> {
     let mut it = text.split_whitespace();
     let pid = it.next()?.parse().ok()?;
     let start_ticks = it.next()?.parse().ok()?;
-    Some(Owner { pid, start_ticks })
+    let host = it.next().map(str::to_owned);
+    Some(Owner {
+        pid,
+        start_ticks,
+        host,
+    })
 }
 
 /// True when process `pid` exists (or when this system has no `/proc` to tell).
@@ -64,7 +128,11 @@ pub fn process_alive(pid: u32) -> bool {
         || !Path::new("/proc/self").exists()
 }
 
-fn owner_alive(owner: Owner) -> bool {
+/// Whether the owner of the lock at `path` may still be running.
+fn owner_alive(owner: &Owner, path: &Path) -> bool {
+    if owner.host.as_ref().is_some_and(|h| *h != host_name()) {
+        return age_of(path) < FOREIGN_STALE_AFTER;
+    }
     if !Path::new(&format!("/proc/{}", owner.pid)).exists() {
         // Without /proc (not Linux) we cannot tell; assume alive.
         return !Path::new("/proc/self").exists();
@@ -92,16 +160,18 @@ impl KeyLock {
             match OpenOptions::new().write(true).create_new(true).open(path) {
                 Ok(mut f) => {
                     let owner = me();
-                    f.write_all(format!("{} {}\n", owner.pid, owner.start_ticks).as_bytes())
+                    let host = owner.host.as_deref().unwrap_or("localhost");
+                    f.write_all(format!("{} {} {host}\n", owner.pid, owner.start_ticks).as_bytes())
                         .and_then(|_| f.sync_all())
                         .map_err(|e| Error::io(path, "write lock", e))?;
+                    hold(path);
                     return Ok(TryLock::Acquired(KeyLock {
                         path: path.to_path_buf(),
                     }));
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => match read_owner(path) {
                     LockState::Gone => continue,
-                    LockState::Held(owner) if owner_alive(owner) => {
+                    LockState::Held(owner) if owner_alive(&owner, path) => {
                         return Ok(TryLock::Busy(owner.pid))
                     }
                     LockState::Unreadable { age } if age < UNREADABLE_GRACE => {
@@ -143,6 +213,7 @@ impl KeyLock {
 
 impl Drop for KeyLock {
     fn drop(&mut self) {
+        release(&self.path);
         let _ = std::fs::remove_file(&self.path);
     }
 }
@@ -179,7 +250,7 @@ fn break_stale(path: &Path) -> Result<()> {
         Ok(_) => {
             let stale = match read_owner(path) {
                 LockState::Gone => false,
-                LockState::Held(owner) => !owner_alive(owner),
+                LockState::Held(owner) => !owner_alive(&owner, path),
                 LockState::Unreadable { age } => age >= UNREADABLE_GRACE,
             };
             if stale {
@@ -204,7 +275,7 @@ fn break_stale(path: &Path) -> Result<()> {
 pub fn is_stale(path: &Path) -> bool {
     match read_owner(path) {
         LockState::Gone => false,
-        LockState::Held(owner) => !owner_alive(owner),
+        LockState::Held(owner) => !owner_alive(&owner, path),
         LockState::Unreadable { age } => age >= UNREADABLE_GRACE,
     }
 }
@@ -212,6 +283,41 @@ pub fn is_stale(path: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn age_to(path: &Path, mtime: SystemTime) {
+        let f = OpenOptions::new().write(true).open(path).unwrap();
+        f.set_modified(mtime).unwrap();
+    }
+
+    #[test]
+    fn another_hosts_lock_is_held_while_it_beats_and_broken_when_it_stops() {
+        let dir = std::env::temp_dir().join(format!("granrheo-lock-host-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("k.lock");
+        // pid 1 lives here too: only the host says it is someone else's.
+        std::fs::write(&path, "1 12345 some-other-node\n").unwrap();
+        assert!(matches!(
+            KeyLock::try_acquire(&path).unwrap(),
+            TryLock::Busy(1)
+        ));
+        assert!(!is_stale(&path));
+        let old = SystemTime::now() - FOREIGN_STALE_AFTER - Duration::from_secs(1);
+        age_to(&path, old);
+        assert!(is_stale(&path));
+        let held = match KeyLock::try_acquire(&path).unwrap() {
+            TryLock::Acquired(l) => l,
+            TryLock::Busy(p) => panic!("a silent foreign lock is stale, got busy({p})"),
+        };
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.trim_end().ends_with(&host_name()), "{text}");
+        // Our own lock, seen as old, is touched by the heartbeat.
+        age_to(&path, old);
+        touch_held_locks();
+        assert!(age_of(&path) < Duration::from_secs(60));
+        drop(held);
+        assert!(!path.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn second_acquire_is_busy_and_stale_locks_are_broken() {
