@@ -9,6 +9,7 @@
 pub mod bench;
 pub mod cache;
 pub mod canon;
+pub mod cost;
 pub mod dag;
 pub mod error;
 pub mod figures;

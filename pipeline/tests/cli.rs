@@ -12,6 +12,7 @@ mod cli {
     mod chain;
     mod checkpoint;
     mod concurrency;
+    mod cost;
     mod determinism;
     mod lammps;
     mod manifest_edits;

@@ -322,6 +322,12 @@ pub fn run(args: &RunArgs) -> Result<Option<RunResult>> {
     }
     let index_html = exported.index_html;
     progress.line(&format!("report: {}", index_html.display()));
+    let report_dir = index_html.parent().unwrap_or(&args.results);
+    if let Some(cost) =
+        report::export_cost_vs_error(&campaign, &dag, &report_exec.entries, &fit, report_dir)?
+    {
+        progress.line(&format!("run time against error: {}", cost.display()));
+    }
     Ok(Some(RunResult { index_html, fit }))
 }
 

@@ -466,3 +466,72 @@ fn remove_dead_staging(base: &Path) {
         let _ = std::fs::remove_dir_all(dir);
     }
 }
+
+/// Files of the run-time-against-error comparison, written beside the exported report when
+/// the campaign sweeps numerics (`crate::cost`; measured times, so not in export.toml).
+pub const COST_FILES: [&str; 3] = ["cost_vs_error.md", "cost_vs_error.csv", "cost_vs_error.svg"];
+
+/// Writes [`COST_FILES`] into `report_dir` when the campaign's cases come in more than one
+/// numerics setting (κ, dt fraction) at the same state points; returns the Markdown's path.
+/// `entries` are the DAG's entries in node order (every case's pack and shear computed).
+pub fn export_cost_vs_error(
+    campaign: &Campaign,
+    dag: &crate::dag::Dag<super::Job>,
+    entries: &[Option<Entry>],
+    fit: &Entry,
+    report_dir: &Path,
+) -> Result<Option<PathBuf>> {
+    use crate::cost::{cost_vs_error, csv, figure, markdown, CaseCost};
+    use granrheo_analysis::campaign::mu_p_label;
+    let setting_of = |c: &crate::manifest::Case| (c.kappa, c.pack.numerics.dt_fraction);
+    let mut settings: Vec<(f64, f64)> = campaign.cases.iter().map(setting_of).collect();
+    settings.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    settings.dedup();
+    if settings.len() < 2 {
+        return Ok(None);
+    }
+    let rows = observed_from_table(&fit.read_table(OBSERVED_FILE)?)?;
+    let row_of: BTreeMap<&str, &ObservedCase> =
+        rows.iter().map(|r| (r.case_id.as_str(), r)).collect();
+    // A packing shared by several cases is charged to them in equal parts.
+    let mut pack_users: BTreeMap<usize, usize> = BTreeMap::new();
+    let shear_of = |c: usize| {
+        dag.nodes
+            .iter()
+            .position(|n| n.job == super::Job::Shear { case: c })
+    };
+    for c in 0..campaign.cases.len() {
+        if let Some(s) = shear_of(c) {
+            *pack_users.entry(dag.nodes[s].deps[0]).or_default() += 1;
+        }
+    }
+    let wall = |i: usize| entries[i].as_ref().map_or(f64::NAN, |e| e.meta.wall_time_s);
+    let mut cases = Vec::new();
+    for (c, case) in campaign.cases.iter().enumerate() {
+        let (Some(s), Some(row)) = (shear_of(c), row_of.get(case.id.as_str())) else {
+            continue;
+        };
+        let pack = dag.nodes[s].deps[0];
+        let (kappa, dt) = setting_of(case);
+        let e = |x: &granrheo_analysis::case::Estimate| (x.mean, x.se);
+        cases.push(CaseCost {
+            setting: format!("κ = {kappa:.0e}, dt = {dt} t_R"),
+            point: format!(
+                "{}_{:?}_s{}_r{}",
+                mu_p_label(case.mu_p),
+                case.target,
+                case.pack.sigma_n_pa,
+                case.replica
+            ),
+            cpu_s: wall(s) + wall(pack) / pack_users[&pack] as f64,
+            values: [e(&row.mu_eff), e(&row.phi_s), e(&row.z_c), e(&row.theta)],
+        });
+    }
+    let table = cost_vs_error(&cases);
+    let md = report_dir.join(COST_FILES[0]);
+    crate::cache::store::write_atomic(&md, markdown(&campaign.name, &table).as_bytes())?;
+    crate::cache::store::write_atomic(&report_dir.join(COST_FILES[1]), csv(&table).as_bytes())?;
+    let svg = crate::figures::svg::render(&figure(&campaign.name, &table));
+    crate::cache::store::write_atomic(&report_dir.join(COST_FILES[2]), svg.as_bytes())?;
+    Ok(Some(md))
+}
