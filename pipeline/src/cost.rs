@@ -27,6 +27,10 @@ pub const OBSERVABLES: [(&str, &str); 4] = [
 /// Error budgets the recommendation is given for (relative, worst observable and point).
 pub const BUDGETS: [f64; 3] = [0.01, 0.02, 0.05];
 
+/// A difference from the reference within this many combined standard errors is not resolved
+/// by the sweep: it does not count against a budget (the table still shows it).
+pub const RESOLVED_SIGMA: f64 = 2.0;
+
 /// One case as the comparison sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CaseCost {
@@ -54,6 +58,8 @@ pub struct SettingCost {
     pub worst_sigma: [f64; 4],
     /// State points compared.
     pub points: usize,
+    /// Per state point, each observable's (|relative error|, |error| / combined se).
+    pub per_point: Vec<[(f64, f64); 4]>,
     /// The most expensive setting at every point it appears in (errors are 0 by definition).
     pub reference: bool,
     /// No other setting is both cheaper and at most as wrong (worst observable).
@@ -83,6 +89,7 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
         rel: [f64; 4],
         sigma: [f64; 4],
         points: usize,
+        per_point: Vec<[(f64, f64); 4]>,
         reference_everywhere: bool,
     }
     let mut acc: BTreeMap<&str, Acc> = BTreeMap::new();
@@ -98,15 +105,21 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
                 rel: [f64::NAN; 4],
                 sigma: [f64::NAN; 4],
                 points: 0,
+                per_point: Vec::new(),
                 reference_everywhere: true,
             });
             a.cpu.push(c.cpu_s);
             a.points += 1;
             a.reference_everywhere &= std::ptr::eq(*c, reference);
+            let mut here = [(f64::NAN, f64::NAN); 4];
             for k in 0..4 {
                 let ((x, sx), (r, sr)) = (c.values[k], reference.values[k]);
                 let rel = ((x - r) / r).abs();
-                let sigma = (x - r).abs() / (sx * sx + sr * sr).sqrt();
+                let mut sigma = (x - r).abs() / (sx * sx + sr * sr).sqrt();
+                // The reference against itself, without error bars: no difference at all.
+                if !sigma.is_finite() && x == r && rel.is_finite() {
+                    sigma = 0.0;
+                }
                 if rel.is_finite() {
                     a.rel[k] = if a.rel[k].is_nan() {
                         rel
@@ -114,15 +127,16 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
                         a.rel[k].max(rel)
                     };
                 }
-                if sigma.is_finite() || (x == r && rel.is_finite()) {
-                    let s = if sigma.is_finite() { sigma } else { 0.0 };
+                if sigma.is_finite() {
                     a.sigma[k] = if a.sigma[k].is_nan() {
-                        s
+                        sigma
                     } else {
-                        a.sigma[k].max(s)
+                        a.sigma[k].max(sigma)
                     };
                 }
+                here[k] = (rel, sigma);
             }
+            a.per_point.push(here);
         }
     }
     let mut rows: Vec<SettingCost> = acc
@@ -133,6 +147,7 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
             worst_rel: a.rel,
             worst_sigma: a.sigma,
             points: a.points,
+            per_point: a.per_point,
             reference: a.reference_everywhere,
             on_front: false,
         })
@@ -151,10 +166,22 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
     rows
 }
 
-/// The cheapest setting whose worst relative error is within `budget`.
+impl SettingCost {
+    /// Whether every observable at every point is within `budget` of the reference, or its
+    /// difference is not resolved (≤ [`RESOLVED_SIGMA`] combined se). A missing comparison
+    /// (no value) does not count.
+    pub fn meets(&self, budget: f64) -> bool {
+        self.per_point
+            .iter()
+            .flatten()
+            .all(|&(rel, sigma)| !rel.is_finite() || rel <= budget || sigma <= RESOLVED_SIGMA)
+    }
+}
+
+/// The cheapest setting that [`SettingCost::meets`] `budget`.
 pub fn recommend(rows: &[SettingCost], budget: f64) -> Option<&SettingCost> {
     rows.iter()
-        .filter(|r| r.worst() <= budget)
+        .filter(|r| r.meets(budget))
         .min_by(|a, b| a.cpu_s.total_cmp(&b.cpu_s))
 }
 
@@ -181,6 +208,10 @@ pub fn markdown(campaign: &str, rows: &[SettingCost]) -> String {
     let _ = writeln!(
         m,
         "Each setting's worst error over the state points, relative to the most expensive setting at the same point (per cent, and in units of the combined standard error), against its mean CPU seconds per case (shear run plus its share of the packing, from the cache's recorded times; they differ between machines and runs). ◆: on the Pareto front.\n"
+    );
+    let _ = writeln!(
+        m,
+        "A setting meets a budget when every observable at every point is within it, or differs from the reference by at most {RESOLVED_SIGMA} combined standard errors (a difference this sweep does not resolve). A sweep whose differences all lie within the noise therefore recommends its cheapest setting: sample longer to resolve smaller errors.\n"
     );
     let mut head = "| setting | CPU s per case | points |".to_string();
     let mut rule = "|---|---|---|".to_string();
@@ -312,7 +343,12 @@ mod tests {
             setting: setting.into(),
             point: point.into(),
             cpu_s,
-            values: [(mu, 0.01), (0.6, 0.001), (f64::NAN, f64::NAN), (1e-3, 1e-4)],
+            values: [
+                (mu, 0.001),
+                (0.6, 0.001),
+                (f64::NAN, f64::NAN),
+                (1e-3, 1e-4),
+            ],
         }
     }
 
@@ -332,13 +368,13 @@ mod tests {
         let (coarse, mid, fine) = (&rows[0], &rows[1], &rows[2]);
         assert!(fine.reference && !mid.reference && !coarse.reference);
         assert_eq!(fine.worst_rel[0], 0.0);
-        // mid: 1 % at a, 1.8 % at b → worst 1.8 %; se 0.01 each → Δ 0.009 is 0.64 σ at b.
+        // mid: 1 % at a, 1.8 % at b → worst 1.8 %; se 0.001 each → Δ 0.009 is 6.4 σ at b.
         assert!(
             (mid.worst_rel[0] - 0.018).abs() < 1e-12,
             "{}",
             mid.worst_rel[0]
         );
-        assert!((mid.worst_sigma[0] - 0.009 / (2f64.sqrt() * 0.01)).abs() < 1e-9);
+        assert!((mid.worst_sigma[0] - 0.009 / (2f64.sqrt() * 0.001)).abs() < 1e-9);
         assert!((coarse.worst_rel[0] - 0.05).abs() < 1e-12);
         assert!(coarse.worst_rel[2].is_nan(), "Z_c absent everywhere");
         assert_eq!(coarse.points, 2);
@@ -351,6 +387,20 @@ mod tests {
         let md = markdown("c", &rows);
         assert!(md.contains("within 2.00 %: **mid**"), "{md}");
         assert!(csv(&rows).lines().count() == 4);
+    }
+
+    #[test]
+    fn a_difference_the_sweep_does_not_resolve_does_not_count_against_a_budget() {
+        let noisy = |setting: &str, cpu_s: f64, mu: f64| CaseCost {
+            values: [(mu, 0.02), (0.6, 0.001), (f64::NAN, f64::NAN), (1e-3, 1e-4)],
+            ..case(setting, "a", cpu_s, mu)
+        };
+        // 5 % off but only 0.7 σ: within every budget.
+        let rows = cost_vs_error(&[noisy("fine", 100.0, 0.40), noisy("coarse", 10.0, 0.42)]);
+        assert!(rows[0].meets(0.01));
+        assert_eq!(recommend(&rows, 0.01).unwrap().setting, "coarse");
+        let md = markdown("c", &rows);
+        assert!(md.contains("does not resolve"), "{md}");
     }
 
     #[test]
