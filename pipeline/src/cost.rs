@@ -112,6 +112,7 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
             a.points += 1;
             a.reference_everywhere &= std::ptr::eq(*c, reference);
             let mut here = [(f64::NAN, f64::NAN); 4];
+            #[allow(clippy::needless_range_loop)] // k indexes values, rel, sigma and here alike
             for k in 0..4 {
                 let ((x, sx), (r, sr)) = (c.values[k], reference.values[k]);
                 let rel = ((x - r) / r).abs();
