@@ -179,6 +179,18 @@ impl SettingCost {
     }
 }
 
+impl SettingCost {
+    /// The largest relative error that the sweep resolves (> [`RESOLVED_SIGMA`] se), if any.
+    pub fn worst_resolved(&self) -> Option<f64> {
+        self.per_point
+            .iter()
+            .flatten()
+            .filter(|(rel, sigma)| rel.is_finite() && *sigma > RESOLVED_SIGMA)
+            .map(|&(rel, _)| rel)
+            .reduce(f64::max)
+    }
+}
+
 /// The cheapest setting that [`SettingCost::meets`] `budget`.
 pub fn recommend(rows: &[SettingCost], budget: f64) -> Option<&SettingCost> {
     rows.iter()
@@ -245,11 +257,15 @@ pub fn markdown(campaign: &str, rows: &[SettingCost]) -> String {
         let _ = match recommend(rows, budget) {
             Some(r) => writeln!(
                 m,
-                "- within {}: **{}** ({:.1} CPU s per case; worst {})",
+                "- within {}: **{}** ({:.1} CPU s per case; {})",
                 pct(budget),
                 r.setting,
                 r.cpu_s,
-                pct(r.worst())
+                match r.worst_resolved() {
+                    Some(w) => format!("largest resolved error {}", pct(w)),
+                    None if r.reference => "the reference".to_owned(),
+                    None => format!("no difference resolved, largest seen {}", pct(r.worst())),
+                }
             ),
             None => writeln!(m, "- within {}: no setting of this sweep", pct(budget)),
         };
@@ -292,13 +308,23 @@ pub fn figure(campaign: &str, rows: &[SettingCost]) -> Figure {
         MarkerShape::TriangleUp,
         MarkerShape::Diamond,
     ];
+    // The y range reaches two decades below the smallest error shown, so that the legend in
+    // the lower right corner covers no marker.
+    let shown: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| r.worst_rel)
+        .map(|v| 100.0 * v)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let lo = shown.iter().copied().fold(1.0, f64::min) / 100.0;
+    let hi = shown.iter().copied().fold(1.0, f64::max) * 2.0;
     let mut panel = Panel::new(
         "",
         "error against cost",
         Axis::log("CPU s per case"),
-        Axis::log("worst |error| (%)"),
+        Axis::log("worst |error| (%)").with_range(lo, hi),
     );
-    panel.legend = LegendPos::UpperRight;
+    panel.legend = LegendPos::LowerRight;
     // A zero error (the reference) cannot sit on a log axis: it is left out of the markers.
     for (k, (_, sym)) in OBSERVABLES.iter().enumerate() {
         panel.series.push(Series {
