@@ -752,6 +752,459 @@ struct PanelBox {
     h: f64,
 }
 
+/// One panel's plot area with its axis mappings: what every part of [`render_panel`] draws in.
+#[derive(Clone, Copy)]
+struct Plot<'a> {
+    panel: &'a Panel,
+    b: PanelBox,
+    inset: bool,
+    /// Font size, px.
+    font: f64,
+    /// Marker size, px.
+    msize: f64,
+    /// Plot area: x0 left, x1 right, y0 top, y1 bottom, px.
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    /// Axis ranges in data units.
+    xlo: f64,
+    xhi: f64,
+    ylo: f64,
+    yhi: f64,
+    mx: Mapper,
+    my: Mapper,
+}
+
+impl Plot<'_> {
+    /// Ticks and their labels on all four sides.
+    fn ticks(&self, out: &mut String) {
+        let Plot {
+            panel,
+            inset,
+            font,
+            x0,
+            x1,
+            y0,
+            y1,
+            xlo,
+            xhi,
+            ylo,
+            yhi,
+            mx,
+            my,
+            ..
+        } = *self;
+        // Ticks.
+        let target_x = if inset { 3 } else { 5 };
+        let xticks = match panel.x.scale {
+            Scale::Linear => linear_ticks(xlo, xhi, target_x),
+            Scale::Log10 => log_ticks(xlo, xhi),
+        };
+        let yticks = match panel.y.scale {
+            Scale::Linear => linear_ticks(ylo, yhi, if inset { 3 } else { 5 }),
+            Scale::Log10 => log_ticks(ylo, yhi),
+        };
+        let _ = writeln!(
+            out,
+            "<g font-family=\"{FONT}\" font-size=\"{}\" fill=\"black\">",
+            px(font * 0.9)
+        );
+        for t in &xticks {
+            let x = mx.map(t.value);
+            let len = if t.major { 5.0 } else { 2.5 };
+            let _ = writeln!(
+                out,
+                "<path d=\"M{} {}V{}M{} {}V{}\" stroke=\"black\" stroke-width=\"0.8\"/>",
+                px(x),
+                px(y1),
+                px(y1 - len),
+                px(x),
+                px(y0),
+                px(y0 + len)
+            );
+            if !t.label.is_empty() {
+                let _ = writeln!(
+                    out,
+                    "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                    px(x),
+                    px(y1 + font * 1.25),
+                    markup(&t.label, font * 0.9)
+                );
+            }
+        }
+        for t in &yticks {
+            let y = my.map(t.value);
+            let len = if t.major { 5.0 } else { 2.5 };
+            let _ = writeln!(
+                out,
+                "<path d=\"M{} {}H{}M{} {}H{}\" stroke=\"black\" stroke-width=\"0.8\"/>",
+                px(x0),
+                px(y),
+                px(x0 + len),
+                px(x1),
+                px(y),
+                px(x1 - len)
+            );
+            if !t.label.is_empty() {
+                let _ = writeln!(
+                    out,
+                    "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>",
+                    px(x0 - 4.0),
+                    px(y + font * 0.35),
+                    markup(&t.label, font * 0.9)
+                );
+            }
+        }
+        let _ = writeln!(out, "</g>");
+    }
+
+    /// Axis labels, and the tag and title above a main panel.
+    fn labels(&self, out: &mut String) {
+        let Plot {
+            panel,
+            b,
+            inset,
+            font,
+            x0,
+            x1,
+            y0,
+            y1,
+            ..
+        } = *self;
+        // Axis labels.
+        let _ = writeln!(
+            out,
+            "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" text-anchor=\"middle\">{}</text>",
+            px(0.5 * (x0 + x1)),
+            px(y1 + font * 2.6),
+            px(font),
+            markup(&panel.x.label, font)
+        );
+        let ylx = b.x + if inset { 10.0 } else { 16.0 };
+        let yly = 0.5 * (y0 + y1);
+        let _ = writeln!(
+            out,
+            "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 {} {})\">{}</text>",
+            px(ylx),
+            px(yly),
+            px(font),
+            px(ylx),
+            px(yly),
+            markup(&panel.y.label, font)
+        );
+        // Tag and title.
+        if !inset {
+            let _ = writeln!(
+                out,
+                "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\"><tspan font-weight=\"bold\">{}</tspan> {}</text>",
+                px(x0),
+                px(y0 - 8.0),
+                px(font),
+                escape(&panel.tag),
+                markup(&panel.title, font)
+            );
+        }
+    }
+
+    /// Circles, guides and series, clipped to the plot area.
+    fn data(&self, out: &mut String, id: &str) {
+        let Plot {
+            panel,
+            font,
+            msize,
+            x0,
+            x1,
+            y0,
+            y1,
+            xlo,
+            xhi,
+            mx,
+            my,
+            ..
+        } = *self;
+        // Data, clipped to the plot area.
+        let clip = format!("{id}-clip");
+        let _ = writeln!(
+            out,
+            "<clipPath id=\"{clip}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>",
+            px(x0),
+            px(y0),
+            px(x1 - x0),
+            px(y1 - y0)
+        );
+        let _ = writeln!(out, "<g clip-path=\"url(#{clip})\">");
+        if !panel.circles.is_empty() && mx.scale == Scale::Linear && my.scale == Scale::Linear {
+            let scale_px = (x1 - x0) / (xhi - xlo);
+            for c in &panel.circles {
+                let _ = writeln!(
+                    out,
+                    "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"#{:02x}{:02x}{:02x}\" stroke=\"#333333\" stroke-width=\"0.3\"/>",
+                    px(mx.map(c.x)),
+                    px(my.map(c.y)),
+                    px(c.r * scale_px),
+                    c.fill[0],
+                    c.fill[1],
+                    c.fill[2]
+                );
+            }
+        }
+        // Labels of vertical guides are staggered downwards so that close lines stay readable.
+        let mut vertical_labels = 0.0;
+        for g in &panel.guides {
+            let m = if g.vertical { mx } else { my };
+            if !m.ok(g.value) {
+                continue;
+            }
+            let p = m.map(g.value);
+            let d = if g.vertical {
+                format!("M{} {}V{}", px(p), px(y0), px(y1))
+            } else {
+                format!("M{} {}H{}", px(x0), px(p), px(x1))
+            };
+            let _ = writeln!(
+                out,
+                "<path d=\"{d}\" stroke=\"#777777\" stroke-width=\"1\" stroke-dasharray=\"3 3\" fill=\"none\"/>"
+            );
+            if !g.label.is_empty() {
+                let (tx, ty) = if g.vertical {
+                    vertical_labels += 1.0;
+                    (p + 3.0, y0 + font * (0.1 + 1.0 * vertical_labels))
+                } else {
+                    (x0 + 4.0, p - 3.0)
+                };
+                let _ = writeln!(
+                    out,
+                    "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" fill=\"#555555\">{}</text>",
+                    px(tx),
+                    px(ty),
+                    px(font * 0.8),
+                    markup(&g.label, font * 0.8)
+                );
+            }
+        }
+        for s in &panel.series {
+            match s.style {
+                SeriesStyle::Line {
+                    colour,
+                    dash,
+                    width,
+                } => {
+                    let mut d = String::new();
+                    let mut pen_down = false;
+                    for p in &s.points {
+                        if mx.ok(p.x) && my.ok(p.y) {
+                            let cmd = if pen_down { 'L' } else { 'M' };
+                            let _ = write!(d, "{cmd}{} {}", px(mx.map(p.x)), px(my.map(p.y)));
+                            pen_down = true;
+                        } else {
+                            pen_down = false;
+                        }
+                    }
+                    if !d.is_empty() {
+                        let _ = writeln!(
+                            out,
+                            "<path d=\"{d}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"{}\"{}/>",
+                            px(width),
+                            dash_attr(dash)
+                        );
+                    }
+                }
+                SeriesStyle::Markers(style) => {
+                    for p in &s.points {
+                        if !(mx.ok(p.x) && my.ok(p.y)) {
+                            continue;
+                        }
+                        let (cx, cy) = (mx.map(p.x), my.map(p.y));
+                        let mut bars = String::new();
+                        if let Some(e) = p.y_se {
+                            let lo = if my.ok(p.y - e) { my.map(p.y - e) } else { y1 };
+                            let hi = my.map(p.y + e);
+                            let _ = write!(
+                                bars,
+                                "M{} {}V{}M{} {}H{}M{} {}H{}",
+                                px(cx),
+                                px(lo),
+                                px(hi),
+                                px(cx - 2.0),
+                                px(lo),
+                                px(cx + 2.0),
+                                px(cx - 2.0),
+                                px(hi),
+                                px(cx + 2.0)
+                            );
+                        }
+                        if let Some(e) = p.x_se {
+                            let lo = if mx.ok(p.x - e) { mx.map(p.x - e) } else { x0 };
+                            let hi = mx.map(p.x + e);
+                            let _ = write!(bars, "M{} {}H{}", px(lo), px(cy), px(hi));
+                        }
+                        if !bars.is_empty() {
+                            let _ = writeln!(
+                                out,
+                                "<path d=\"{bars}\" stroke=\"{}\" stroke-width=\"0.9\" fill=\"none\"/>",
+                                style.colour
+                            );
+                        }
+                        marker(out, &style, cx, cy, msize);
+                    }
+                }
+            }
+        }
+        let _ = writeln!(out, "</g>");
+    }
+
+    /// Notes (and "no data" on an empty panel).
+    fn notes(&self, out: &mut String) {
+        let Plot {
+            panel,
+            font,
+            x0,
+            x1,
+            y0,
+            y1,
+            ..
+        } = *self;
+        // Notes.
+        let mut notes: Vec<String> = panel.notes.clone();
+        if panel.is_empty() && notes.is_empty() {
+            notes.push("no data".to_string());
+        }
+        for (k, n) in notes.iter().enumerate() {
+            let (x, anchor, y) = if panel.is_empty() {
+                (
+                    0.5 * (x0 + x1),
+                    "middle",
+                    0.5 * (y0 + y1) + k as f64 * font * 1.3,
+                )
+            } else {
+                (
+                    x1 - 4.0,
+                    "end",
+                    y1 - 5.0 - (notes.len() - 1 - k) as f64 * font * 1.15,
+                )
+            };
+            let _ = writeln!(
+                out,
+                "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" text-anchor=\"{anchor}\" fill=\"#aa0000\">{}</text>",
+                px(x),
+                px(y),
+                px(font * 0.8),
+                markup(n, font * 0.8)
+            );
+        }
+    }
+
+    /// The legend, in the corner that hides the fewest drawn points.
+    fn legend(&self, out: &mut String) {
+        let Plot {
+            panel,
+            font,
+            msize,
+            x0,
+            x1,
+            y0,
+            y1,
+            mx,
+            my,
+            ..
+        } = *self;
+        // Legend.
+        // Marker series with nothing drawable stay out of the legend; point-less line series are
+        // legend-only style entries by design.
+        let entries: Vec<&Series> = panel
+            .series
+            .iter()
+            .filter(|s| !s.label.is_empty())
+            .filter(|s| !s.is_markers() || s.points.iter().any(|p| mx.ok(p.x) && my.ok(p.y)))
+            .collect();
+        if panel.legend != LegendPos::Hidden && !entries.is_empty() {
+            let row = font * 1.15;
+            let width = entries
+                .iter()
+                .map(|s| plain(&s.label).chars().count() as f64 * font * 0.55 + 30.0)
+                .fold(0.0, f64::max);
+            let height = row * entries.len() as f64 + 6.0;
+            let corner = |pos: LegendPos| match pos {
+                LegendPos::UpperLeft | LegendPos::Hidden => (x0 + 5.0, y0 + 5.0),
+                LegendPos::UpperRight => (x1 - 5.0 - width, y0 + 5.0),
+                LegendPos::LowerLeft => (x0 + 5.0, y1 - 5.0 - height),
+                LegendPos::LowerRight => (x1 - 5.0 - width, y1 - 5.0 - height),
+            };
+            // The panel's corner is a preference: a legend never hides data when another corner
+            // covers fewer drawn points (markers and curve vertices, a marker's size around each).
+            let drawn: Vec<(f64, f64)> = panel
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .filter(|p| mx.ok(p.x) && my.ok(p.y))
+                .map(|p| (mx.map(p.x), my.map(p.y)))
+                .collect();
+            let covered = |(lx, ly): (f64, f64)| {
+                drawn
+                    .iter()
+                    .filter(|&&(x, y)| {
+                        x >= lx - msize
+                            && x <= lx + width + msize
+                            && y >= ly - msize
+                            && y <= ly + height + msize
+                    })
+                    .count()
+            };
+            let mut best = panel.legend;
+            for pos in [
+                LegendPos::UpperLeft,
+                LegendPos::UpperRight,
+                LegendPos::LowerRight,
+                LegendPos::LowerLeft,
+            ] {
+                if covered(corner(pos)) < covered(corner(best)) {
+                    best = pos;
+                }
+            }
+            let (lx, ly) = corner(best);
+            let _ = writeln!(
+                out,
+                "<g font-family=\"{FONT}\" font-size=\"{}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#bbbbbb\" stroke-width=\"0.6\"/>",
+                px(font * 0.85),
+                px(lx),
+                px(ly),
+                px(width),
+                px(height)
+            );
+            for (k, s) in entries.iter().enumerate() {
+                let cy = ly + 3.0 + row * (k as f64 + 0.5);
+                match s.style {
+                    SeriesStyle::Markers(style) => marker(out, &style, lx + 12.0, cy, msize),
+                    SeriesStyle::Line {
+                        colour,
+                        dash,
+                        width,
+                    } => {
+                        let _ = writeln!(
+                            out,
+                            "<path d=\"M{} {}H{}\" stroke=\"{colour}\" stroke-width=\"{}\"{}/>",
+                            px(lx + 3.0),
+                            px(cy),
+                            px(lx + 21.0),
+                            px(width),
+                            dash_attr(dash)
+                        );
+                    }
+                }
+                let _ = writeln!(
+                    out,
+                    "<text x=\"{}\" y=\"{}\">{}</text>",
+                    px(lx + 26.0),
+                    px(cy + font * 0.3),
+                    markup(&s.label, font * 0.85)
+                );
+            }
+            let _ = writeln!(out, "</g>");
+        }
+    }
+}
+
 fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: bool) {
     let (ml, mr, mt, mb) = if inset {
         (44.0, 6.0, 6.0, 30.0)
@@ -779,6 +1232,23 @@ fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: b
         p1: y0,
     };
 
+    let plot = Plot {
+        panel,
+        b,
+        inset,
+        font,
+        msize: if inset { 2.6 } else { 3.6 },
+        x0,
+        x1,
+        y0,
+        y1,
+        xlo,
+        xhi,
+        ylo,
+        yhi,
+        mx,
+        my,
+    };
     if inset {
         let _ = writeln!(
             out,
@@ -798,352 +1268,11 @@ fn render_panel(out: &mut String, id: &str, panel: &Panel, b: PanelBox, inset: b
         px(x1 - x0),
         px(y1 - y0)
     );
-    // Ticks.
-    let target_x = if inset { 3 } else { 5 };
-    let xticks = match panel.x.scale {
-        Scale::Linear => linear_ticks(xlo, xhi, target_x),
-        Scale::Log10 => log_ticks(xlo, xhi),
-    };
-    let yticks = match panel.y.scale {
-        Scale::Linear => linear_ticks(ylo, yhi, if inset { 3 } else { 5 }),
-        Scale::Log10 => log_ticks(ylo, yhi),
-    };
-    let _ = writeln!(
-        out,
-        "<g font-family=\"{FONT}\" font-size=\"{}\" fill=\"black\">",
-        px(font * 0.9)
-    );
-    for t in &xticks {
-        let x = mx.map(t.value);
-        let len = if t.major { 5.0 } else { 2.5 };
-        let _ = writeln!(
-            out,
-            "<path d=\"M{} {}V{}M{} {}V{}\" stroke=\"black\" stroke-width=\"0.8\"/>",
-            px(x),
-            px(y1),
-            px(y1 - len),
-            px(x),
-            px(y0),
-            px(y0 + len)
-        );
-        if !t.label.is_empty() {
-            let _ = writeln!(
-                out,
-                "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-                px(x),
-                px(y1 + font * 1.25),
-                markup(&t.label, font * 0.9)
-            );
-        }
-    }
-    for t in &yticks {
-        let y = my.map(t.value);
-        let len = if t.major { 5.0 } else { 2.5 };
-        let _ = writeln!(
-            out,
-            "<path d=\"M{} {}H{}M{} {}H{}\" stroke=\"black\" stroke-width=\"0.8\"/>",
-            px(x0),
-            px(y),
-            px(x0 + len),
-            px(x1),
-            px(y),
-            px(x1 - len)
-        );
-        if !t.label.is_empty() {
-            let _ = writeln!(
-                out,
-                "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>",
-                px(x0 - 4.0),
-                px(y + font * 0.35),
-                markup(&t.label, font * 0.9)
-            );
-        }
-    }
-    let _ = writeln!(out, "</g>");
-    // Axis labels.
-    let _ = writeln!(
-        out,
-        "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" text-anchor=\"middle\">{}</text>",
-        px(0.5 * (x0 + x1)),
-        px(y1 + font * 2.6),
-        px(font),
-        markup(&panel.x.label, font)
-    );
-    let ylx = b.x + if inset { 10.0 } else { 16.0 };
-    let yly = 0.5 * (y0 + y1);
-    let _ = writeln!(
-        out,
-        "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 {} {})\">{}</text>",
-        px(ylx),
-        px(yly),
-        px(font),
-        px(ylx),
-        px(yly),
-        markup(&panel.y.label, font)
-    );
-    // Tag and title.
-    if !inset {
-        let _ = writeln!(
-            out,
-            "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\"><tspan font-weight=\"bold\">{}</tspan> {}</text>",
-            px(x0),
-            px(y0 - 8.0),
-            px(font),
-            escape(&panel.tag),
-            markup(&panel.title, font)
-        );
-    }
-    // Data, clipped to the plot area.
-    let clip = format!("{id}-clip");
-    let _ = writeln!(
-        out,
-        "<clipPath id=\"{clip}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>",
-        px(x0),
-        px(y0),
-        px(x1 - x0),
-        px(y1 - y0)
-    );
-    let _ = writeln!(out, "<g clip-path=\"url(#{clip})\">");
-    if !panel.circles.is_empty() && mx.scale == Scale::Linear && my.scale == Scale::Linear {
-        let scale_px = (x1 - x0) / (xhi - xlo);
-        for c in &panel.circles {
-            let _ = writeln!(
-                out,
-                "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"#{:02x}{:02x}{:02x}\" stroke=\"#333333\" stroke-width=\"0.3\"/>",
-                px(mx.map(c.x)),
-                px(my.map(c.y)),
-                px(c.r * scale_px),
-                c.fill[0],
-                c.fill[1],
-                c.fill[2]
-            );
-        }
-    }
-    // Labels of vertical guides are staggered downwards so that close lines stay readable.
-    let mut vertical_labels = 0.0;
-    for g in &panel.guides {
-        let m = if g.vertical { mx } else { my };
-        if !m.ok(g.value) {
-            continue;
-        }
-        let p = m.map(g.value);
-        let d = if g.vertical {
-            format!("M{} {}V{}", px(p), px(y0), px(y1))
-        } else {
-            format!("M{} {}H{}", px(x0), px(p), px(x1))
-        };
-        let _ = writeln!(
-            out,
-            "<path d=\"{d}\" stroke=\"#777777\" stroke-width=\"1\" stroke-dasharray=\"3 3\" fill=\"none\"/>"
-        );
-        if !g.label.is_empty() {
-            let (tx, ty) = if g.vertical {
-                vertical_labels += 1.0;
-                (p + 3.0, y0 + font * (0.1 + 1.0 * vertical_labels))
-            } else {
-                (x0 + 4.0, p - 3.0)
-            };
-            let _ = writeln!(
-                out,
-                "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" fill=\"#555555\">{}</text>",
-                px(tx),
-                px(ty),
-                px(font * 0.8),
-                markup(&g.label, font * 0.8)
-            );
-        }
-    }
-    let msize = if inset { 2.6 } else { 3.6 };
-    for s in &panel.series {
-        match s.style {
-            SeriesStyle::Line {
-                colour,
-                dash,
-                width,
-            } => {
-                let mut d = String::new();
-                let mut pen_down = false;
-                for p in &s.points {
-                    if mx.ok(p.x) && my.ok(p.y) {
-                        let cmd = if pen_down { 'L' } else { 'M' };
-                        let _ = write!(d, "{cmd}{} {}", px(mx.map(p.x)), px(my.map(p.y)));
-                        pen_down = true;
-                    } else {
-                        pen_down = false;
-                    }
-                }
-                if !d.is_empty() {
-                    let _ = writeln!(
-                        out,
-                        "<path d=\"{d}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"{}\"{}/>",
-                        px(width),
-                        dash_attr(dash)
-                    );
-                }
-            }
-            SeriesStyle::Markers(style) => {
-                for p in &s.points {
-                    if !(mx.ok(p.x) && my.ok(p.y)) {
-                        continue;
-                    }
-                    let (cx, cy) = (mx.map(p.x), my.map(p.y));
-                    let mut bars = String::new();
-                    if let Some(e) = p.y_se {
-                        let lo = if my.ok(p.y - e) { my.map(p.y - e) } else { y1 };
-                        let hi = my.map(p.y + e);
-                        let _ = write!(
-                            bars,
-                            "M{} {}V{}M{} {}H{}M{} {}H{}",
-                            px(cx),
-                            px(lo),
-                            px(hi),
-                            px(cx - 2.0),
-                            px(lo),
-                            px(cx + 2.0),
-                            px(cx - 2.0),
-                            px(hi),
-                            px(cx + 2.0)
-                        );
-                    }
-                    if let Some(e) = p.x_se {
-                        let lo = if mx.ok(p.x - e) { mx.map(p.x - e) } else { x0 };
-                        let hi = mx.map(p.x + e);
-                        let _ = write!(bars, "M{} {}H{}", px(lo), px(cy), px(hi));
-                    }
-                    if !bars.is_empty() {
-                        let _ = writeln!(
-                            out,
-                            "<path d=\"{bars}\" stroke=\"{}\" stroke-width=\"0.9\" fill=\"none\"/>",
-                            style.colour
-                        );
-                    }
-                    marker(out, &style, cx, cy, msize);
-                }
-            }
-        }
-    }
-    let _ = writeln!(out, "</g>");
-    // Notes.
-    let mut notes: Vec<String> = panel.notes.clone();
-    if panel.is_empty() && notes.is_empty() {
-        notes.push("no data".to_string());
-    }
-    for (k, n) in notes.iter().enumerate() {
-        let (x, anchor, y) = if panel.is_empty() {
-            (
-                0.5 * (x0 + x1),
-                "middle",
-                0.5 * (y0 + y1) + k as f64 * font * 1.3,
-            )
-        } else {
-            (
-                x1 - 4.0,
-                "end",
-                y1 - 5.0 - (notes.len() - 1 - k) as f64 * font * 1.15,
-            )
-        };
-        let _ = writeln!(
-            out,
-            "<text x=\"{}\" y=\"{}\" font-family=\"{FONT}\" font-size=\"{}\" text-anchor=\"{anchor}\" fill=\"#aa0000\">{}</text>",
-            px(x),
-            px(y),
-            px(font * 0.8),
-            markup(n, font * 0.8)
-        );
-    }
-    // Legend.
-    // Marker series with nothing drawable stay out of the legend; point-less line series are
-    // legend-only style entries by design.
-    let entries: Vec<&Series> = panel
-        .series
-        .iter()
-        .filter(|s| !s.label.is_empty())
-        .filter(|s| !s.is_markers() || s.points.iter().any(|p| mx.ok(p.x) && my.ok(p.y)))
-        .collect();
-    if panel.legend != LegendPos::Hidden && !entries.is_empty() {
-        let row = font * 1.15;
-        let width = entries
-            .iter()
-            .map(|s| plain(&s.label).chars().count() as f64 * font * 0.55 + 30.0)
-            .fold(0.0, f64::max);
-        let height = row * entries.len() as f64 + 6.0;
-        let corner = |pos: LegendPos| match pos {
-            LegendPos::UpperLeft | LegendPos::Hidden => (x0 + 5.0, y0 + 5.0),
-            LegendPos::UpperRight => (x1 - 5.0 - width, y0 + 5.0),
-            LegendPos::LowerLeft => (x0 + 5.0, y1 - 5.0 - height),
-            LegendPos::LowerRight => (x1 - 5.0 - width, y1 - 5.0 - height),
-        };
-        // The panel's corner is a preference: a legend never hides data when another corner
-        // covers fewer drawn points (markers and curve vertices, a marker's size around each).
-        let drawn: Vec<(f64, f64)> = panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter())
-            .filter(|p| mx.ok(p.x) && my.ok(p.y))
-            .map(|p| (mx.map(p.x), my.map(p.y)))
-            .collect();
-        let covered = |(lx, ly): (f64, f64)| {
-            drawn
-                .iter()
-                .filter(|&&(x, y)| {
-                    x >= lx - msize
-                        && x <= lx + width + msize
-                        && y >= ly - msize
-                        && y <= ly + height + msize
-                })
-                .count()
-        };
-        let mut best = panel.legend;
-        for pos in [
-            LegendPos::UpperLeft,
-            LegendPos::UpperRight,
-            LegendPos::LowerRight,
-            LegendPos::LowerLeft,
-        ] {
-            if covered(corner(pos)) < covered(corner(best)) {
-                best = pos;
-            }
-        }
-        let (lx, ly) = corner(best);
-        let _ = writeln!(
-            out,
-            "<g font-family=\"{FONT}\" font-size=\"{}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#bbbbbb\" stroke-width=\"0.6\"/>",
-            px(font * 0.85),
-            px(lx),
-            px(ly),
-            px(width),
-            px(height)
-        );
-        for (k, s) in entries.iter().enumerate() {
-            let cy = ly + 3.0 + row * (k as f64 + 0.5);
-            match s.style {
-                SeriesStyle::Markers(style) => marker(out, &style, lx + 12.0, cy, msize),
-                SeriesStyle::Line {
-                    colour,
-                    dash,
-                    width,
-                } => {
-                    let _ = writeln!(
-                        out,
-                        "<path d=\"M{} {}H{}\" stroke=\"{colour}\" stroke-width=\"{}\"{}/>",
-                        px(lx + 3.0),
-                        px(cy),
-                        px(lx + 21.0),
-                        px(width),
-                        dash_attr(dash)
-                    );
-                }
-            }
-            let _ = writeln!(
-                out,
-                "<text x=\"{}\" y=\"{}\">{}</text>",
-                px(lx + 26.0),
-                px(cy + font * 0.3),
-                markup(&s.label, font * 0.85)
-            );
-        }
-        let _ = writeln!(out, "</g>");
-    }
+    plot.ticks(out);
+    plot.labels(out);
+    plot.data(out, id);
+    plot.notes(out);
+    plot.legend(out);
     if let Some(inner) = &panel.inset {
         let w = 0.44 * (x1 - x0);
         let h = 0.44 * (y1 - y0);
