@@ -631,79 +631,9 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     // [protocol]
     let p = &raw.protocol;
-    check_range(
-        "protocol.pack_mu_p",
-        p.pack_mu_p,
-        Interval::closed(0.0, 10.0),
-    )?;
-    check_range(
-        "protocol.pack_ke_tolerance",
-        p.pack_ke_tolerance,
-        Interval::open_closed(0.0, 1.0),
-    )?;
-    check_int(
-        "protocol.pack_max_steps",
-        p.pack_max_steps,
-        1,
-        1_000_000_000_000,
-    )?;
-    check_range(
-        "protocol.strain_discard",
-        p.strain_discard,
-        Interval::closed(0.0, 1e4),
-    )?;
-    let strain_allowed = Interval::open_closed(0.0, 1e4);
-    let strain_sample_min = match &p.strain_sample {
-        RawStrainSample::One(s) => {
-            check_range("protocol.strain_sample", *s, strain_allowed)?;
-            *s
-        }
-        RawStrainSample::PerStatePoint(list) => {
-            if list.is_empty() {
-                return fail(
-                    "protocol.strain_sample",
-                    "the list is empty",
-                    Some(format!(
-                        "one value in {strain_allowed}, or one per state point"
-                    )),
-                );
-            }
-            for (i, &s) in list.iter().enumerate() {
-                check_range(&format!("protocol.strain_sample[{i}]"), s, strain_allowed)?;
-            }
-            list.iter().copied().fold(f64::INFINITY, f64::min)
-        }
-    };
-    let sample_every =
-        match (p.sample_every_strain, p.sample_every_steps) {
-            (Some(_), Some(_)) => {
-                return fail(
-                    "protocol.sample_every_steps",
-                    "both protocol.sample_every_strain and protocol.sample_every_steps are given",
-                    Some("exactly one of them".to_owned()),
-                )
-            }
-            (None, None) => return fail(
-                "protocol.sample_every_strain",
-                "no sample interval given",
-                Some(
-                    "exactly one of protocol.sample_every_strain and protocol.sample_every_steps"
-                        .to_owned(),
-                ),
-            ),
-            (Some(strain), None) => {
-                check_range(
-                    "protocol.sample_every_strain",
-                    strain,
-                    Interval::open_closed(0.0, strain_sample_min),
-                )?;
-                SampleInterval::Strain(strain)
-            }
-            (None, Some(steps)) => {
-                check_int("protocol.sample_every_steps", steps, 1, u64::MAX)?;
-                SampleInterval::Steps(steps)
-            }
-        };
+    check_pack_protocol(p)?;
+    let strain_sample_min = check_strain_sample(p)?;
+    let sample_every = check_sample_every(p, strain_sample_min)?;
     check_int("protocol.snapshots", u64::from(p.snapshots), 1, 1_000_000)?;
     let chain = check_chain(p)?;
     let adaptive = check_adaptive(p, strain_sample_min)?;
@@ -1464,6 +1394,94 @@ fn dt_key(w: &super::raw::RawSweep, i: usize) -> String {
     } else {
         "numerics.dt_fraction".to_owned()
     }
+}
+
+/// `[protocol]`'s pack keys and the discarded strain.
+fn check_pack_protocol(p: &RawProtocol) -> Check<()> {
+    check_range(
+        "protocol.pack_mu_p",
+        p.pack_mu_p,
+        Interval::closed(0.0, 10.0),
+    )?;
+    check_range(
+        "protocol.pack_ke_tolerance",
+        p.pack_ke_tolerance,
+        Interval::open_closed(0.0, 1.0),
+    )?;
+    check_int(
+        "protocol.pack_max_steps",
+        p.pack_max_steps,
+        1,
+        1_000_000_000_000,
+    )?;
+    check_range(
+        "protocol.strain_discard",
+        p.strain_discard,
+        Interval::closed(0.0, 1e4),
+    )?;
+    Ok(())
+}
+
+/// `protocol.strain_sample` (one value or one per state point): the smallest, which bounds
+/// the sample and check intervals.
+fn check_strain_sample(p: &RawProtocol) -> Check<f64> {
+    let strain_allowed = Interval::open_closed(0.0, 1e4);
+    Ok(match &p.strain_sample {
+        RawStrainSample::One(s) => {
+            check_range("protocol.strain_sample", *s, strain_allowed)?;
+            *s
+        }
+        RawStrainSample::PerStatePoint(list) => {
+            if list.is_empty() {
+                return fail(
+                    "protocol.strain_sample",
+                    "the list is empty",
+                    Some(format!(
+                        "one value in {strain_allowed}, or one per state point"
+                    )),
+                );
+            }
+            for (i, &s) in list.iter().enumerate() {
+                check_range(&format!("protocol.strain_sample[{i}]"), s, strain_allowed)?;
+            }
+            list.iter().copied().fold(f64::INFINITY, f64::min)
+        }
+    })
+}
+
+/// `protocol.sample_every_strain` or `sample_every_steps` (exactly one).
+fn check_sample_every(p: &RawProtocol, strain_sample_min: f64) -> Check<SampleInterval> {
+    Ok(match (p.sample_every_strain, p.sample_every_steps) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "protocol.sample_every_steps",
+                "both protocol.sample_every_strain and protocol.sample_every_steps are given",
+                Some("exactly one of them".to_owned()),
+            )
+        }
+        (None, None) => {
+            return fail(
+                "protocol.sample_every_strain",
+                "no sample interval given",
+                Some(
+                    "exactly one of protocol.sample_every_strain and protocol.sample_every_steps"
+                        .to_owned(),
+                ),
+            )
+        }
+        (Some(strain), None) => {
+            check_range(
+                "protocol.sample_every_strain",
+                strain,
+                Interval::open_closed(0.0, strain_sample_min),
+            )?;
+            SampleInterval::Strain(strain)
+        }
+        (None, Some(steps)) => {
+            check_int("protocol.sample_every_steps", steps, 1, u64::MAX)?;
+            SampleInterval::Steps(steps)
+        }
+    })
 }
 
 #[cfg(test)]
