@@ -126,8 +126,15 @@ pub fn check_record(campaign_dir: &Path, record: &ExportRecord) -> Result<Vec<Ex
         let path = campaign_dir.join(rel);
         if !path.is_file() {
             problems.push(ExportProblem::Missing(path));
-        } else if &digest_file(&path)? != want {
-            problems.push(ExportProblem::Altered(path));
+            continue;
+        }
+        match digest_file(&path) {
+            Ok(d) if &d != want => problems.push(ExportProblem::Altered(path)),
+            Ok(_) => {}
+            // Another process's export may replace the folder between the two calls: a file
+            // gone by now is missing, not an error.
+            Err(_) if !path.is_file() => problems.push(ExportProblem::Missing(path)),
+            Err(e) => return Err(e),
         }
     }
     Ok(problems)

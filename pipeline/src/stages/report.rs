@@ -426,9 +426,11 @@ pub fn export(
         crate::cache::store::write_atomic(&base.join(name), &bytes)?;
     }
     crate::cache::store::write_atomic(&base.join(ARTIFACT_INDEX_FILE), artifact_index.as_bytes())?;
-    let mut files: Vec<String> = crate::cache::store::sorted_dir_names(&dest)?
+    // The files this export placed (listed from the entry, not from `dest`, which another
+    // process's export may be replacing at this moment).
+    let mut files: Vec<String> = crate::cache::store::sorted_dir_names(&report.dir)?
         .into_iter()
-        .filter(|n| n != TIMINGS_FILE)
+        .filter(|n| n != crate::cache::meta::META_FILE)
         .map(|n| format!("report/{n}"))
         .collect();
     files.extend([FITS_FILE, OBSERVED_FILE, ARTIFACT_INDEX_FILE].map(String::from));
