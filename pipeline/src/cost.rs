@@ -69,12 +69,33 @@ pub struct SettingCost {
 impl SettingCost {
     /// The worst relative error over every observable (NaN when none is comparable).
     pub fn worst(&self) -> f64 {
-        self.worst_rel
-            .iter()
-            .copied()
-            .filter(|v| v.is_finite())
-            .fold(f64::NAN, |a, b| if a.is_nan() { b } else { a.max(b) })
+        finite_max(self.worst_rel.iter().copied())
     }
+
+    /// Whether every observable at every point is within `budget` of the reference, or its
+    /// difference is not resolved (≤ [`RESOLVED_SIGMA`] combined se). A missing comparison
+    /// (no value) does not count.
+    pub fn meets(&self, budget: f64) -> bool {
+        self.per_point
+            .iter()
+            .flatten()
+            .all(|&(rel, sigma)| !rel.is_finite() || rel <= budget || sigma <= RESOLVED_SIGMA)
+    }
+
+    /// The largest relative error that the sweep resolves (> [`RESOLVED_SIGMA`] se), if any.
+    pub fn worst_resolved(&self) -> Option<f64> {
+        self.per_point
+            .iter()
+            .flatten()
+            .filter(|(rel, sigma)| rel.is_finite() && *sigma > RESOLVED_SIGMA)
+            .map(|&(rel, _)| rel)
+            .reduce(f64::max)
+    }
+}
+
+/// The largest finite value (NaN when there is none).
+fn finite_max(values: impl Iterator<Item = f64>) -> f64 {
+    values.filter(|v| v.is_finite()).fold(f64::NAN, f64::max)
 }
 
 /// The per-setting table, cheapest first. Each state point's reference is its most expensive
@@ -86,9 +107,6 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
     }
     struct Acc {
         cpu: Vec<f64>,
-        rel: [f64; 4],
-        sigma: [f64; 4],
-        points: usize,
         per_point: Vec<[(f64, f64); 4]>,
         reference_everywhere: bool,
     }
@@ -102,17 +120,13 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
         for c in group {
             let a = acc.entry(c.setting.as_str()).or_insert(Acc {
                 cpu: Vec::new(),
-                rel: [f64::NAN; 4],
-                sigma: [f64::NAN; 4],
-                points: 0,
                 per_point: Vec::new(),
                 reference_everywhere: true,
             });
             a.cpu.push(c.cpu_s);
-            a.points += 1;
             a.reference_everywhere &= std::ptr::eq(*c, reference);
             let mut here = [(f64::NAN, f64::NAN); 4];
-            #[allow(clippy::needless_range_loop)] // k indexes values, rel, sigma and here alike
+            #[allow(clippy::needless_range_loop)] // k indexes values and here alike
             for k in 0..4 {
                 let ((x, sx), (r, sr)) = (c.values[k], reference.values[k]);
                 let rel = ((x - r) / r).abs();
@@ -120,20 +134,6 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
                 // The reference against itself, without error bars: no difference at all.
                 if !sigma.is_finite() && x == r && rel.is_finite() {
                     sigma = 0.0;
-                }
-                if rel.is_finite() {
-                    a.rel[k] = if a.rel[k].is_nan() {
-                        rel
-                    } else {
-                        a.rel[k].max(rel)
-                    };
-                }
-                if sigma.is_finite() {
-                    a.sigma[k] = if a.sigma[k].is_nan() {
-                        sigma
-                    } else {
-                        a.sigma[k].max(sigma)
-                    };
                 }
                 here[k] = (rel, sigma);
             }
@@ -145,9 +145,9 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
         .map(|(setting, a)| SettingCost {
             setting: setting.to_owned(),
             cpu_s: a.cpu.iter().sum::<f64>() / a.cpu.len() as f64,
-            worst_rel: a.rel,
-            worst_sigma: a.sigma,
-            points: a.points,
+            worst_rel: std::array::from_fn(|k| finite_max(a.per_point.iter().map(|p| p[k].0))),
+            worst_sigma: std::array::from_fn(|k| finite_max(a.per_point.iter().map(|p| p[k].1))),
+            points: a.per_point.len(),
             per_point: a.per_point,
             reference: a.reference_everywhere,
             on_front: false,
@@ -165,30 +165,6 @@ pub fn cost_vs_error(cases: &[CaseCost]) -> Vec<SettingCost> {
         rows[i].on_front = worst[i].is_finite() && !dominated;
     }
     rows
-}
-
-impl SettingCost {
-    /// Whether every observable at every point is within `budget` of the reference, or its
-    /// difference is not resolved (≤ [`RESOLVED_SIGMA`] combined se). A missing comparison
-    /// (no value) does not count.
-    pub fn meets(&self, budget: f64) -> bool {
-        self.per_point
-            .iter()
-            .flatten()
-            .all(|&(rel, sigma)| !rel.is_finite() || rel <= budget || sigma <= RESOLVED_SIGMA)
-    }
-}
-
-impl SettingCost {
-    /// The largest relative error that the sweep resolves (> [`RESOLVED_SIGMA`] se), if any.
-    pub fn worst_resolved(&self) -> Option<f64> {
-        self.per_point
-            .iter()
-            .flatten()
-            .filter(|(rel, sigma)| rel.is_finite() && *sigma > RESOLVED_SIGMA)
-            .map(|&(rel, _)| rel)
-            .reduce(f64::max)
-    }
 }
 
 /// The cheapest setting that [`SettingCost::meets`] `budget`.

@@ -534,22 +534,7 @@ impl System {
             lx,
             ly,
             self.cfg.skin_m,
-            |i, j, sx, sy| {
-                let (k_n, eta_n) = law.pair_constants(
-                    radius[i as usize],
-                    radius[j as usize],
-                    mass[i as usize],
-                    mass[j as usize],
-                );
-                pairs.push(Pair {
-                    i,
-                    j,
-                    shift_x: sx,
-                    shift_y: sy,
-                    k_n,
-                    eta_n,
-                });
-            },
+            |i, j, sx, sy| pairs.push(verlet_pair(&law, radius, mass, i, j, sx, sy)),
         );
         if self.frictional {
             self.xi = vec![[0.0; 3]; self.pairs.len()];
@@ -1010,18 +995,7 @@ impl System {
         self.pairs = c
             .pairs
             .iter()
-            .map(|p| {
-                let (i, j) = (p.i as usize, p.j as usize);
-                let (k_n, eta_n) = law.pair_constants(radius[i], radius[j], mass[i], mass[j]);
-                Pair {
-                    i: p.i,
-                    j: p.j,
-                    shift_x: p.shift_x_m,
-                    shift_y: p.shift_y_m,
-                    k_n,
-                    eta_n,
-                }
-            })
+            .map(|p| verlet_pair(&law, radius, mass, p.i, p.j, p.shift_x_m, p.shift_y_m))
             .collect();
         for (k, kin) in self.kin.iter_mut().enumerate() {
             kin.pos = c.pos_m[k];
@@ -1059,5 +1033,29 @@ impl System {
                 )
             })
             .collect()
+    }
+}
+
+/// The Verlet pair (i, j) with its image shift and contact constants (from the radii and the
+/// contact masses): the one constructor of a rebuild and of a restored checkpoint.
+#[inline]
+fn verlet_pair(
+    law: &ContactLaw,
+    radius: &[f64],
+    contact_mass: &[f64],
+    i: u32,
+    j: u32,
+    shift_x: f64,
+    shift_y: f64,
+) -> Pair {
+    let (a, b) = (i as usize, j as usize);
+    let (k_n, eta_n) = law.pair_constants(radius[a], radius[b], contact_mass[a], contact_mass[b]);
+    Pair {
+        i,
+        j,
+        shift_x,
+        shift_y,
+        k_n,
+        eta_n,
     }
 }
