@@ -96,6 +96,128 @@ pub fn plateau_transition(x: f64, y0: f64, x_t: f64, k: f64) -> f64 {
     y0 * (1.0 + x / x_t).powf(k)
 }
 
+/// A fitted equation as data: which of the functions above a fit stands for, the names of the
+/// reported parameters it reads (in `eval`'s order) and the abscissa it is a function of. The fit
+/// stage records it with every fit; the figures draw a curve with [`Model::eval`] and nothing else.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Model {
+    /// Eq. (1), x = I: (μ_s, μ_1, I_0).
+    MuOfI,
+    /// φ_s(I), x = I: (φ_m, β_φ, α); `alpha_free` is false for the fit with α held at 1.
+    PhiOfI {
+        /// Whether α was fitted (true) or held at 1.
+        alpha_free: bool,
+    },
+    /// Eq. (3), x = μ_p: (μ_c, Δμ, μ_0).
+    MuSOfMuP,
+    /// Eq. (4), x = μ_p: (φ_1, Δφ, μ_0).
+    PhiMOfMuP,
+    /// Eq. (8a), x = M: (Δμ_m, M_0), giving μ_eff − μ_s.
+    MuExcessOfM,
+    /// Eq. (8b), x = M: (φ_J, β_φ, α), giving φ_m − φ_s.
+    PhiDeficitOfM,
+    /// Eq. (9) as printed, x = φ_s/φ_m: (A, ζ), giving η*.
+    ViscosityPrinted,
+    /// Eq. (9), diverging form, x = φ_s/φ_m: (A, ζ), giving η*.
+    ViscosityDiverging,
+    /// Θ = c I^ξ, x = I: (c, ξ).
+    ThetaOfI,
+    /// y = c x^k: (c, k).
+    PowerLaw,
+    /// [`broken_power_law_ln`], exponentiated: (k_1, k_2, x_t as `M_t`, y_t, width in ln x).
+    BrokenPowerLaw,
+    /// [`plateau_transition`], x = Θ: (y_0, Θ_t, k).
+    PlateauTransition,
+    /// y = a + b (x − x_c) + c (x − x_c)²: (a, b, c, x_c).
+    Quadratic,
+}
+
+impl Model {
+    /// Every model, for parsing and tests.
+    pub const ALL: [Model; 14] = [
+        Model::MuOfI,
+        Model::PhiOfI { alpha_free: true },
+        Model::PhiOfI { alpha_free: false },
+        Model::MuSOfMuP,
+        Model::PhiMOfMuP,
+        Model::MuExcessOfM,
+        Model::PhiDeficitOfM,
+        Model::ViscosityPrinted,
+        Model::ViscosityDiverging,
+        Model::ThetaOfI,
+        Model::PowerLaw,
+        Model::BrokenPowerLaw,
+        Model::PlateauTransition,
+        Model::Quadratic,
+    ];
+
+    /// The name stored in fits.parquet's `model` column.
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::MuOfI => "mu_of_I",
+            Model::PhiOfI { alpha_free: true } => "phi_of_I",
+            Model::PhiOfI { alpha_free: false } => "phi_of_I_alpha_1",
+            Model::MuSOfMuP => "mu_s_of_mu_p",
+            Model::PhiMOfMuP => "phi_m_of_mu_p",
+            Model::MuExcessOfM => "mu_excess_of_M",
+            Model::PhiDeficitOfM => "phi_deficit_of_M",
+            Model::ViscosityPrinted => "viscosity_printed",
+            Model::ViscosityDiverging => "viscosity_diverging",
+            Model::ThetaOfI => "theta_of_I",
+            Model::PowerLaw => "power_law",
+            Model::BrokenPowerLaw => "broken_power_law",
+            Model::PlateauTransition => "plateau_transition",
+            Model::Quadratic => "quadratic",
+        }
+    }
+
+    /// The model of a stored name.
+    pub fn from_name(name: &str) -> Option<Model> {
+        Model::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// The reported parameters [`Model::eval`] reads, in its order.
+    pub fn param_names(self) -> &'static [&'static str] {
+        match self {
+            Model::MuOfI => &["mu_s", "mu_1", "I0"],
+            Model::PhiOfI { .. } => &["phi_m", "beta_phi", "alpha"],
+            Model::MuSOfMuP => &["mu_c", "delta_mu", "mu_0"],
+            Model::PhiMOfMuP => &["phi_1", "delta_phi", "mu_0"],
+            Model::MuExcessOfM => &["delta_mu_m", "M0"],
+            Model::PhiDeficitOfM => &["phi_J", "beta_phi", "alpha"],
+            Model::ViscosityPrinted | Model::ViscosityDiverging => &["prefactor", "zeta"],
+            Model::ThetaOfI => &["c", "xi"],
+            Model::PowerLaw => &["c", "k"],
+            Model::BrokenPowerLaw => &["k1", "k2", "M_t", "y_t", "width_ln"],
+            Model::PlateauTransition => &["y0", "theta_t", "k"],
+            Model::Quadratic => &["a", "b", "c", "x_centre"],
+        }
+    }
+
+    /// y(x) with `p` the values of [`Model::param_names`], in order.
+    pub fn eval(self, x: f64, p: &[f64]) -> f64 {
+        match self {
+            Model::MuOfI => mu_of_i(x, p[0], p[1], p[2]),
+            Model::PhiOfI { .. } => phi_of_i(x, p[0], p[1], p[2]),
+            Model::MuSOfMuP => mu_s_of_mu_p(x, p[0], p[1], p[2]),
+            Model::PhiMOfMuP => phi_m_of_mu_p(x, p[0], p[1], p[2]),
+            Model::MuExcessOfM => mu_excess_of_m(x, p[0], p[1]),
+            Model::PhiDeficitOfM => phi_deficit_of_m(x, p[0], p[1], p[2]),
+            Model::ViscosityPrinted => viscosity_printed(x, p[0], p[1]),
+            Model::ViscosityDiverging => viscosity_diverging(x, p[0], p[1]),
+            Model::ThetaOfI | Model::PowerLaw => power_law(x, p[0], p[1]),
+            Model::BrokenPowerLaw => {
+                broken_power_law_ln(x, p[3].ln(), p[0], p[1], p[2].ln(), p[4]).exp()
+            }
+            Model::PlateauTransition => plateau_transition(x, p[0], p[1], p[2]),
+            Model::Quadratic => {
+                let u = x - p[3];
+                p[0] + p[1] * u + p[2] * u * u
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,11 +1,10 @@
 //! campaign_fits on synthetic rows built from the paper's own equations and constants.
 
-use granrheo_analysis::campaign::{
-    best_frictional_number, campaign_fits, find_fit, fitted_mu_s, fitted_phi_m,
-    frictional_number_used, mu_p_label, param_value, CampaignFitSettings, PaperValues,
-};
+use granrheo_analysis::campaign::{campaign_fits, CampaignFitSettings, PaperValues};
 use granrheo_analysis::case::{Estimate, ObservedCase};
-use granrheo_analysis::fits::{CampaignFits, FitStatus};
+use granrheo_analysis::fits::{
+    mu_p_label, CampaignFits, EquationFit, FitStatus, FrictionalNumberSource, Group, Model,
+};
 use granrheo_analysis::models;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
 use rand_chacha::ChaCha20Rng;
@@ -64,6 +63,16 @@ fn synthetic_rows(p: &PaperValues) -> Vec<ObservedCase> {
     rows
 }
 
+/// The fit of a group named as in paper.toml, with this label.
+fn find_fit<'a>(fits: &'a CampaignFits, group: &str, label: &str) -> Option<&'a EquationFit> {
+    let g = Group::from_name(group).unwrap_or_else(|| panic!("no group named {group}"));
+    fits.find(g, label)
+}
+
+fn param_value(fit: &EquationFit, name: &str) -> Option<f64> {
+    fit.param(name)
+}
+
 fn value(fits: &CampaignFits, group: &str, label: &str, name: &str) -> f64 {
     let f = find_fit(fits, group, label).unwrap_or_else(|| panic!("no fit {group}/{label}"));
     assert!(
@@ -95,7 +104,7 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         let l = mu_p_label(mu_p);
         let mu_s = models::mu_s_of_mu_p(mu_p, paper.mu_c, paper.delta_mu, paper.mu_0);
         assert_rel(value(&fits, "mu_of_I", &l, "mu_s"), mu_s, 1e-7, "mu_s");
-        assert_rel(fitted_mu_s(&fits, mu_p).unwrap(), mu_s, 1e-7, "fitted_mu_s");
+        assert_rel(fits.fitted_mu_s(mu_p).unwrap(), mu_s, 1e-7, "fitted_mu_s");
         assert_rel(
             value(&fits, "mu_of_I", &l, "mu_1"),
             mu_s + paper.delta_mu_m,
@@ -107,7 +116,7 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         let phi_m = models::phi_m_of_mu_p(mu_p, paper.phi_1, paper.delta_phi, paper.mu_0);
         assert_rel(value(&fits, "phi_of_I", &l, "phi_m"), phi_m, 1e-7, "phi_m");
         assert_rel(
-            fitted_phi_m(&fits, mu_p).unwrap(),
+            fits.fitted_phi_m(mu_p).unwrap(),
             phi_m,
             1e-7,
             "fitted_phi_m",
@@ -172,9 +181,12 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         1e-6,
         "beta",
     );
-    let (mu_fl, beta) = best_frictional_number(&fits).unwrap();
+    let (mu_fl, beta) = fits.best_frictional_number().unwrap();
     assert_eq!(mu_fl, 0.1);
-    assert_eq!(frictional_number_used(&fits, &paper), (mu_fl, beta));
+    assert_eq!(
+        fits.frictional_number_used(&paper),
+        (mu_fl, beta, FrictionalNumberSource::Ours)
+    );
     assert_rel(beta, 3.5, 1e-6, "beta");
     let at_paper = value(
         &fits,
@@ -212,7 +224,9 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
         "viscosity",
         "theta",
     ] {
-        assert!(fits.fits.iter().any(|f| f.group == g), "no group {g}");
+        let group = Group::from_name(g).unwrap();
+        assert_eq!(group.name(), g);
+        assert!(fits.in_group(group).next().is_some(), "no group {g}");
     }
     // Paper values attached where the paper has them.
     let f = find_fit(&fits, "mu_s_of_mu_p", "shared_mu0").unwrap();
@@ -239,6 +253,34 @@ fn recovers_the_paper_constants_from_noiseless_rows() {
     // The viscosity verdict exists and names a form.
     let v = find_fit(&fits, "viscosity", "verdict").unwrap();
     assert!(v.equation.contains("form"), "{}", v.equation);
+    // Fits are data: a per-μ_p fit carries its μ_p, a converged fit with a model draws its
+    // curve, and the curve of the Eq. 1 and Eq. 8a fits gives the noiseless rows back.
+    for f in &fits.fits {
+        if f.label.contains("mu_p=") {
+            assert!(f.mu_p.is_some(), "{}/{} has no mu_p", f.group, f.label);
+        }
+        if f.model.is_some() && f.converged() {
+            assert!(f.curve().is_some(), "{}/{}: no curve", f.group, f.label);
+        }
+    }
+    for &mu_p in &MU_P {
+        let eq1 = fits.mu_s_fit(mu_p).unwrap();
+        assert_eq!(eq1.model, Some(Model::MuOfI));
+        let eq1 = eq1.curve().unwrap();
+        let eq8a = fits.find(Group::MuOfM, "paper_M").unwrap().curve().unwrap();
+        let mu_s = models::mu_s_of_mu_p(mu_p, paper.mu_c, paper.delta_mu, paper.mu_0);
+        for &i in &inertial_numbers() {
+            let m = models::frictional_number(i, mu_p, paper.mu_fl, paper.beta);
+            let mu = mu_s + models::mu_excess_of_m(m, paper.delta_mu_m, paper.m0);
+            assert_rel(eq1(i), mu, 1e-7, "Eq. 1 curve");
+            assert_rel(mu_s + eq8a(m), mu, 1e-6, "Eq. 8a curve");
+        }
+        let phi = fits.phi_m_fit(mu_p).unwrap();
+        assert_eq!(phi.model, Some(Model::PhiOfI { alpha_free: true }));
+    }
+    for m in Model::ALL {
+        assert_eq!(Model::from_name(m.name()), Some(m));
+    }
     // Same input, same output (bit for bit; Debug prints every f64 in round-trip form, and
     // NaN == NaN there, unlike PartialEq).
     let again = campaign_fits(&rows, &CampaignFitSettings::default());

@@ -34,11 +34,13 @@ pub const PHYSICS_REVISION_SHEAR: u32 = 2;
 pub const STOPPING_REVISION: u32 = 1;
 /// Physics revision of the observe stage.
 pub const PHYSICS_REVISION_OBSERVE: u32 = 3;
-/// Physics revision of the fit stage.
-pub const PHYSICS_REVISION_FIT: u32 = 1;
+/// Physics revision of the fit stage. 2: fits.parquet carries each fit's `model` and `mu_p`,
+/// and the broken power law its width as a parameter (the numbers are unchanged).
+pub const PHYSICS_REVISION_FIT: u32 = 2;
 /// Physics revision of the report (figures + report) stage. 2: the report leads with the
-/// headline constants, figures sit next to their equations.
-pub const PHYSICS_REVISION_REPORT: u32 = 3;
+/// headline constants, figures sit next to their equations. 4: fits.toml carries each fit's
+/// model and μ_p.
+pub const PHYSICS_REVISION_REPORT: u32 = 4;
 
 /// A stage of the DAG.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]

@@ -7,6 +7,7 @@
 use serde::Deserialize;
 
 /// The embedded reference file's text.
+use granrheo_analysis::fits::{same_mu_p, Group};
 pub use granrheo_analysis::paper::PAPER_REFERENCE_TOML;
 
 /// Eq. (3): μ_s = μ_c + Δμ/(1 + μ_0/μ_p).
@@ -154,14 +155,14 @@ impl PaperReference {
         )
     }
 
-    /// The paper's value for a fitted parameter of an equation group (fits.rs naming), where the
-    /// paper gives one. Besides a direct `[group] name` match this knows two renamings: the
-    /// fit group `theta` lives in `[granular_temperature]` with ξ given per μ_p (`xi` of a fit
-    /// labelled `mu_p=1e-5` is `xi_at_mu_p_1e-5`), and φ_J of Eq. 8b is fixed by the paper.
-    pub fn paper_value(&self, group: &str, label: &str, name: &str) -> Option<f64> {
-        if group == "theta" || group == "granular_temperature" {
+    /// The paper's value for a fitted parameter of an equation group (fits.rs naming) and, for a
+    /// per-μ_p fit, its μ_p, where the paper gives one. Besides a direct `[group] name` match
+    /// this knows one renaming: the fit group `theta` lives in `[granular_temperature]` with ξ
+    /// given per μ_p (`xi` of the fit at μ_p = 1e-5 is `xi_at_mu_p_1e-5`).
+    pub fn paper_value(&self, group: Group, mu_p: Option<f64>, name: &str) -> Option<f64> {
+        if group == Group::Theta {
             if name == "xi" {
-                let mu_p = label_mu_p(label)?;
+                let mu_p = mu_p?;
                 // NOTE: `xi_at_mu_p_0.4` is a dotted TOML key (table `xi_at_mu_p_0`, key `4`);
                 // flattening the section restores the spelled name.
                 let mut flat = Vec::new();
@@ -173,7 +174,7 @@ impl PaperReference {
                 for (key, value) in flat {
                     if let Some(v) = key.strip_prefix("xi_at_mu_p_") {
                         let Ok(at) = v.parse::<f64>() else { continue };
-                        if granrheo_analysis::campaign::same_mu_p(at, mu_p) {
+                        if same_mu_p(at, mu_p) {
                             return Some(value);
                         }
                     }
@@ -182,12 +183,12 @@ impl PaperReference {
             }
             return self.number("granular_temperature", name);
         }
-        let direct = self.number(group, name);
+        let direct = self.number(group.name(), name);
         if direct.is_some() {
             return direct;
         }
         // Case-insensitive fallback (I0 / i0, M0 / m0, phi_J / phi_j).
-        let section = self.table.get(group)?.as_table()?;
+        let section = self.table.get(group.name())?.as_table()?;
         section
             .iter()
             .find(|(k, _)| k.eq_ignore_ascii_case(name))
@@ -210,17 +211,6 @@ fn flatten(prefix: &str, table: &toml::Table, out: &mut Vec<(String, f64)>) {
             _ => {}
         }
     }
-}
-
-/// The μ_p in a fit label such as `mu_p=0.1` or `mu_p=1e-05, shared mu_0` (None when absent).
-pub fn label_mu_p(label: &str) -> Option<f64> {
-    let start = label.find("mu_p=")? + "mu_p=".len();
-    let rest = &label[start..];
-    let end = rest
-        .char_indices()
-        .find(|&(_, c)| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '-' | '+')))
-        .map_or(rest.len(), |(k, _)| k);
-    rest[..end].parse().ok()
 }
 
 /// Half a unit in the last printed digit of a quoted value (its shortest round-trip decimal
@@ -257,23 +247,18 @@ mod tests {
     #[test]
     fn paper_values_are_found_by_group_label_and_name() {
         let r = PaperReference::embedded();
-        assert_eq!(
-            r.paper_value("mu_s_of_mu_p", "shared mu_0", "mu_0"),
-            Some(0.1)
-        );
-        assert_eq!(r.paper_value("mu_of_M", "", "m0"), Some(0.45));
-        assert_eq!(r.paper_value("phi_of_M", "", "phi_J"), Some(0.634));
-        assert_eq!(r.paper_value("theta", "mu_p=1e-05", "xi"), Some(1.0));
-        assert_eq!(r.paper_value("theta", "mu_p=0.4", "xi"), Some(2.0));
-        assert_eq!(r.paper_value("theta", "mu_p=0.1", "xi"), None);
-        assert_eq!(r.paper_value("mu_of_I", "mu_p=0.1", "mu_s"), None);
+        assert_eq!(r.paper_value(Group::MuSOfMuP, None, "mu_0"), Some(0.1));
+        assert_eq!(r.paper_value(Group::MuOfM, None, "m0"), Some(0.45));
+        assert_eq!(r.paper_value(Group::PhiOfM, None, "phi_J"), Some(0.634));
+        assert_eq!(r.paper_value(Group::Theta, Some(1e-5), "xi"), Some(1.0));
+        assert_eq!(r.paper_value(Group::Theta, Some(0.4), "xi"), Some(2.0));
+        assert_eq!(r.paper_value(Group::Theta, Some(0.1), "xi"), None);
+        assert_eq!(r.paper_value(Group::Theta, None, "xi"), None);
+        assert_eq!(r.paper_value(Group::MuOfI, Some(0.1), "mu_s"), None);
     }
 
     #[test]
-    fn labels_and_quoted_precision() {
-        assert_eq!(label_mu_p("mu_p=0.1"), Some(0.1));
-        assert_eq!(label_mu_p("xi, mu_p=1e-05 (bulk I)"), Some(1e-5));
-        assert_eq!(label_mu_p("printed"), None);
+    fn quoted_precision() {
         assert!((quoted_half_unit(0.13) - 0.005).abs() < 1e-15);
         assert!((quoted_half_unit(3.5) - 0.05).abs() < 1e-15);
         assert!((quoted_half_unit(0.634) - 0.0005).abs() < 1e-15);

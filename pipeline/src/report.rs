@@ -13,7 +13,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
+use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus, Group};
 
 use crate::figures::{paper_figures, FigureInputs, FigureOutput};
 use crate::reference::{quoted_half_unit, PaperReference};
@@ -23,17 +23,7 @@ pub use headline::{headline_rows, verdict_sentence, HeadlineConstant, HeadlineRo
 
 /// The equation groups fits.toml always has (the section names of paper.toml; `theta` holds
 /// the granular-temperature fits).
-pub const REQUIRED_GROUPS: [&str; 9] = [
-    "mu_of_I",
-    "phi_of_I",
-    "mu_s_of_mu_p",
-    "phi_m_of_mu_p",
-    "frictional_number",
-    "mu_of_M",
-    "phi_of_M",
-    "viscosity",
-    "theta",
-];
+pub const REQUIRED_GROUPS: [Group; 9] = Group::FITTED;
 
 /// What a reader needs to know to judge the numbers.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -175,7 +165,7 @@ pub fn compare(fit: &EquationFit, paper: &PaperReference) -> Vec<Comparison> {
             // χ², a fixed exponent): no reference lookup for it.
             let paper_value = match p.paper {
                 Some(v) => Some(v),
-                None if p.se.is_finite() => paper.paper_value(&fit.group, &fit.label, &p.name),
+                None if p.se.is_finite() => paper.paper_value(fit.group, fit.mu_p, &p.name),
                 None => None,
             };
             let rounding = paper_value.map(quoted_half_unit);
@@ -208,7 +198,7 @@ pub fn compare(fit: &EquationFit, paper: &PaperReference) -> Vec<Comparison> {
                 }
             };
             Comparison {
-                group: fit.group.clone(),
+                group: fit.group.name().to_string(),
                 label: fit.label.clone(),
                 param: p.name.clone(),
                 value: p.value,
@@ -230,36 +220,15 @@ fn status_word(status: &FitStatus) -> (&'static str, &str) {
     }
 }
 
-/// A human title for an equation group.
-pub fn group_title(group: &str) -> &str {
-    match group {
-        "mu_of_I" => "Eq. (1): μ_eff = μ_s + (μ_1 − μ_s)/(1 + I_0/I), per μ_p",
-        "phi_of_I" => "φ_s = φ_m/(1 + β_φ I^α), per μ_p",
-        "mu_s_of_mu_p" => "Eq. (3): μ_s = μ_c + Δμ/(1 + μ_0/μ_p)",
-        "phi_m_of_mu_p" => "Eq. (4): φ_m = φ_1 − Δφ/(1 + μ_0/μ_p)",
-        "frictional_number" => "Eqs. (6)–(7): M = I/√(μ_fl + βμ_p), best collapse",
-        "mu_of_M" => "Eq. (8a): μ_eff − μ_s = Δμ_m/(1 + M_0/M)",
-        "phi_of_M" => "Eq. (8b): φ_m − φ_s = φ_J − φ_J/(1 + β_φ M^α)",
-        "viscosity" => "Eq. (9): η_eff = A(1 ± φ_s/φ_m)^(−ζ)",
-        "theta" => "Θ = ρT_g/σ_n scalings (Θ ∝ I^ξ, collapses against M)",
-        other => other,
-    }
-}
-
 /// The equation groups in report order: the required ones, then any other in order of first fit.
-fn group_order(fits: &CampaignFits) -> Vec<String> {
-    let mut groups: Vec<String> = REQUIRED_GROUPS.iter().map(|s| s.to_string()).collect();
+fn group_order(fits: &CampaignFits) -> Vec<Group> {
+    let mut groups: Vec<Group> = REQUIRED_GROUPS.to_vec();
     for f in &fits.fits {
         if !groups.contains(&f.group) {
-            groups.push(f.group.clone());
+            groups.push(f.group);
         }
     }
     groups
-}
-
-/// The fits of one equation group, in fit order.
-fn group_members<'a>(fits: &'a CampaignFits, group: &str) -> Vec<&'a EquationFit> {
-    fits.fits.iter().filter(|f| f.group == group).collect()
 }
 
 /// A fit's label as the outputs name it: "all" for a campaign-wide fit (empty label).
@@ -288,9 +257,9 @@ pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) ->
     );
     root.insert("meta".into(), toml::Value::Table(meta));
     for group in group_order(fits) {
-        let members = group_members(fits, &group);
+        let members = fits.in_group(group).collect::<Vec<_>>();
         let mut g = toml::Table::new();
-        g.insert("title".into(), group_title(&group).into());
+        g.insert("title".into(), group.title().into());
         let (status, reason) = if members.is_empty() {
             (
                 "skipped",
@@ -319,6 +288,12 @@ pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) ->
             let mut t = toml::Table::new();
             let (word, detail) = status_word(&fit.status);
             t.insert("equation".into(), fit.equation.clone().into());
+            if let Some(m) = fit.model {
+                t.insert("model".into(), m.name().into());
+            }
+            if let Some(mu_p) = fit.mu_p {
+                t.insert("mu_p".into(), toml::Value::Float(mu_p));
+            }
             t.insert("status".into(), word.into());
             t.insert(
                 if word == "skipped" {
@@ -362,7 +337,7 @@ pub fn fits_toml(campaign: &str, fits: &CampaignFits, paper: &PaperReference) ->
             }
             g.insert(label_or_all(&fit.label), toml::Value::Table(t));
         }
-        root.insert(group, toml::Value::Table(g));
+        root.insert(group.name().to_string(), toml::Value::Table(g));
     }
     let mut out = String::from("# granrheo fits: paper vs ours for every equation group.\n");
     let _ = writeln!(out, "# Verdict rule: {TOLERANCE_RULE}.");
@@ -466,14 +441,13 @@ pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
         );
     }
     let skipped: Vec<&str> = REQUIRED_GROUPS
-        .iter()
-        .copied()
+        .into_iter()
         .filter(|g| {
             !fits
-                .fits
-                .iter()
-                .any(|f| f.group == *g && !matches!(f.status, FitStatus::Skipped(_)))
+                .in_group(*g)
+                .any(|f| !matches!(f.status, FitStatus::Skipped(_)))
         })
+        .map(Group::name)
         .collect();
     if !skipped.is_empty() {
         let _ = writeln!(out, "skipped groups: {}", skipped.join(", "));
@@ -483,7 +457,7 @@ pub fn terminal_table(fits: &CampaignFits, paper: &PaperReference) -> String {
 
 /// The equation texts of a group's fits, each once, with the labels that share it (the text
 /// carries the fit stage's choices and, for model comparisons, its verdict).
-fn equations(fits: &[EquationFit], group: &str) -> Vec<(String, String)> {
+fn equations(fits: &[EquationFit], group: Group) -> Vec<(String, String)> {
     let mut out: Vec<(Vec<String>, String)> = Vec::new();
     for f in fits
         .iter()
@@ -617,41 +591,27 @@ fn inline_svg(svg: &str) -> &str {
     }
 }
 
-/// The figures drawn next to an equation group's section (figures 2–5, the paper's main
-/// results, also open the report after the headline).
-fn figures_of_group(group: &str) -> &'static [u8] {
-    match group {
-        "mu_of_I" | "phi_of_I" => &[2],
-        "mu_s_of_mu_p" => &[3],
-        "phi_m_of_mu_p" => &[4],
-        "frictional_number" | "mu_of_M" | "phi_of_M" => &[5],
-        "viscosity" => &[6],
-        "theta" => &[7, 8, 9],
-        _ => &[],
-    }
-}
-
 /// The paper's main results, shown right after the headline and the fidelity block.
 const MAIN_FIGURES: [u8; 4] = [2, 3, 4, 5];
 
 /// The figures drawn at the end of `group`'s section: its own figures that are not main
 /// results, each after the last group of `order` that claims it.
 fn section_figures<'f>(
-    order: &[String],
-    group: &str,
+    order: &[Group],
+    group: Group,
     figures: &'f [FigureOutput],
 ) -> Vec<&'f FigureOutput> {
     let later = |n: u8| {
         order
             .iter()
-            .skip_while(|g| *g != group)
+            .skip_while(|g| **g != group)
             .skip(1)
-            .any(|g| figures_of_group(g).contains(&n))
+            .any(|g| g.paper_figures().contains(&n))
     };
     figures
         .iter()
         .filter(|f| {
-            figures_of_group(group).contains(&f.number)
+            group.paper_figures().contains(&f.number)
                 && !MAIN_FIGURES.contains(&f.number)
                 && !later(f.number)
         })
@@ -659,14 +619,12 @@ fn section_figures<'f>(
 }
 
 /// The figures no section claims (the set-up and the force histograms), drawn last.
-fn unsectioned_figures<'f>(order: &[String], figures: &'f [FigureOutput]) -> Vec<&'f FigureOutput> {
+fn unsectioned_figures<'f>(order: &[Group], figures: &'f [FigureOutput]) -> Vec<&'f FigureOutput> {
     figures
         .iter()
         .filter(|f| {
             !MAIN_FIGURES.contains(&f.number)
-                && !order
-                    .iter()
-                    .any(|g| figures_of_group(g).contains(&f.number))
+                && !order.iter().any(|g| g.paper_figures().contains(&f.number))
         })
         .collect()
 }
@@ -837,14 +795,14 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
 
     let _ = writeln!(h, "<h2>Equation by equation</h2>");
     let order = group_order(inputs.figures.fits);
-    for group in &order {
+    for &group in &order {
         let _ = writeln!(
             h,
             "<h3>{} <small>[{}]</small></h3>",
-            html_escape(group_title(group)),
-            html_escape(group)
+            html_escape(group.title()),
+            html_escape(group.name())
         );
-        let members = group_members(inputs.figures.fits, group);
+        let members = inputs.figures.fits.in_group(group).collect::<Vec<_>>();
         if members.is_empty() {
             let _ = writeln!(
                 h,
@@ -852,7 +810,8 @@ figures 1–10 redrawn from our own simulations. Our fits are solid lines, the p
             );
             continue;
         }
-        let shown: Vec<String> = figures_of_group(group)
+        let shown: Vec<String> = group
+            .paper_figures()
             .iter()
             .filter(|n| MAIN_FIGURES.contains(n))
             .filter_map(|&n| figure_link(figures, n))
@@ -953,9 +912,9 @@ fn report_md(inputs: &ReportInputs, figures: &[FigureOutput], paper: &PaperRefer
     }
     let _ = writeln!(m, "## Equation by equation\n");
     let order = group_order(inputs.figures.fits);
-    for group in &order {
-        let _ = writeln!(m, "### {} (`{group}`)\n", group_title(group));
-        let members = group_members(inputs.figures.fits, group);
+    for &group in &order {
+        let _ = writeln!(m, "### {} (`{group}`)\n", group.title());
+        let members = inputs.figures.fits.in_group(group).collect::<Vec<_>>();
         if members.is_empty() {
             let _ = writeln!(m, "Skipped: the fit stage produced no fit of this group.\n");
             continue;

@@ -1,10 +1,12 @@
 //! Figures 9–10: the coordination number Z_c (against φ_s, φ_m − φ_s, I, and Z_cΘ^0.5 against M,
 //! with the φ_NR and φ_s/φ_m insets) and the contact-force histograms.
 
+use granrheo_analysis::fits::Group;
+
 use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale, Series, SeriesStyle};
 use super::{
-    curve, extent, fit_dash, generic_curve, line, param, sci_label, se_sum, Context, FigureOutput,
-    Pdf, OURS_COLOUR,
+    curve, extent, fit_dash, line, param, sci_label, se_sum, Context, FigureOutput, Pdf,
+    OURS_COLOUR,
 };
 
 /// Fig. 9: Z_c against φ_s (inset φ_NR), φ_m − φ_s (inset φ_s/φ_m), I, and Z_cΘ^0.5 against M.
@@ -122,8 +124,8 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
         ctx.inputs.rows.iter().map(|r| ctx.frictional_number(r).0),
         Scale::Log10,
     );
-    if let Some(fit) = ctx.fit_labelled("theta", "zc_theta_vs_M") {
-        if let (Some(f), Some((lo, hi))) = (generic_curve(fit), m_range) {
+    if let Some(fit) = ctx.fit_labelled(Group::Theta, "zc_theta_vs_M") {
+        if let (Some(f), Some((lo, hi))) = (fit.curve(), m_range) {
             let pts = curve(lo, hi, Scale::Log10, 120, f);
             d.series.push(line(
                 "broken power law, ours",
@@ -143,7 +145,7 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
     // The Z_c(φ) collapse measure: one quadratic through every case, against φ_s and φ_NR.
     let mut notes = vec![ctx.m_note()];
     for (label, panel) in [("zc_vs_phi_s", &mut a), ("zc_vs_phi_nr", &mut inset_a)] {
-        let Some(fit) = ctx.fit_labelled("theta", label) else {
+        let Some(fit) = ctx.fit_labelled(Group::Theta, label) else {
             continue;
         };
         let xs = panel
@@ -151,7 +153,7 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
             .iter()
             .flat_map(|s| s.points.iter().map(|p| p.x))
             .collect::<Vec<_>>();
-        if let (Some(f), Some((lo, hi))) = (generic_curve(fit), extent(xs, Scale::Linear)) {
+        if let (Some(f), Some((lo, hi))) = (fit.curve(), extent(xs, Scale::Linear)) {
             panel.series.push(line(
                 "",
                 OURS_COLOUR,

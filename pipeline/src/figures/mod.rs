@@ -7,14 +7,11 @@
 //! paper.toml gives their constants. Cases the observe stage did not trust are drawn with open
 //! markers. A panel whose data are missing is drawn with a "no data" note instead of failing.
 //!
-//! Fits are looked up in [`CampaignFits`] by group (paper.toml section names) and by the labels
-//! the fit stage (`granrheo_analysis::campaign`) writes: `mu_of_I`/`phi_of_I` `mu_p=<v>` (and
-//! `mu_p=<v> alpha=1`), `frictional_number` `best_collapse`, `mu_of_M`/`phi_of_M` `best_M` or
-//! `paper_M` (whichever matches the M on the axis), `viscosity` `printed`/`diverging`/`verdict`,
-//! `theta` `xi mu_p=<v>`, `mu_ratio_theta_vs_M`, `zc_theta_vs_M`, `inv_phi_s_transition`,
-//! `inv_phi_transition`, `zc_vs_phi_s`, `zc_vs_phi_nr`. μ_s, φ_m and (μ_fl, β) follow the fit
-//! stage's own rules for the values it passes downstream. Parameter names are matched
-//! case-insensitively.
+//! Fits are looked up in [`CampaignFits`] by [`Group`], by μ_p (a field of a per-μ_p fit) and,
+//! for campaign-wide fits, by the sub-labels the fit stage writes (`best_M` or `paper_M`,
+//! whichever matches the M on the axis; `printed`/`diverging`; `zc_theta_vs_M`, …). Curves are
+//! drawn from each fit's own [`Model`](granrheo_analysis::fits::Model) ([`EquationFit::curve`]);
+//! μ_s, φ_m and (μ_fl, β) come from [`CampaignFits`]' lookups, the fit stage's own rules.
 
 mod contacts;
 mod rheology;
@@ -22,12 +19,13 @@ mod setup;
 pub mod svg;
 mod temperature;
 
-use granrheo_analysis::campaign::{mu_p_label, same_mu_p};
 use granrheo_analysis::case::ObservedCase;
-use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus};
-use granrheo_analysis::models;
+use granrheo_analysis::fits::{
+    same_mu_p, CampaignFits, EquationFit, FitStatus, FrictionalNumberSource, Group,
+};
+use granrheo_analysis::paper::PaperValues;
 
-use crate::reference::{label_mu_p, PaperReference};
+use crate::reference::PaperReference;
 use svg::{Dash, MarkerShape, MarkerStyle, Point, Scale, Series, SeriesStyle};
 
 /// What the figures draw: the campaign's rows and fits and the per-case series. The report
@@ -297,7 +295,7 @@ pub(crate) struct Context<'a> {
     pub paper: PaperReference,
     pub groups: Vec<MuPGroup<'a>>,
     /// (μ_fl, β) used for M, and where they came from.
-    pub m_params: (f64, f64, String),
+    pub m_params: (f64, f64, FrictionalNumberSource),
 }
 
 /// True when a fit produced parameters worth drawing.
@@ -337,15 +335,6 @@ pub(crate) fn param_se(fit: &EquationFit, names: &[&str]) -> Option<(f64, f64)> 
     })
 }
 
-/// Converged, with a finite se for `name`: the fit stage's rule for values it passes on.
-fn passes_on(fit: &EquationFit, name: &str) -> bool {
-    matches!(fit.status, FitStatus::Converged(_))
-        && fit
-            .params
-            .iter()
-            .any(|p| p.name == name && p.value.is_finite() && p.se.is_finite())
-}
-
 impl<'a> Context<'a> {
     pub fn new(inputs: &'a FigureInputs<'a>) -> Self {
         let paper = PaperReference::embedded();
@@ -361,7 +350,7 @@ impl<'a> Context<'a> {
             inputs,
             paper,
             groups: Vec::new(),
-            m_params: (0.0, 0.0, String::new()),
+            m_params: inputs.fits.frictional_number_used(&PaperValues::default()),
         };
         let groups = mu_ps
             .iter()
@@ -389,7 +378,6 @@ impl<'a> Context<'a> {
             })
             .collect();
         ctx.groups = groups;
-        ctx.m_params = ctx.frictional_number_params();
         ctx
     }
 
@@ -398,82 +386,39 @@ impl<'a> Context<'a> {
     }
 
     /// The drawable fits of a group, in their stored order.
-    pub fn group_fits(&self, group: &str) -> Vec<&'a EquationFit> {
+    pub fn group_fits(&self, group: Group) -> Vec<&'a EquationFit> {
         self.fits()
-            .fits
-            .iter()
-            .filter(|f| f.group == group && drawable_fit(f))
+            .in_group(group)
+            .filter(|f| drawable_fit(f))
             .collect()
     }
 
-    /// The drawable per-μ_p fit of a group for this μ_p (label `mu_p=…`).
-    pub fn per_mu_p_fit(&self, group: &str, mu_p: f64) -> Option<&'a EquationFit> {
-        self.fits()
-            .fits
-            .iter()
-            .filter(|f| f.group == group && drawable_fit(f))
-            .find(|f| label_mu_p(&f.label).is_some_and(|m| same_mu_p(m, mu_p)))
+    /// The drawable per-μ_p fit of a group for this μ_p.
+    pub fn per_mu_p_fit(&self, group: Group, mu_p: f64) -> Option<&'a EquationFit> {
+        self.fits().per_mu_p(group, mu_p).find(|f| drawable_fit(f))
     }
 
-    /// The Eq. 1 fit whose μ_s the fit stage passes downstream for this μ_p: label `mu_p=…`,
-    /// converged, finite se (the rule of `granrheo_analysis::campaign::fitted_mu_s`).
+    /// The Eq. 1 fit whose μ_s the fit stage passes downstream for this μ_p.
     pub fn mu_s_fit(&self, mu_p: f64) -> Option<&'a EquationFit> {
-        let label = mu_p_label(mu_p);
-        self.fits()
-            .fits
-            .iter()
-            .find(|f| f.group == "mu_of_I" && f.label == label && passes_on(f, "mu_s"))
+        self.fits().mu_s_fit(mu_p)
     }
 
-    /// The φ_s(I) fit whose φ_m the fit stage passes downstream: the α-free fit (`mu_p=…`) when it
-    /// converged with a finite se, else the α = 1 fit (`mu_p=… alpha=1`), as in
-    /// `granrheo_analysis::campaign::fitted_phi_m`.
+    /// The φ_s(I) fit whose φ_m the fit stage passes downstream for this μ_p.
     pub fn phi_m_fit(&self, mu_p: f64) -> Option<&'a EquationFit> {
-        let label = mu_p_label(mu_p);
-        [label.clone(), format!("{label} alpha=1")]
-            .into_iter()
-            .find_map(|l| {
-                self.fits()
-                    .fits
-                    .iter()
-                    .find(|f| f.group == "phi_of_I" && f.label == l && passes_on(f, "phi_m"))
-            })
+        self.fits().phi_m_fit(mu_p)
     }
 
     /// The drawable fit of a group with exactly this label.
-    pub fn fit_labelled(&self, group: &str, label: &str) -> Option<&'a EquationFit> {
+    pub fn fit_labelled(&self, group: Group, label: &str) -> Option<&'a EquationFit> {
         self.group_fits(group)
             .into_iter()
             .find(|f| f.label == label)
     }
 
-    /// (μ_fl, β) for M: our best-collapse fit when it converged, else the paper's (the rule of
-    /// `granrheo_analysis::campaign::frictional_number_used`, which the Θ fits use too).
-    fn frictional_number_params(&self) -> (f64, f64, String) {
-        let ours = self
-            .fits()
-            .fits
-            .iter()
-            .find(|f| f.group == "frictional_number" && f.label == "best_collapse")
-            .filter(|f| matches!(f.status, FitStatus::Converged(_)))
-            .and_then(|f| Some((param(f, &["mu_fl"])?, param(f, &["beta"])?)));
-        match ours {
-            Some((mu_fl, beta)) => (mu_fl, beta, "our best-collapse fit".to_string()),
-            None => {
-                let p = self.paper.curves.frictional_number;
-                (
-                    p.mu_fl,
-                    p.beta,
-                    "the paper's values (our best-collapse fit unavailable)".to_string(),
-                )
-            }
-        }
-    }
-
     /// True when M uses our fitted β (fits labelled `best_M` then match the axis), false when it
     /// uses the paper's (fits labelled `paper_M`).
     pub fn m_is_ours(&self) -> bool {
-        self.m_params.2.starts_with("our")
+        self.m_params.2 == FrictionalNumberSource::Ours
     }
 
     /// M = I/√(μ_fl + βμ_p) with the context's (μ_fl, β), and its se from I's.
@@ -487,7 +432,13 @@ impl<'a> Context<'a> {
     pub fn m_note(&self) -> String {
         format!(
             "M = I/√(μ_{{fl}} + βμ_{{p}}) with μ_{{fl}} = {:.4}, β = {:.4} ({})",
-            self.m_params.0, self.m_params.1, self.m_params.2
+            self.m_params.0,
+            self.m_params.1,
+            match self.m_params.2 {
+                FrictionalNumberSource::Ours => "our best-collapse fit",
+                FrictionalNumberSource::Paper =>
+                    "the paper's values (our best-collapse fit unavailable)",
+            }
         )
     }
 
@@ -690,49 +641,6 @@ pub(crate) fn se_sum(a: f64, b: f64) -> f64 {
     }
 }
 
-/// A fitted curve y(x) recognised by its parameter names (the fit stage's naming):
-/// (k1, k2, M_t, y_t) the smoothly broken power law of `models::broken_power_law_ln` with the
-/// width read from the equation text ("width W in ln"), (y0, theta_t | x_t, k) the plateau
-/// transition, (a, b, c[, x_centre]) a quadratic in x − x_centre when the label starts with
-/// `zc_vs_`, and
-/// (c | prefactor, xi | k | exponent) a power law. None for any other parameter set.
-pub(crate) fn generic_curve(fit: &EquationFit) -> Option<Box<dyn Fn(f64) -> f64>> {
-    let get = |names: &[&str]| param(fit, names);
-    if let (Some(k1), Some(k2), Some(x_t), Some(y_t)) = (
-        get(&["k1"]),
-        get(&["k2"]),
-        get(&["M_t", "x_t"]),
-        get(&["y_t"]),
-    ) {
-        let w = transition_width(&fit.equation).unwrap_or(0.25);
-        let (ln_y_t, ln_x_t) = (y_t.ln(), x_t.ln());
-        return Some(Box::new(move |x| {
-            models::broken_power_law_ln(x, ln_y_t, k1, k2, ln_x_t, w).exp()
-        }));
-    }
-    if let (Some(y0), Some(x_t), Some(k)) = (get(&["y0"]), get(&["theta_t", "x_t"]), get(&["k"])) {
-        return Some(Box::new(move |x| models::plateau_transition(x, y0, x_t, k)));
-    }
-    if fit.label.starts_with("zc_vs_") {
-        let (a, b, c) = (get(&["a"])?, get(&["b"])?, get(&["c"])?);
-        let x0 = get(&["x_centre"]).unwrap_or(0.0);
-        return Some(Box::new(move |x| {
-            a + b * (x - x0) + c * (x - x0) * (x - x0)
-        }));
-    }
-    if let (Some(c), Some(k)) = (get(&["c", "prefactor"]), get(&["xi", "k", "exponent"])) {
-        return Some(Box::new(move |x| models::power_law(x, c, k)));
-    }
-    None
-}
-
-/// The transition width W from an equation text containing "width W in ln".
-fn transition_width(equation: &str) -> Option<f64> {
-    let rest = &equation[equation.find("width ")? + "width ".len()..];
-    let end = rest.find(' ').unwrap_or(rest.len());
-    rest[..end].parse().ok().filter(|w: &f64| *w > 0.0)
-}
-
 /// Every paper figure, in order.
 pub fn paper_figures(inputs: &FigureInputs) -> Vec<FigureOutput> {
     let ctx = Context::new(inputs);
@@ -762,14 +670,6 @@ mod tests {
         assert_eq!(sci_label(1e-3), "0.001");
         assert_eq!(sci_label(2.5e-4), "2.5×10^{\u{2212}4}");
         assert_eq!(sci_label(0.0), "0");
-    }
-
-    #[test]
-    fn transition_width_is_read_from_the_equation_text() {
-        let eq = "ln(Z_c Theta^0.5) = smoothly broken power law in M (slopes k1, k2, \
-                  transition M_t, width 0.25 in ln M), M with mu_fl = 0.1";
-        assert_eq!(transition_width(eq), Some(0.25));
-        assert_eq!(transition_width("no width here"), None);
     }
 
     #[test]

@@ -1,12 +1,13 @@
 //! Figures 2–6: μ_eff(I) and φ_s(I) per μ_p (Eq. 1, φ_s(I)), μ_s(μ_p) and φ_m(μ_p) (Eqs. 3–4),
 //! the collapse with the frictional number M (Eqs. 6–8), and the effective viscosity (Eq. 9).
 
+use granrheo_analysis::fits::{label, Group, Model};
 use granrheo_analysis::models;
 
 use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale};
 use super::{
-    count_non_positive, curve, extent, fit_dash, legend_line, line, param, se_sum, Context,
-    FigureOutput, OURS_COLOUR, PAPER_COLOUR,
+    count_non_positive, curve, extent, fit_dash, legend_line, line, se_sum, Context, FigureOutput,
+    OURS_COLOUR, PAPER_COLOUR,
 };
 
 /// Fig. 2: (a) μ_eff vs I, (b) φ_s vs I, (c) μ_eff vs φ_s.
@@ -34,26 +35,14 @@ pub(crate) fn figure_2(ctx: &Context) -> FigureOutput {
     for g in &ctx.groups {
         let i_range = extent(g.rows.iter().map(|r| r.inertial_number.mean), Scale::Log10);
         if let (Some(fit), Some((lo, hi))) = (ctx.mu_s_fit(g.mu_p), i_range) {
-            if let (Some(mu_s), Some(mu_1), Some(i0)) = (
-                param(fit, &["mu_s"]),
-                param(fit, &["mu_1"]),
-                param(fit, &["I0", "I_0"]),
-            ) {
-                let pts = curve(lo, hi, Scale::Log10, 120, |i| {
-                    models::mu_of_i(i, mu_s, mu_1, i0)
-                });
+            if let Some(f) = fit.curve() {
+                let pts = curve(lo, hi, Scale::Log10, 120, f);
                 a.series.push(line("", g.style.colour, fit_dash(fit), pts));
             }
         }
         if let (Some(fit), Some((lo, hi))) = (ctx.phi_m_fit(g.mu_p), i_range) {
-            if let (Some(phi_m), Some(beta), Some(alpha)) = (
-                param(fit, &["phi_m"]),
-                param(fit, &["beta_phi", "beta"]),
-                param(fit, &["alpha"]).or(Some(1.0)),
-            ) {
-                let pts = curve(lo, hi, Scale::Log10, 120, |i| {
-                    models::phi_of_i(i, phi_m, beta, alpha)
-                });
+            if let Some(f) = fit.curve() {
+                let pts = curve(lo, hi, Scale::Log10, 120, f);
                 b.series.push(line("", g.style.colour, fit_dash(fit), pts));
             }
         }
@@ -194,24 +183,18 @@ fn mu_s_panel(ctx: &Context, b: &mut Panel) {
     if let Some((lo, hi)) = mu_p_range {
         let styles = [(OURS_COLOUR, 0usize), ("#555555", 1)];
         for (k, fit) in ctx
-            .group_fits("mu_s_of_mu_p")
+            .group_fits(Group::MuSOfMuP)
             .into_iter()
             .take(styles.len())
             .enumerate()
         {
-            if let (Some(mu_c), Some(dmu), Some(mu_0)) = (
-                param(fit, &["mu_c"]),
-                param(fit, &["delta_mu"]),
-                param(fit, &["mu_0"]),
-            ) {
+            if let Some(f) = fit.curve() {
                 let label = if fit.label.is_empty() {
                     "Eq. (3), ours".to_string()
                 } else {
                     format!("Eq. (3), ours ({})", fit.label)
                 };
-                let pts = curve(lo, hi, Scale::Log10, 150, |m| {
-                    models::mu_s_of_mu_p(m, mu_c, dmu, mu_0)
-                });
+                let pts = curve(lo, hi, Scale::Log10, 150, f);
                 b.series.push(line(&label, styles[k].0, fit_dash(fit), pts));
             }
         }
@@ -278,24 +261,18 @@ pub(crate) fn figure_4(ctx: &Context) -> FigureOutput {
     if let Some((lo, hi)) = mu_p_range {
         let styles = [OURS_COLOUR, "#555555"];
         for (k, fit) in ctx
-            .group_fits("phi_m_of_mu_p")
+            .group_fits(Group::PhiMOfMuP)
             .into_iter()
             .take(styles.len())
             .enumerate()
         {
-            if let (Some(phi_1), Some(dphi), Some(mu_0)) = (
-                param(fit, &["phi_1"]),
-                param(fit, &["delta_phi"]),
-                param(fit, &["mu_0"]),
-            ) {
+            if let Some(f) = fit.curve() {
                 let label = if fit.label.is_empty() {
                     "Eq. (4), ours".to_string()
                 } else {
                     format!("Eq. (4), ours ({})", fit.label)
                 };
-                let pts = curve(lo, hi, Scale::Log10, 150, |m| {
-                    models::phi_m_of_mu_p(m, phi_1, dphi, mu_0)
-                });
+                let pts = curve(lo, hi, Scale::Log10, 150, f);
                 b.series.push(line(&label, styles[k], fit_dash(fit), pts));
             }
         }
@@ -399,17 +376,19 @@ pub(crate) fn figure_5(ctx: &Context) -> FigureOutput {
     if let Some((lo, hi)) = m_range {
         // Our Eq. 8 fits made with the same M as the axis: `best_M` when M uses our β, else
         // `paper_M`.
-        let m_label = if ctx.m_is_ours() { "best_M" } else { "paper_M" };
-        let on_axis = |group: &str| {
+        let m_label = if ctx.m_is_ours() {
+            label::BEST_M
+        } else {
+            label::PAPER_M
+        };
+        let on_axis = |group: Group| {
             ctx.group_fits(group)
                 .into_iter()
                 .find(|f| f.label == m_label || f.label.is_empty())
         };
-        if let Some(fit) = on_axis("mu_of_M") {
-            if let (Some(d), Some(m0)) = (param(fit, &["delta_mu_m"]), param(fit, &["M0", "M_0"])) {
-                let pts = curve(lo, hi, Scale::Log10, 150, |m| {
-                    models::mu_excess_of_m(m, d, m0)
-                });
+        if let Some(fit) = on_axis(Group::MuOfM) {
+            if let Some(f) = fit.curve() {
+                let pts = curve(lo, hi, Scale::Log10, 150, f);
                 a.series
                     .push(line("Eq. (8a), ours", OURS_COLOUR, fit_dash(fit), pts));
             }
@@ -420,12 +399,9 @@ pub(crate) fn figure_5(ctx: &Context) -> FigureOutput {
         });
         a.series
             .push(line("Eq. (8a), paper", PAPER_COLOUR, Dash::Dashed, pts));
-        if let Some(fit) = on_axis("phi_of_M") {
-            let phi_j = param(fit, &["phi_J"]).unwrap_or(ctx.paper.curves.phi_of_m.phi_J);
-            if let (Some(beta), Some(alpha)) = (param(fit, &["beta_phi"]), param(fit, &["alpha"])) {
-                let pts = curve(lo, hi, Scale::Log10, 150, |m| {
-                    models::phi_deficit_of_m(m, phi_j, beta, alpha)
-                });
+        if let Some(fit) = on_axis(Group::PhiOfM) {
+            if let Some(f) = fit.curve() {
+                let pts = curve(lo, hi, Scale::Log10, 150, f);
                 b.series
                     .push(line("Eq. (8b), ours", OURS_COLOUR, fit_dash(fit), pts));
             }
@@ -509,22 +485,18 @@ pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
         .collect();
     let mut notes = vec!["φ_m per μ_p from our φ_s(I) fits.".to_string()];
     if let Some((lo, hi)) = extent(ratios.iter().copied(), Scale::Linear) {
-        for fit in ctx.group_fits("viscosity") {
-            let (Some(a0), Some(zeta)) = (param(fit, &["prefactor"]), param(fit, &["zeta"])) else {
+        for fit in ctx.group_fits(Group::Viscosity) {
+            let (Some(f), Some(zeta)) = (fit.curve(), fit.param("zeta")) else {
                 continue;
             };
-            match fit.label.as_str() {
-                "diverging" => {
-                    let pts = curve(lo, hi.min(0.999), Scale::Linear, 150, |x| {
-                        models::viscosity_diverging(x, a0, zeta)
-                    });
+            match fit.model {
+                Some(Model::ViscosityDiverging) => {
+                    let pts = curve(lo, hi.min(0.999), Scale::Linear, 150, f);
                     let label = format!("A(1 − φ_{{s}}/φ_{{m}})^{{−ζ}}, ours (ζ = {zeta:.3})");
                     b.series.push(line(&label, "#555555", fit_dash(fit), pts));
                 }
-                "printed" => {
-                    let pts = curve(lo, hi, Scale::Linear, 150, |x| {
-                        models::viscosity_printed(x, a0, zeta)
-                    });
+                Some(Model::ViscosityPrinted) => {
+                    let pts = curve(lo, hi, Scale::Linear, 150, f);
                     let label = format!("A(1 + φ_{{s}}/φ_{{m}})^{{−ζ}}, ours (ζ = {zeta:.3})");
                     b.series.push(line(&label, OURS_COLOUR, fit_dash(fit), pts));
                 }
@@ -556,12 +528,7 @@ pub(crate) fn figure_6(ctx: &Context) -> FigureOutput {
             pts,
         ));
     }
-    if let Some(v) = ctx
-        .fits()
-        .fits
-        .iter()
-        .find(|f| f.group == "viscosity" && f.label == "verdict")
-    {
+    if let Some(v) = ctx.fits().find(Group::Viscosity, label::VERDICT) {
         notes.push(format!("Fit stage's verdict: {}.", v.equation));
     }
     ctx.explain_empty(&mut b, false, true);

@@ -1,10 +1,12 @@
 //! Figures 7–8: the dimensionless granular temperature Θ = ρT_g/σ_n against I, the
 //! (μ_eff/μ_s)Θ^0.5 collapse against M, and the inverse solid fraction against Θ.
 
+use granrheo_analysis::fits::Group;
+
 use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale};
 use super::{
-    curve, extent, fit_dash, generic_curve, legend_line, line, param, sci_label, se_sum, Context,
-    FigureOutput, OURS_COLOUR,
+    curve, extent, fit_dash, legend_line, line, param, sci_label, se_sum, Context, FigureOutput,
+    OURS_COLOUR,
 };
 
 /// Θ at which the paper sees the metastable → liquid-like transition (paper.toml).
@@ -32,8 +34,8 @@ pub(crate) fn figure_7(ctx: &Context) -> FigureOutput {
     let mut drew_fit = false;
     for g in &ctx.groups {
         let range = extent(g.rows.iter().map(|r| r.inertial_number.mean), Scale::Log10);
-        if let (Some(fit), Some((lo, hi))) = (ctx.per_mu_p_fit("theta", g.mu_p), range) {
-            if let Some(f) = generic_curve(fit) {
+        if let (Some(fit), Some((lo, hi))) = (ctx.per_mu_p_fit(Group::Theta, g.mu_p), range) {
+            if let Some(f) = fit.curve() {
                 a.series.push(line(
                     "",
                     g.style.colour,
@@ -81,9 +83,9 @@ pub(crate) fn figure_7(ctx: &Context) -> FigureOutput {
         ctx.inputs.rows.iter().map(|r| ctx.frictional_number(r).0),
         Scale::Log10,
     );
-    let collapse_fit = ctx.fit_labelled("theta", "mu_ratio_theta_vs_M");
+    let collapse_fit = ctx.fit_labelled(Group::Theta, "mu_ratio_theta_vs_M");
     if let (Some(fit), Some((lo, hi))) = (collapse_fit, m_range) {
-        if let Some(f) = generic_curve(fit) {
+        if let Some(f) = fit.curve() {
             let k = param(fit, &["k", "exponent"]).unwrap_or(f64::NAN);
             let label = format!("power law, ours (slope {k:.3})");
             b.series.push(line(
@@ -131,7 +133,7 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
         Axis::linear("1/(φ_{J} + φ_{s} − φ_{m})"),
     );
     let phi_j = ctx
-        .group_fits("phi_of_M")
+        .group_fits(Group::PhiOfM)
         .into_iter()
         .find_map(|f| param(f, &["phi_J"]))
         .unwrap_or(ctx.paper.curves.phi_of_m.phi_J);
@@ -164,7 +166,7 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
         });
     }
     // 1/φ_s: one plateau per μ_p (fitted, not reported) and a shared Θ_t: drawn as a guide.
-    if let Some(fit) = ctx.fit_labelled("theta", "inv_phi_s_transition") {
+    if let Some(fit) = ctx.fit_labelled(Group::Theta, "inv_phi_s_transition") {
         if let Some(t) = param(fit, &["theta_t"]) {
             a.guides.push(Guide {
                 value: t,
@@ -174,8 +176,8 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
         }
     }
     let theta_range = extent(ctx.inputs.rows.iter().map(|r| r.theta.mean), Scale::Log10);
-    if let Some(fit) = ctx.fit_labelled("theta", "inv_phi_transition") {
-        if let (Some(f), Some((lo, hi))) = (generic_curve(fit), theta_range) {
+    if let Some(fit) = ctx.fit_labelled(Group::Theta, "inv_phi_transition") {
+        if let (Some(f), Some((lo, hi))) = (fit.curve(), theta_range) {
             b.series.push(line(
                 "y_{0}(1 + Θ/Θ_{t})^{k}, ours",
                 OURS_COLOUR,

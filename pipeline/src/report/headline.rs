@@ -2,7 +2,8 @@
 //! one-line verdict. A reader who stops after this table knows whether the paper's law holds
 //! and with which constants.
 
-use granrheo_analysis::fits::CampaignFits;
+use granrheo_analysis::fits::{label, same_mu_p, CampaignFits, Group};
+use FitRef::{AtMuP, Labelled};
 
 use super::{compare, Comparison, Verdict};
 use crate::reference::PaperReference;
@@ -14,9 +15,9 @@ pub struct HeadlineConstant {
     /// Which equation of the paper it belongs to.
     pub equation: &'static str,
     /// Fit group.
-    pub group: &'static str,
-    /// Fit label within the group.
-    pub label: &'static str,
+    pub group: Group,
+    /// Which fit of the group.
+    pub fit: FitRef,
     /// Parameter name.
     pub param: &'static str,
 }
@@ -24,16 +25,34 @@ pub struct HeadlineConstant {
 const fn constant(
     symbol: &'static str,
     equation: &'static str,
-    group: &'static str,
-    label: &'static str,
+    group: Group,
+    fit: FitRef,
     param: &'static str,
 ) -> HeadlineConstant {
     HeadlineConstant {
         symbol,
         equation,
         group,
-        label,
+        fit,
         param,
+    }
+}
+
+/// Which fit of a group a headline constant reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FitRef {
+    /// The campaign-wide fit with this label.
+    Labelled(&'static str),
+    /// The per-μ_p fit at this μ_p.
+    AtMuP(f64),
+}
+
+impl FitRef {
+    fn matches(self, f: &granrheo_analysis::fits::EquationFit) -> bool {
+        match self {
+            FitRef::Labelled(l) => f.mu_p.is_none() && f.label == l,
+            FitRef::AtMuP(m) => f.mu_p.is_some_and(|x| same_mu_p(x, m)),
+        }
     }
 }
 
@@ -41,48 +60,90 @@ const fn constant(
 /// with μ_0 shared with Eq. 3, as the paper states; Eq. 8a with the paper's M (μ_fl = 0.1,
 /// β = 3.5), so that Δμ_m and M_0 compare like with like; ξ at the two μ_p the paper quotes.
 pub const HEADLINE: &[HeadlineConstant] = &[
-    constant("μ_c", "Eq. 3", "mu_s_of_mu_p", "free_mu0", "mu_c"),
-    constant("Δμ", "Eq. 3", "mu_s_of_mu_p", "free_mu0", "delta_mu"),
-    constant("μ_0", "Eq. 3", "mu_s_of_mu_p", "free_mu0", "mu_0"),
-    constant("φ_1", "Eq. 4", "phi_m_of_mu_p", "shared_mu0", "phi_1"),
-    constant("Δφ", "Eq. 4", "phi_m_of_mu_p", "shared_mu0", "delta_phi"),
+    constant(
+        "μ_c",
+        "Eq. 3",
+        Group::MuSOfMuP,
+        Labelled(label::FREE_MU0),
+        "mu_c",
+    ),
+    constant(
+        "Δμ",
+        "Eq. 3",
+        Group::MuSOfMuP,
+        Labelled(label::FREE_MU0),
+        "delta_mu",
+    ),
+    constant(
+        "μ_0",
+        "Eq. 3",
+        Group::MuSOfMuP,
+        Labelled(label::FREE_MU0),
+        "mu_0",
+    ),
+    constant(
+        "φ_1",
+        "Eq. 4",
+        Group::PhiMOfMuP,
+        Labelled(label::SHARED_MU0),
+        "phi_1",
+    ),
+    constant(
+        "Δφ",
+        "Eq. 4",
+        Group::PhiMOfMuP,
+        Labelled(label::SHARED_MU0),
+        "delta_phi",
+    ),
     constant(
         "μ_fl",
         "Eqs. 6–7",
-        "frictional_number",
-        "best_collapse",
+        Group::FrictionalNumber,
+        Labelled(label::BEST_COLLAPSE),
         "mu_fl",
     ),
     constant(
         "β",
         "Eqs. 6–7",
-        "frictional_number",
-        "best_collapse",
+        Group::FrictionalNumber,
+        Labelled(label::BEST_COLLAPSE),
         "beta",
     ),
     constant(
         "β/μ_fl",
         "Eqs. 6–7",
-        "frictional_number",
-        "best_collapse",
+        Group::FrictionalNumber,
+        Labelled(label::BEST_COLLAPSE),
         "beta_over_mu_fl",
     ),
-    constant("Δμ_m", "Eq. 8a", "mu_of_M", "paper_M", "delta_mu_m"),
-    constant("M_0", "Eq. 8a", "mu_of_M", "paper_M", "M0"),
+    constant(
+        "Δμ_m",
+        "Eq. 8a",
+        Group::MuOfM,
+        Labelled(label::PAPER_M),
+        "delta_mu_m",
+    ),
+    constant(
+        "M_0",
+        "Eq. 8a",
+        Group::MuOfM,
+        Labelled(label::PAPER_M),
+        "M0",
+    ),
     constant(
         "Θ transition",
         "Fig. 8",
-        "theta",
-        "inv_phi_s_transition",
+        Group::Theta,
+        Labelled("inv_phi_s_transition"),
         "theta_t",
     ),
-    constant("ξ (μ_p = 1e-5)", "Fig. 7", "theta", "xi mu_p=0.00001", "xi"),
-    constant("ξ (μ_p = 0.4)", "Fig. 7", "theta", "xi mu_p=0.4", "xi"),
+    constant("ξ (μ_p = 1e-5)", "Fig. 7", Group::Theta, AtMuP(1e-5), "xi"),
+    constant("ξ (μ_p = 0.4)", "Fig. 7", Group::Theta, AtMuP(0.4), "xi"),
     constant(
         "ζ (diverging form)",
         "Eq. 9",
-        "viscosity",
-        "diverging",
+        Group::Viscosity,
+        Labelled("diverging"),
         "zeta",
     ),
 ];
@@ -110,9 +171,8 @@ pub fn headline_rows(fits: &CampaignFits, paper: &PaperReference) -> Vec<Headlin
         .iter()
         .map(|k| {
             let comparison = fits
-                .fits
-                .iter()
-                .find(|f| f.group == k.group && f.label == k.label)
+                .in_group(k.group)
+                .find(|f| k.fit.matches(f))
                 .and_then(|f| compare(f, paper).into_iter().find(|c| c.param == k.param));
             HeadlineRow {
                 constant: k,

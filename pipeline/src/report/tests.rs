@@ -6,7 +6,7 @@ use crate::figures::{
     CaseHistograms, CaseProfile, Pdf, ShearStressSeries, SideView, SideViewSphere,
 };
 use granrheo_analysis::case::{Estimate, FlowRegime, ObservedCase};
-use granrheo_analysis::fits::FittedParam;
+use granrheo_analysis::fits::{FittedParam, Model};
 use granrheo_analysis::models;
 
 const MU_PS: [f64; 4] = [1e-5, 1e-3, 0.1, 0.4];
@@ -89,10 +89,27 @@ fn p(name: &str, value: f64, se: f64) -> FittedParam {
     }
 }
 
+/// A converged fit of the group named `group`; a `mu_p=` label makes it a per-μ_p fit, and
+/// the group's usual model is attached (as the fit stage does).
 fn fit(group: &str, label: &str, params: Vec<FittedParam>) -> EquationFit {
+    let g = Group::from_name(group).unwrap_or_else(|| panic!("no group {group}"));
+    let mu_p = label
+        .find("mu_p=")
+        .and_then(|k| label[k + 5..].split(' ').next()?.parse().ok());
+    let model = match g {
+        Group::MuOfI => Some(Model::MuOfI),
+        Group::PhiOfI => Some(Model::PhiOfI { alpha_free: true }),
+        Group::MuSOfMuP => Some(Model::MuSOfMuP),
+        Group::PhiMOfMuP => Some(Model::PhiMOfMuP),
+        Group::MuOfM => Some(Model::MuExcessOfM),
+        Group::Theta if mu_p.is_some() => Some(Model::ThetaOfI),
+        _ => None,
+    };
     EquationFit {
-        group: group.into(),
+        group: g,
         label: label.into(),
+        mu_p,
+        model,
         equation: format!("{group} model"),
         params,
         r_squared: 0.99,
@@ -401,7 +418,7 @@ fn fits_toml_parses_back_with_every_required_section() {
     let doc: toml::Table = toml::from_str(&text).unwrap();
     for group in REQUIRED_GROUPS {
         let g = doc
-            .get(group)
+            .get(group.name())
             .and_then(|g| g.as_table())
             .unwrap_or_else(|| panic!("{group} missing"));
         assert!(g.contains_key("status"), "{group}");
@@ -527,7 +544,11 @@ fn empty_campaign_still_writes_a_report_saying_no_data() {
     let doc: toml::Table =
         toml::from_str(&std::fs::read_to_string(&summary.fits_toml).unwrap()).unwrap();
     for group in REQUIRED_GROUPS {
-        assert_eq!(doc[group]["status"].as_str(), Some("skipped"), "{group}");
+        assert_eq!(
+            doc[group.name()]["status"].as_str(),
+            Some("skipped"),
+            "{group}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -558,9 +579,7 @@ fn report_draws_the_fit_stage_output() {
     // M uses our β when the best-collapse fit converged.
     let best = s
         .fits
-        .fits
-        .iter()
-        .find(|f| f.group == "frictional_number" && f.label == "best_collapse")
+        .find(Group::FrictionalNumber, "best_collapse")
         .unwrap();
     assert!(
         matches!(best.status, FitStatus::Converged(_)),
@@ -577,7 +596,7 @@ fn report_draws_the_fit_stage_output() {
     let doc: toml::Table =
         toml::from_str(&std::fs::read_to_string(&summary.fits_toml).unwrap()).unwrap();
     for group in REQUIRED_GROUPS {
-        assert!(doc.contains_key(group), "{group}");
+        assert!(doc.contains_key(group.name()), "{group}");
     }
     // μ_c of the refit Eq. 3 recovers the paper's 0.13 the campaign was generated with.
     let mu_c = doc["mu_s_of_mu_p"]
@@ -598,10 +617,10 @@ fn report_draws_the_fit_stage_output() {
     for r in &rows {
         assert!(
             r.comparison.is_some(),
-            "{} ({} / {} / {}) not found in the fit output",
+            "{} ({} / {:?} / {}) not found in the fit output",
             r.constant.symbol,
             r.constant.group,
-            r.constant.label,
+            r.constant.fit,
             r.constant.param
         );
     }
@@ -636,11 +655,11 @@ fn shared_equation_texts_are_listed_once_with_their_labels() {
         fit("mu_of_M", "", vec![]),
     ];
     assert_eq!(
-        equations(&fits, "mu_of_I"),
+        equations(&fits, Group::MuOfI),
         vec![(
             "mu_p=0.1, mu_p=0.4".to_string(),
             "mu_of_I model".to_string()
         )]
     );
-    assert_eq!(equations(&fits, "mu_of_M")[0].0, "all");
+    assert_eq!(equations(&fits, Group::MuOfM)[0].0, "all");
 }

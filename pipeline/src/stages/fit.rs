@@ -1,7 +1,8 @@
 //! The fit stage: every observe row of the campaign → `granrheo_analysis::campaign::campaign_fits`.
 //!
-//! Artifacts: `fits.parquet` (one row per fitted parameter: `group`, `label`, `equation`,
-//! `param`, `value`, `se`, `paper` (NaN when the paper gives none), `r_squared`,
+//! Artifacts: `fits.parquet` (one row per fitted parameter: `group`, `label`, `mu_p` (NaN for
+//! a campaign-wide fit), `model` (the curve's `granrheo_analysis::models::Model` name, empty
+//! for counts, measures and verdicts), `equation`, `param`, `value`, `se`, `paper` (NaN when the paper gives none), `r_squared`,
 //! `reduced_chi2`, `n_points`, `status` ∈ {converged, not_converged, skipped}, `status_detail`;
 //! a fit without parameters has one row with an empty `param`) and `observed.parquet` (every
 //! case's observe row in case order, the table the fits read — handy for users).
@@ -10,7 +11,7 @@ use std::collections::BTreeMap;
 
 use granrheo_analysis::campaign::{campaign_fits, CampaignFitSettings};
 use granrheo_analysis::case::ObservedCase;
-use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus, FittedParam};
+use granrheo_analysis::fits::{CampaignFits, EquationFit, FitStatus, FittedParam, Group, Model};
 
 use super::observe::{observed_from_table, observed_table, OBSERVE_FILE};
 use crate::dag::RunContext;
@@ -55,8 +56,9 @@ pub fn fits_table(fits: &CampaignFits) -> Table {
         };
         for p in params {
             for (name, v) in [
-                ("group", fit.group.as_str()),
+                ("group", fit.group.name()),
                 ("label", fit.label.as_str()),
+                ("model", fit.model.map_or("", Model::name)),
                 ("equation", fit.equation.as_str()),
                 ("param", p.map_or("", |p| p.name.as_str())),
                 ("status", status),
@@ -65,6 +67,7 @@ pub fn fits_table(fits: &CampaignFits) -> Table {
                 cols.entry(name).or_default().push(v.to_string());
             }
             for (name, v) in [
+                ("mu_p", fit.mu_p.unwrap_or(f64::NAN)),
                 ("value", p.map_or(f64::NAN, |p| p.value)),
                 ("se", p.map_or(f64::NAN, |p| p.se)),
                 ("paper", p.and_then(|p| p.paper).unwrap_or(f64::NAN)),
@@ -83,6 +86,8 @@ pub fn fits_table(fits: &CampaignFits) -> Table {
     let f = |name: &str| ColumnValues::F64(nums.get(name).cloned().unwrap_or_default());
     t.push("group", group);
     t.push("label", label);
+    t.push("mu_p", f("mu_p"));
+    t.push("model", s("model"));
     t.push("equation", equation);
     t.push("param", param);
     t.push("value", f("value"));
@@ -112,6 +117,11 @@ pub fn fits_from_table(t: &Table) -> Result<CampaignFits> {
         t.u64s("n_points")?,
     );
     let (status, detail) = (t.strings("status")?, t.strings("status_detail")?);
+    let (mu_p, model) = (t.f64s("mu_p")?, t.strings("model")?);
+    let bad = |what: &str, v: &str| Error::Parquet {
+        path: "<table>".into(),
+        message: format!("unknown fit {what} `{v}`"),
+    };
     let mut fits: Vec<EquationFit> = Vec::new();
     let mut prev: Option<(String, String, String)> = None;
     for i in 0..t.n_rows() {
@@ -121,16 +131,18 @@ pub fn fits_from_table(t: &Table) -> Result<CampaignFits> {
                 "converged" => FitStatus::Converged(detail[i].clone()),
                 "not_converged" => FitStatus::NotConverged(detail[i].clone()),
                 "skipped" => FitStatus::Skipped(detail[i].clone()),
-                other => {
-                    return Err(Error::Parquet {
-                        path: "<table>".into(),
-                        message: format!("unknown fit status `{other}`"),
-                    })
-                }
+                other => return Err(bad("status", other)),
+            };
+            let g = Group::from_name(&group[i]).ok_or_else(|| bad("group", &group[i]))?;
+            let m = match model[i].as_str() {
+                "" => None,
+                name => Some(Model::from_name(name).ok_or_else(|| bad("model", name))?),
             };
             fits.push(EquationFit {
-                group: id.0.clone(),
+                group: g,
                 label: id.1.clone(),
+                mu_p: (!mu_p[i].is_nan()).then_some(mu_p[i]),
+                model: m,
                 equation: id.2.clone(),
                 params: Vec::new(),
                 r_squared: r2[i],
@@ -199,8 +211,10 @@ mod tests {
         let fits = CampaignFits {
             fits: vec![
                 EquationFit {
-                    group: "mu_of_I".into(),
+                    group: Group::MuOfI,
                     label: "mu_p=0.1".into(),
+                    mu_p: Some(0.1),
+                    model: Some(Model::MuOfI),
                     equation: "mu_eff = mu_s + (mu_1 - mu_s)/(1 + I0/I)".into(),
                     params: vec![
                         FittedParam {
@@ -222,8 +236,10 @@ mod tests {
                     status: FitStatus::Converged("xtol".into()),
                 },
                 EquationFit {
-                    group: "viscosity".into(),
+                    group: Group::Viscosity,
                     label: "diverging".into(),
+                    mu_p: None,
+                    model: None,
                     equation: "eta".into(),
                     params: vec![],
                     r_squared: f64::NAN,

@@ -484,7 +484,7 @@ pub fn export_cost_vs_error(
     report_dir: &Path,
 ) -> Result<Option<PathBuf>> {
     use crate::cost::{cost_vs_error, csv, figure, markdown, CaseCost};
-    use granrheo_analysis::campaign::mu_p_label;
+    use granrheo_analysis::fits::mu_p_label;
     let setting_of = |c: &crate::manifest::Case| (c.kappa, c.pack.numerics.dt_fraction);
     let mut settings: Vec<(f64, f64)> = campaign.cases.iter().map(setting_of).collect();
     settings.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));

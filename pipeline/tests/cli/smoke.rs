@@ -31,7 +31,7 @@ fn smoke_reproduction_fits_every_equation_group() {
         .unwrap()
         .parse()
         .unwrap();
-    for g in granrheo_pipeline::report::REQUIRED_GROUPS {
+    for g in granrheo_pipeline::report::REQUIRED_GROUPS.map(|g| g.name()) {
         assert_eq!(
             fits[g]["status"].as_str(),
             Some("fitted"),
