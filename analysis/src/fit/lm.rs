@@ -463,303 +463,411 @@ fn invalid(params: &[Parameter], n_points: usize, reason: String) -> LmFit {
 }
 
 /// Fit `problem` starting from `params` (see the module documentation for the algorithm).
-/// Never panics: inconsistent inputs give [`LmOutcome::Invalid`].
+/// Never panics: inconsistent inputs give [`LmOutcome::Invalid`]. The phases: validation
+/// ([`Work::new`]), the start ([`Iterate::start`]), the iterations ([`Iterate::run`], each
+/// one damped step accepted by [`Iterate::accept_a_step`]) and the statistics at the final
+/// point ([`Iterate::finish`]).
 pub fn levenberg_marquardt(
     problem: &LeastSquares<'_>,
     params: &[Parameter],
     options: &LmOptions,
 ) -> LmFit {
-    let n = problem.y.len();
-    // --- validation
-    if let Some(s) = problem.sigma {
-        if s.len() != n {
-            return invalid(params, n, format!("{} sigmas for {} points", s.len(), n));
+    let work = match Work::new(problem, params, options) {
+        Ok(w) => w,
+        Err(reason) => return invalid(params, problem.y.len(), reason),
+    };
+    let Some(mut it) = Iterate::start(&work, params, options) else {
+        let reason = "model is not finite at the start".to_string();
+        return invalid(params, problem.y.len(), reason);
+    };
+    let outcome = it.run(&work, options);
+    it.finish(&work, params, outcome)
+}
+
+impl<'p, 'a> Work<'p, 'a> {
+    /// The problem and its parameters checked for consistency (the reason when they are not).
+    fn new(
+        problem: &'p LeastSquares<'a>,
+        params: &[Parameter],
+        options: &LmOptions,
+    ) -> Result<Self, String> {
+        let n = problem.y.len();
+        if let Some(s) = problem.sigma {
+            if s.len() != n {
+                return Err(format!("{} sigmas for {} points", s.len(), n));
+            }
+            if let Some(i) = s.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(format!(
+                    "sigma[{i}] = {} is not a positive finite number",
+                    s[i]
+                ));
+            }
         }
-        if let Some(i) = s.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-            return invalid(
-                params,
-                n,
-                format!("sigma[{i}] = {} is not a positive finite number", s[i]),
-            );
+        if let Some(i) = problem.y.iter().position(|v| !v.is_finite()) {
+            return Err(format!("y[{i}] is not finite"));
         }
-    }
-    if let Some(i) = problem.y.iter().position(|v| !v.is_finite()) {
-        return invalid(params, n, format!("y[{i}] is not finite"));
-    }
-    for p in params {
-        if !p.start.is_finite() {
-            return invalid(params, n, format!("start of {} is not finite", p.name));
-        }
-        if !(p.fixed || (p.lower <= p.start && p.start <= p.upper)) {
-            return invalid(
-                params,
-                n,
-                format!(
+        for p in params {
+            if !p.start.is_finite() {
+                return Err(format!("start of {} is not finite", p.name));
+            }
+            if !(p.fixed || (p.lower <= p.start && p.start <= p.upper)) {
+                return Err(format!(
                     "start of {} = {} lies outside [{}, {}]",
                     p.name, p.start, p.lower, p.upper
-                ),
-            );
-        }
-    }
-    let free: Vec<usize> = (0..params.len()).filter(|&j| !params[j].fixed).collect();
-    let nf = free.len();
-    if nf == 0 {
-        return invalid(params, n, "no free parameter".to_string());
-    }
-    if n < nf {
-        return invalid(params, n, format!("{n} points for {nf} free parameters"));
-    }
-    let weights_sqrt: Vec<f64> = match problem.sigma {
-        Some(s) => s.iter().map(|v| 1.0 / v).collect(),
-        None => vec![1.0; n],
-    };
-    let work = Work {
-        problem,
-        weights_sqrt,
-        n_params: params.len(),
-        free: free.clone(),
-        lower: params.iter().map(|p| p.lower).collect(),
-        upper: params.iter().map(|p| p.upper).collect(),
-        typical: params
-            .iter()
-            .map(|p| if p.start != 0.0 { p.start.abs() } else { 1.0 })
-            .collect(),
-        use_analytic: options.jacobian == JacobianMethod::Analytic && problem.gradient.is_some(),
-    };
-
-    let mut p: Vec<f64> = params.iter().map(|q| q.start).collect();
-    let mut r = vec![0.0; n];
-    let mut evals = 1usize;
-    if !work.residuals(&p, &mut r) {
-        return invalid(params, n, "model is not finite at the start".to_string());
-    }
-    let mut chi2 = Work::chi2(&r);
-    let mut g = vec![0.0; n * nf];
-    let mut have_jac = work.jacobian(&p, &mut g);
-    let mut lambda = options.initial_lambda;
-    let mut nu = 2.0;
-    let mut diag_scale = vec![0.0f64; nf];
-    let mut outcome = LmOutcome::MaxIterations;
-    let mut iterations = 0;
-    let mut r_trial = vec![0.0; n];
-    // Trust radius in the scaled norm ‖D^{1/2}δ‖, set from the first Jacobian (MINPACK: factor
-    // 100 × ‖D^{1/2}p₀‖, here factor 10 which is the safer choice for far starts).
-    let mut radius = f64::NAN;
-
-    'outer: while iterations < options.max_iterations {
-        if !have_jac {
-            outcome = LmOutcome::Stalled("Jacobian is not finite".to_string());
-            break;
-        }
-        if chi2 == 0.0 {
-            outcome = LmOutcome::Converged(Termination::ZeroResidual);
-            break;
-        }
-        let (a, b) = normal_equations(&g, &r, nf);
-        for k in 0..nf {
-            diag_scale[k] = diag_scale[k].max(a[k * nf + k]);
-        }
-        if radius.is_nan() {
-            let mut norm2 = 0.0;
-            for (k, &j) in free.iter().enumerate() {
-                norm2 += diag_scale[k] * p[j] * p[j];
-            }
-            radius = if norm2 > 0.0 {
-                TRUST_FACTOR * norm2.sqrt()
-            } else {
-                TRUST_FACTOR
-            };
-        }
-        // Active set: parameters on a bound whose descent direction (b_k) points outwards.
-        let active: Vec<bool> = (0..nf)
-            .map(|k| {
-                let j = free[k];
-                (p[j] >= work.upper[j] && b[k] > 0.0) || (p[j] <= work.lower[j] && b[k] < 0.0)
-            })
-            .collect();
-        // Gradient test on the inactive components.
-        let mut cos_max: f64 = 0.0;
-        for k in 0..nf {
-            if !active[k] && a[k * nf + k] > 0.0 {
-                cos_max = cos_max.max(b[k].abs() / (a[k * nf + k] * chi2).sqrt());
+                ));
             }
         }
-        if cos_max <= options.gtol {
-            outcome = LmOutcome::Converged(Termination::SmallGradient);
-            break;
+        let free: Vec<usize> = (0..params.len()).filter(|&j| !params[j].fixed).collect();
+        let nf = free.len();
+        if nf == 0 {
+            return Err("no free parameter".to_string());
         }
-        let idx: Vec<usize> = (0..nf).filter(|&k| !active[k]).collect();
-        let m = idx.len();
-        // Inner loop: raise λ until a step is accepted.
-        loop {
-            iterations += 1;
-            if iterations > options.max_iterations {
-                outcome = LmOutcome::MaxIterations;
-                break 'outer;
-            }
-            if lambda.is_nan() || lambda >= 1e20 {
-                outcome = LmOutcome::Stalled(format!("damping exceeded 1e20 at chi2 = {chi2:e}"));
-                break 'outer;
-            }
-            let scale = |ku: usize| {
-                if diag_scale[ku] > 0.0 {
-                    diag_scale[ku]
-                } else {
-                    1.0
-                }
-            };
-            // Solve the damped system; raise λ until the scaled step ‖D^{1/2}δ‖ fits the
-            // trust radius (MINPACK's step bound).
-            let mut delta_red = None;
-            for _ in 0..200 {
-                let mut mm = vec![0.0; m * m];
-                let mut bb = vec![0.0; m];
-                for (u, &ku) in idx.iter().enumerate() {
-                    bb[u] = b[ku];
-                    for (v, &kv) in idx.iter().enumerate() {
-                        mm[u * m + v] = a[ku * nf + kv];
-                    }
-                    mm[u * m + u] += lambda * scale(ku);
-                }
-                match solve_spd(&mm, &bb) {
-                    Some(d) => {
-                        let mut norm2 = 0.0;
-                        for (u, &ku) in idx.iter().enumerate() {
-                            norm2 += scale(ku) * d[u] * d[u];
-                        }
-                        if norm2.sqrt() <= radius * (1.0 + 1e-12)
-                            || lambda.is_nan()
-                            || lambda >= 1e20
-                        {
-                            delta_red = Some(d);
-                            break;
-                        }
-                        lambda *= 2.0;
-                    }
-                    None => {
-                        lambda *= nu;
-                        nu *= 2.0;
-                    }
-                }
-            }
-            let delta_red = match delta_red {
-                Some(d) => d,
-                None => continue,
-            };
-            // Trial point, projected onto the box.
-            let mut p_trial = p.clone();
-            for (u, &ku) in idx.iter().enumerate() {
-                let j = free[ku];
-                p_trial[j] = (p[j] + delta_red[u]).clamp(work.lower[j], work.upper[j]);
-            }
-            // Actual step after projection, and the predicted reduction of the linear model:
-            // χ²(p) − ‖r − Gδ‖² = 2δᵀb − δᵀAδ.
-            let step: Vec<f64> = free.iter().map(|&j| p_trial[j] - p[j]).collect();
-            let mut pred = 0.0;
-            for k in 0..nf {
-                let mut ad = 0.0;
-                for l in 0..nf {
-                    ad += a[k * nf + l] * step[l];
-                }
-                pred += 2.0 * step[k] * b[k] - step[k] * ad;
-            }
-            let small_step = free
+        if n < nf {
+            return Err(format!("{n} points for {nf} free parameters"));
+        }
+        let weights_sqrt: Vec<f64> = match problem.sigma {
+            Some(s) => s.iter().map(|v| 1.0 / v).collect(),
+            None => vec![1.0; n],
+        };
+        Ok(Work {
+            problem,
+            weights_sqrt,
+            n_params: params.len(),
+            free,
+            lower: params.iter().map(|p| p.lower).collect(),
+            upper: params.iter().map(|p| p.upper).collect(),
+            typical: params
                 .iter()
-                .enumerate()
-                .all(|(k, &j)| step[k].abs() <= options.xtol * (p[j].abs() + options.xtol));
-            evals += 1;
-            let finite = work.residuals(&p_trial, &mut r_trial);
-            let chi2_trial = if finite {
-                Work::chi2(&r_trial)
-            } else {
-                f64::INFINITY
-            };
-            let actual = chi2 - chi2_trial;
-            let rho = if pred > 0.0 { actual / pred } else { -1.0 };
-            if finite && actual >= 0.0 && (rho > 0.0 || (actual == 0.0 && small_step)) {
-                // Accept.
-                let rel_actual = actual / chi2;
-                let rel_pred = pred / chi2;
-                let lambda_used = lambda;
-                p = p_trial;
-                std::mem::swap(&mut r, &mut r_trial);
-                chi2 = chi2_trial;
-                have_jac = work.jacobian(&p, &mut g);
-                let t = 2.0 * rho - 1.0;
-                lambda *= (1.0 - t * t * t).max(1.0 / 3.0);
-                nu = 2.0;
-                let snorm = scaled_norm(&step, &diag_scale);
-                if rho > 0.75 {
-                    radius = radius.max(3.0 * snorm);
-                } else if rho < 0.25 {
-                    radius = radius.min(0.5 * snorm.max(radius * 1e-3));
-                }
-                if small_step && (lambda_used < 1.0 || cos_max < 1e-6) {
-                    outcome = LmOutcome::Converged(Termination::SmallStep);
-                    break 'outer;
-                }
-                if rel_actual <= options.ftol && rel_pred <= options.ftol {
-                    outcome = LmOutcome::Converged(Termination::SmallReduction);
-                    break 'outer;
-                }
-                break;
+                .map(|p| if p.start != 0.0 { p.start.abs() } else { 1.0 })
+                .collect(),
+            use_analytic: options.jacobian == JacobianMethod::Analytic
+                && problem.gradient.is_some(),
+        })
+    }
+}
+
+/// The state of the iterations.
+struct Iterate {
+    /// Parameters (all, fixed ones included).
+    p: Vec<f64>,
+    /// Scaled residuals at `p`, and scratch for a trial point's.
+    r: Vec<f64>,
+    r_trial: Vec<f64>,
+    chi2: f64,
+    /// Scaled Jacobian at `p` (n × n_free) and whether it is finite.
+    g: Vec<f64>,
+    have_jac: bool,
+    /// Damping and its growth factor.
+    lambda: f64,
+    nu: f64,
+    /// Running maximum of the normal matrix's diagonal (MINPACK's D).
+    diag_scale: Vec<f64>,
+    /// Trust radius in the scaled norm ‖D^{1/2}δ‖ (NaN until the first Jacobian).
+    radius: f64,
+    iterations: usize,
+    evals: usize,
+}
+
+/// What one trial step did.
+enum Step {
+    /// Accepted; `Some` when the fit has converged there.
+    Accepted(Option<LmOutcome>),
+    /// Rejected; `Some` when no step can be accepted any more.
+    Rejected(Option<LmOutcome>),
+}
+
+impl Iterate {
+    /// The state at the start (None when the model is not finite there).
+    fn start(work: &Work<'_, '_>, params: &[Parameter], options: &LmOptions) -> Option<Self> {
+        let n = work.problem.y.len();
+        let nf = work.free.len();
+        let p: Vec<f64> = params.iter().map(|q| q.start).collect();
+        let mut r = vec![0.0; n];
+        if !work.residuals(&p, &mut r) {
+            return None;
+        }
+        let chi2 = Work::chi2(&r);
+        let mut g = vec![0.0; n * nf];
+        let have_jac = work.jacobian(&p, &mut g);
+        Some(Iterate {
+            p,
+            r,
+            r_trial: vec![0.0; n],
+            chi2,
+            g,
+            have_jac,
+            lambda: options.initial_lambda,
+            nu: 2.0,
+            diag_scale: vec![0.0f64; nf],
+            radius: f64::NAN,
+            iterations: 0,
+            evals: 1,
+        })
+    }
+
+    /// Iterate until a termination test holds or the iteration budget is spent.
+    fn run(&mut self, work: &Work<'_, '_>, options: &LmOptions) -> LmOutcome {
+        let free = &work.free;
+        let nf = free.len();
+        while self.iterations < options.max_iterations {
+            if !self.have_jac {
+                return LmOutcome::Stalled("Jacobian is not finite".to_string());
             }
-            if small_step && lambda > 1.0 {
-                // The damped step no longer moves the parameters: no descent is left at this
-                // resolution. Converged in the step sense only if the gradient is also small.
-                if cos_max <= 1e-6 {
-                    outcome = LmOutcome::Converged(Termination::SmallStep);
+            if self.chi2 == 0.0 {
+                return LmOutcome::Converged(Termination::ZeroResidual);
+            }
+            let (a, b) = normal_equations(&self.g, &self.r, nf);
+            for k in 0..nf {
+                self.diag_scale[k] = self.diag_scale[k].max(a[k * nf + k]);
+            }
+            if self.radius.is_nan() {
+                // MINPACK: factor 100 × ‖D^{1/2}p₀‖; here TRUST_FACTOR, safer for far starts.
+                let mut norm2 = 0.0;
+                for (k, &j) in free.iter().enumerate() {
+                    norm2 += self.diag_scale[k] * self.p[j] * self.p[j];
+                }
+                self.radius = if norm2 > 0.0 {
+                    TRUST_FACTOR * norm2.sqrt()
                 } else {
-                    outcome = LmOutcome::Stalled(format!(
-                        "steps below xtol do not reduce chi2 (gradient cosine {cos_max:e})"
-                    ));
-                }
-                break 'outer;
+                    TRUST_FACTOR
+                };
             }
-            radius = 0.5 * scaled_norm(&step, &diag_scale).max(radius * 1e-3);
-            lambda *= nu;
-            nu *= 2.0;
+            // Active set: parameters on a bound whose descent direction (b_k) points outwards.
+            let active: Vec<bool> = (0..nf)
+                .map(|k| {
+                    let j = free[k];
+                    (self.p[j] >= work.upper[j] && b[k] > 0.0)
+                        || (self.p[j] <= work.lower[j] && b[k] < 0.0)
+                })
+                .collect();
+            // Gradient test on the inactive components.
+            let mut cos_max: f64 = 0.0;
+            for k in 0..nf {
+                if !active[k] && a[k * nf + k] > 0.0 {
+                    cos_max = cos_max.max(b[k].abs() / (a[k * nf + k] * self.chi2).sqrt());
+                }
+            }
+            if cos_max <= options.gtol {
+                return LmOutcome::Converged(Termination::SmallGradient);
+            }
+            let idx: Vec<usize> = (0..nf).filter(|&k| !active[k]).collect();
+            if let Some(outcome) = self.accept_a_step(work, options, (&a, &b), &idx, cos_max) {
+                return outcome;
+            }
+        }
+        LmOutcome::MaxIterations
+    }
+
+    /// Raise λ until a step is accepted (None: go on iterating) or the fit ends (Some).
+    fn accept_a_step(
+        &mut self,
+        work: &Work<'_, '_>,
+        options: &LmOptions,
+        (a, b): (&[f64], &[f64]),
+        idx: &[usize],
+        cos_max: f64,
+    ) -> Option<LmOutcome> {
+        loop {
+            self.iterations += 1;
+            if self.iterations > options.max_iterations {
+                return Some(LmOutcome::MaxIterations);
+            }
+            if self.lambda.is_nan() || self.lambda >= 1e20 {
+                return Some(LmOutcome::Stalled(format!(
+                    "damping exceeded 1e20 at chi2 = {:e}",
+                    self.chi2
+                )));
+            }
+            let Some(delta_red) = self.damped_solution(a, b, idx, work.free.len()) else {
+                continue;
+            };
+            match self.try_step(work, options, (a, b), idx, &delta_red, cos_max) {
+                Step::Accepted(end) => return end,
+                Step::Rejected(Some(end)) => return Some(end),
+                Step::Rejected(None) => {}
+            }
         }
     }
 
-    // --- statistics at the final point
-    let dof = n.saturating_sub(nf);
-    let reduced_chi2 = if dof > 0 { chi2 / dof as f64 } else { f64::NAN };
-    let mut g_final = vec![0.0; n * nf];
-    let covariance = if work.jacobian(&p, &mut g_final) {
-        let (a, _) = normal_equations(&g_final, &r, nf);
-        inverse_spd(&a, nf).map(|c| {
-            let np = params.len();
-            let mut full = vec![0.0; np * np];
-            for (u, &ju) in free.iter().enumerate() {
-                for (v, &jv) in free.iter().enumerate() {
-                    full[ju * np + jv] = c[u * nf + v];
+    /// The damped system's solution on the inactive parameters `idx`, with λ raised until the
+    /// scaled step ‖D^{1/2}δ‖ fits the trust radius (MINPACK's step bound); None when no
+    /// solve succeeded within 200 tries.
+    fn damped_solution(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        idx: &[usize],
+        nf: usize,
+    ) -> Option<Vec<f64>> {
+        let m = idx.len();
+        let diag = &self.diag_scale;
+        let scale = |ku: usize| if diag[ku] > 0.0 { diag[ku] } else { 1.0 };
+        for _ in 0..200 {
+            let mut mm = vec![0.0; m * m];
+            let mut bb = vec![0.0; m];
+            for (u, &ku) in idx.iter().enumerate() {
+                bb[u] = b[ku];
+                for (v, &kv) in idx.iter().enumerate() {
+                    mm[u * m + v] = a[ku * nf + kv];
+                }
+                mm[u * m + u] += self.lambda * scale(ku);
+            }
+            match solve_spd(&mm, &bb) {
+                Some(d) => {
+                    let mut norm2 = 0.0;
+                    for (u, &ku) in idx.iter().enumerate() {
+                        norm2 += scale(ku) * d[u] * d[u];
+                    }
+                    if norm2.sqrt() <= self.radius * (1.0 + 1e-12)
+                        || self.lambda.is_nan()
+                        || self.lambda >= 1e20
+                    {
+                        return Some(d);
+                    }
+                    self.lambda *= 2.0;
+                }
+                None => {
+                    self.lambda *= self.nu;
+                    self.nu *= 2.0;
                 }
             }
-            full
-        })
-    } else {
+        }
         None
-    };
-    let (r2, r2w) = r_squared(problem, &p);
-    let at_bound = (0..params.len())
-        .map(|j| !params[j].fixed && (p[j] <= params[j].lower || p[j] >= params[j].upper))
-        .collect();
-    LmFit {
-        names: params.iter().map(|q| q.name.clone()).collect(),
-        params: p,
-        fixed: params.iter().map(|q| q.fixed).collect(),
-        at_bound,
-        covariance,
-        chi2,
-        dof,
-        reduced_chi2,
-        r_squared: r2,
-        r_squared_weighted: r2w,
-        n_points: n,
-        iterations,
-        chi2_evaluations: evals,
-        outcome,
+    }
+
+    /// Try the step `delta_red` (on the parameters `idx`, projected onto the box): accept it
+    /// when χ² falls (then adapt λ and the radius, and test convergence), else shrink.
+    fn try_step(
+        &mut self,
+        work: &Work<'_, '_>,
+        options: &LmOptions,
+        (a, b): (&[f64], &[f64]),
+        idx: &[usize],
+        delta_red: &[f64],
+        cos_max: f64,
+    ) -> Step {
+        let free = &work.free;
+        let nf = free.len();
+        let p = &self.p;
+        let mut p_trial = p.clone();
+        for (u, &ku) in idx.iter().enumerate() {
+            let j = free[ku];
+            p_trial[j] = (p[j] + delta_red[u]).clamp(work.lower[j], work.upper[j]);
+        }
+        // Actual step after projection, and the predicted reduction of the linear model:
+        // χ²(p) − ‖r − Gδ‖² = 2δᵀb − δᵀAδ.
+        let step: Vec<f64> = free.iter().map(|&j| p_trial[j] - p[j]).collect();
+        let mut pred = 0.0;
+        for k in 0..nf {
+            let mut ad = 0.0;
+            for l in 0..nf {
+                ad += a[k * nf + l] * step[l];
+            }
+            pred += 2.0 * step[k] * b[k] - step[k] * ad;
+        }
+        let small_step = free
+            .iter()
+            .enumerate()
+            .all(|(k, &j)| step[k].abs() <= options.xtol * (p[j].abs() + options.xtol));
+        self.evals += 1;
+        let finite = work.residuals(&p_trial, &mut self.r_trial);
+        let chi2_trial = if finite {
+            Work::chi2(&self.r_trial)
+        } else {
+            f64::INFINITY
+        };
+        let actual = self.chi2 - chi2_trial;
+        let rho = if pred > 0.0 { actual / pred } else { -1.0 };
+        if finite && actual >= 0.0 && (rho > 0.0 || (actual == 0.0 && small_step)) {
+            let rel_actual = actual / self.chi2;
+            let rel_pred = pred / self.chi2;
+            let lambda_used = self.lambda;
+            self.p = p_trial;
+            std::mem::swap(&mut self.r, &mut self.r_trial);
+            self.chi2 = chi2_trial;
+            self.have_jac = work.jacobian(&self.p, &mut self.g);
+            let t = 2.0 * rho - 1.0;
+            self.lambda *= (1.0 - t * t * t).max(1.0 / 3.0);
+            self.nu = 2.0;
+            let snorm = scaled_norm(&step, &self.diag_scale);
+            if rho > 0.75 {
+                self.radius = self.radius.max(3.0 * snorm);
+            } else if rho < 0.25 {
+                self.radius = self.radius.min(0.5 * snorm.max(self.radius * 1e-3));
+            }
+            if small_step && (lambda_used < 1.0 || cos_max < 1e-6) {
+                return Step::Accepted(Some(LmOutcome::Converged(Termination::SmallStep)));
+            }
+            if rel_actual <= options.ftol && rel_pred <= options.ftol {
+                return Step::Accepted(Some(LmOutcome::Converged(Termination::SmallReduction)));
+            }
+            return Step::Accepted(None);
+        }
+        if small_step && self.lambda > 1.0 {
+            // The damped step no longer moves the parameters: no descent is left at this
+            // resolution. Converged in the step sense only if the gradient is also small.
+            return Step::Rejected(Some(if cos_max <= 1e-6 {
+                LmOutcome::Converged(Termination::SmallStep)
+            } else {
+                LmOutcome::Stalled(format!(
+                    "steps below xtol do not reduce chi2 (gradient cosine {cos_max:e})"
+                ))
+            }));
+        }
+        self.radius = 0.5 * scaled_norm(&step, &self.diag_scale).max(self.radius * 1e-3);
+        self.lambda *= self.nu;
+        self.nu *= 2.0;
+        Step::Rejected(None)
+    }
+
+    /// The fit at the final point: covariance, χ² per degree of freedom, R², bounds hit.
+    fn finish(self, work: &Work<'_, '_>, params: &[Parameter], outcome: LmOutcome) -> LmFit {
+        let problem = work.problem;
+        let (free, nf) = (&work.free, work.free.len());
+        let n = problem.y.len();
+        let p = self.p;
+        let dof = n.saturating_sub(nf);
+        let reduced_chi2 = if dof > 0 {
+            self.chi2 / dof as f64
+        } else {
+            f64::NAN
+        };
+        let mut g_final = vec![0.0; n * nf];
+        let covariance = if work.jacobian(&p, &mut g_final) {
+            let (a, _) = normal_equations(&g_final, &self.r, nf);
+            inverse_spd(&a, nf).map(|c| {
+                let np = params.len();
+                let mut full = vec![0.0; np * np];
+                for (u, &ju) in free.iter().enumerate() {
+                    for (v, &jv) in free.iter().enumerate() {
+                        full[ju * np + jv] = c[u * nf + v];
+                    }
+                }
+                full
+            })
+        } else {
+            None
+        };
+        let (r2, r2w) = r_squared(problem, &p);
+        let at_bound = (0..params.len())
+            .map(|j| !params[j].fixed && (p[j] <= params[j].lower || p[j] >= params[j].upper))
+            .collect();
+        LmFit {
+            names: params.iter().map(|q| q.name.clone()).collect(),
+            params: p,
+            fixed: params.iter().map(|q| q.fixed).collect(),
+            at_bound,
+            covariance,
+            chi2: self.chi2,
+            dof,
+            reduced_chi2,
+            r_squared: r2,
+            r_squared_weighted: r2w,
+            n_points: n,
+            iterations: self.iterations,
+            chi2_evaluations: self.evals,
+            outcome,
+        }
     }
 }
 
