@@ -40,13 +40,126 @@ fn edit(text: &str, old: &str, new: &str) -> String {
     text.replacen(old, new, 1)
 }
 
+/// The manifest a bad fixture stands for. A fixture that starts (after its description line)
+/// with `#@ overlay on good/<base>.toml` holds only what differs from that base:
+/// - `[section]` then `key = value` lines: set the key (its line replaced, or added after the
+///   section's last key; a section the base lacks is appended);
+/// - `#- section.key` removes a key's line, `#- [section]` the whole section;
+/// - `#+ section: line` adds the line verbatim after the section's last key (a duplicate key).
+///
+/// The description replaces the base's first line, so positions in the messages (`line:col`)
+/// are those of the composed manifest. Any other fixture is a whole manifest.
+fn compose_fixture(text: &str) -> String {
+    let mut overlay = text.lines();
+    let description = overlay.next().unwrap_or("");
+    let Some(base) = text
+        .lines()
+        .nth(1)
+        .and_then(|l| l.strip_prefix("#@ overlay on "))
+        .and_then(|l| l.split(':').next())
+    else {
+        return text.to_string();
+    };
+    let base_text = read(&tests_dir().join("fixtures/manifests").join(base));
+    let mut lines: Vec<String> = base_text.lines().map(str::to_string).collect();
+    lines[0] = description.to_string();
+    let key_of = |l: &str| -> Option<String> {
+        let (k, _) = l.split_once('=')?;
+        let k = k.trim();
+        (!k.is_empty() && !l.starts_with('#') && !l.starts_with('[')).then(|| k.to_string())
+    };
+    // (header index, end) of a section; end is the next header or the end of the text.
+    let span = |lines: &[String], name: &str| -> Option<(usize, usize)> {
+        let h = lines.iter().position(|l| l.trim() == format!("[{name}]"))?;
+        let e = lines[h + 1..]
+            .iter()
+            .position(|l| l.starts_with('['))
+            .map_or(lines.len(), |k| h + 1 + k);
+        Some((h, e))
+    };
+    let last_key = |lines: &[String], (h, e): (usize, usize)| {
+        (h + 1..e)
+            .rev()
+            .find(|&i| key_of(&lines[i]).is_some())
+            .unwrap_or(h)
+    };
+    let mut section = String::new();
+    for l in overlay.skip(1) {
+        if let Some(target) = l.strip_prefix("#- ") {
+            if let Some(name) = target.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
+                let (h, e) = span(&lines, name).unwrap_or_else(|| panic!("no [{name}] in {base}"));
+                lines.drain(h..e);
+            } else {
+                let (name, key) = target.split_once('.').expect("#- section.key");
+                let (h, e) = span(&lines, name).unwrap_or_else(|| panic!("no [{name}] in {base}"));
+                let i = (h + 1..e)
+                    .find(|&i| key_of(&lines[i]).as_deref() == Some(key))
+                    .unwrap_or_else(|| panic!("no {target} in {base}"));
+                lines.remove(i);
+            }
+        } else if let Some(rest) = l.strip_prefix("#+ ") {
+            let (name, raw) = rest.split_once(": ").expect("#+ section: line");
+            let at = last_key(&lines, span(&lines, name).expect("#+ section exists")) + 1;
+            lines.insert(at, raw.to_string());
+        } else if l.starts_with('#') || l.trim().is_empty() {
+            continue;
+        } else if let Some(name) = l
+            .strip_prefix('[')
+            .and_then(|t| t.trim_end().strip_suffix(']'))
+        {
+            section = name.to_string();
+            if span(&lines, name).is_none() {
+                lines.push(String::new());
+                lines.push(l.to_string());
+            }
+        } else {
+            let key = key_of(l).unwrap_or_else(|| panic!("overlay line without a key: {l}"));
+            let (h, e) = span(&lines, &section).expect("a key follows its [section]");
+            match (h + 1..e).find(|&i| key_of(&lines[i]).as_deref() == Some(key.as_str())) {
+                Some(i) => lines[i] = l.to_string(),
+                None => {
+                    let at = last_key(&lines, (h, e)) + 1;
+                    lines.insert(at, l.to_string());
+                }
+            }
+        }
+    }
+    lines.join("\n") + "\n"
+}
+
+#[test]
+fn overlays_compose_onto_their_base() {
+    let overlay = "# Bad: test.\n#@ overlay on good/minimal.toml: only differences\n\
+                   [material]\nalpha = 2.3\n[numerics]\ndt_fraction = 0.3\n\
+                   #- sweep.sigma_n_pa\n#+ numerics: skin_m = 1.0e-4\n[extras]\nx = 1\n#^ x\n";
+    let composed = compose_fixture(overlay);
+    let base = minimal();
+    assert!(composed.starts_with("# Bad: test.\n[campaign]"));
+    assert!(composed.contains("poisson = 0.2\nalpha = 2.3\n"));
+    assert!(composed.contains("dt_fraction = 0.3\nskin_m = 2.5e-4\nskin_m = 1.0e-4\n"));
+    assert!(!composed.contains("sigma_n_pa"));
+    assert!(composed.ends_with("\n[extras]\nx = 1\n"));
+    assert_eq!(
+        composed.lines().count(),
+        base.lines().count() + 1 + 1 - 1 + 3,
+        "{composed}"
+    );
+    // A whole manifest passes through unchanged.
+    assert_eq!(compose_fixture(&base), base);
+}
+
 #[test]
 fn bad_fixtures_fail_with_their_stated_messages() {
     let files = fixtures("bad");
     assert!(files.len() >= 10, "only {} bad fixtures", files.len());
+    let composed_dir = std::env::temp_dir().join(format!("granrheo-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&composed_dir).unwrap();
     let mut problems = Vec::new();
-    for path in &files {
-        let text = read(path);
+    for fixture in &files {
+        let text = read(fixture);
+        // The composed manifest, under the fixture's own name (messages start with it).
+        let path = &composed_dir.join(fixture.file_name().unwrap());
+        std::fs::write(path, compose_fixture(&text)).unwrap();
         let expected: Vec<&str> = text
             .lines()
             .filter_map(|l| l.strip_prefix("#^ "))
@@ -81,6 +194,7 @@ fn bad_fixtures_fail_with_their_stated_messages() {
             }
         }
     }
+    let _ = std::fs::remove_dir_all(&composed_dir);
     assert!(
         problems.is_empty(),
         "{} problem(s):\n{}",
