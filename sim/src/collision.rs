@@ -8,8 +8,9 @@ use crate::error::SimError;
 use crate::material::{rayleigh_time_s, resolve_alpha, sphere_mass_kg};
 use crate::record::{SphereKind, SphereState};
 use crate::spec::{ContactSpec, Material, WallContactMass};
-use crate::system::{System, SystemConfig, TopWallMode};
+use crate::system::{System, SystemConfig};
 use crate::vec3::{add, cross, dot, norm2, scale, sub};
+use crate::wall::TopWallMode;
 
 /// Impact speed used by [`measure_restitution`], m/s (e of this law depends on the impact speed
 /// only through the time-step lag, which scales as v^{1/5}).

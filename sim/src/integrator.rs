@@ -1,7 +1,7 @@
 //! Velocity Verlet for one body at a time: the half kick of v and ω from the last forces and
-//! torques, the drift of the position, the displacement since the last pair-list build (which
-//! decides the next rebuild), and the top wall's half kick under pressure control. Which bodies
-//! step and in which order (fused into the force pass or not) is `system`'s and `force_pass`'s
+//! torques, the drift of the position, and the displacement since the last pair-list build
+//! (which decides the next rebuild); the top wall's kick is its drive's
+//! (`wall::TopWallMode::half_kick`). Which bodies step and in which order (fused into the force pass or not) is `system`'s and `force_pass`'s
 //! business; the arithmetic is written only here, so that every path takes the same bits.
 //!
 //! Components are independent: kicking all three and then drifting all three gives the same
@@ -32,18 +32,4 @@ pub(crate) fn drift(k: &mut Kin, dt: f64) {
 #[inline(always)]
 pub(crate) fn displacement2(pos: &Vec3, built: &Vec3) -> f64 {
     norm2([pos[0] - built[0], pos[1] - built[1], pos[2] - built[2]])
-}
-
-/// The top wall's ż after a half kick of M_w z̈ = F_z − σ_n A − c_w ż, with the damping
-/// taken at the current ż (`h` = dt/2, `load_n` = σ_n A).
-#[inline(always)]
-pub(crate) fn pressure_half_kick(
-    vz_m_s: f64,
-    fz_n: f64,
-    load_n: f64,
-    damping_n_s_m: f64,
-    mass_kg: f64,
-    h: f64,
-) -> f64 {
-    vz_m_s + (fz_n - load_n - damping_n_s_m * vz_m_s) / mass_kg * h
 }

@@ -56,7 +56,8 @@ pub use pack::{pack, pack_observed, PackProgress};
 pub use record::*;
 pub use shear::{resume_shear, shear, shear_from, shear_system, shear_system_from};
 pub use spec::*;
-pub use system::{contact_mass_kg, System, SystemConfig, TopWallMode};
+pub use system::{contact_mass_kg, System, SystemConfig};
+pub use wall::TopWallMode;
 /// Heap bytes a vector holds (its capacity, not its length).
 pub(crate) fn capacity_bytes<T>(v: &Vec<T>) -> usize {
     v.capacity() * std::mem::size_of::<T>()

@@ -16,7 +16,7 @@
 //!    for two binary contact times (Hertz, two mean spheres at the approach speed) in a row,
 //!    longer than any single impact lasts.
 //! 4. Pressure control: the wall is stopped (ż = 0) and then obeys M_w z̈ = F_z − σ_n L_x L_y −
-//!    c_w ż (see [`wall_mass_and_damping`]), until, at a check every [`SETTLE_CHECK_EVERY`]
+//!    c_w ż (see [`crate::wall::wall_mass_and_damping`]), until, at a check every [`SETTLE_CHECK_EVERY`]
 //!    steps, the mobile translational kinetic energy per sphere (spin is left out: a rattler
 //!    without contacts keeps its spin forever) and the wall's kinetic energy per mobile
 //!    sphere are both below `ke_per_sphere_tolerance` σ_n d̄³ and |F_z − σ_n L_x L_y| ≤
@@ -28,10 +28,10 @@ use crate::material::{rayleigh_time_s, resolve_alpha, sphere_mass_kg};
 use crate::neighbor::min_image;
 use crate::record::{Packing, SphereKind, SphereState};
 use crate::rng::CaseRng;
-use crate::spec::{Material, PackSpec, SizeDistribution, WallControl};
-use crate::system::{System, SystemConfig, TopWallMode};
+use crate::spec::{Material, PackSpec, SizeDistribution};
+use crate::system::{System, SystemConfig};
 use crate::validate::validate_pack;
-use crate::wall::{layer, Disk};
+use crate::wall::{layer, Disk, TopWallMode};
 
 /// Solid fraction of the dilute insertion column.
 pub const INSERT_SOLID_FRACTION: f64 = 0.30;
@@ -72,30 +72,6 @@ pub fn approach_speed_m_s(law: &ContactLaw, material: &Material, sizes: &SizeDis
     let m_eff = 0.5 * sphere_mass_kg(material, 0.5 * d);
     let delta = APPROACH_OVERLAP_FRACTION * d;
     (16.0 * law.e_eff_pa * r_eff.sqrt() * delta * delta * delta.sqrt() / (15.0 * m_eff)).sqrt()
-}
-
-/// Wall mass M_w = mass_factor × m̄ × (glued spheres in the top wall), kg, and damping
-/// c_w = damping_ratio × 2√(M_w k_eff), N s/m, where k_eff is an estimate of the packing's
-/// stiffness against the wall: per contact 1.5 k_n √δ̄ (two mean spheres, δ̄ the overlap under
-/// the mean contact force σ_n d̄²), L_x L_y/d̄² contacts in parallel per layer, and H/d̄ layers
-/// in series.
-#[allow(clippy::too_many_arguments)]
-pub fn wall_mass_and_damping(
-    control: &WallControl,
-    law: &ContactLaw,
-    mean_mobile_mass_kg: f64,
-    n_top_wall: usize,
-    d_mean_m: f64,
-    area_m2: f64,
-    height_m: f64,
-    sigma_n_pa: f64,
-) -> (f64, f64) {
-    let mass = control.mass_factor * mean_mobile_mass_kg * n_top_wall.max(1) as f64;
-    let k_n = 4.0 / 3.0 * (0.25 * d_mean_m).sqrt() * law.e_eff_pa;
-    let delta = (sigma_n_pa * d_mean_m * d_mean_m / k_n).cbrt().powi(2);
-    let layers = (height_m / d_mean_m).max(1.0);
-    let k_eff = 1.5 * k_n * delta.sqrt() * (area_m2 / (d_mean_m * d_mean_m)) / layers;
-    (mass, control.damping_ratio * 2.0 * (mass * k_eff).sqrt())
 }
 
 fn spatial_sort(items: &mut [(f64, f64, f64, f64)], cell: f64) {
@@ -344,7 +320,7 @@ pub fn pack_observed(
 
     let material = c.material;
     let mean_mass = material.density_kg_m3 * mean_sphere_volume_m3(&sizes);
-    let (wall_mass, wall_damping) = wall_mass_and_damping(
+    let pressure = TopWallMode::pressure_control(
         &spec.wall,
         &law,
         mean_mass,
@@ -354,6 +330,7 @@ pub fn pack_observed(
         h_solid / 0.6,
         spec.sigma_n_pa,
     );
+    let wall_mass = pressure.mass_kg();
     let dt = spec.numerics.dt_fraction * rayleigh_time_s(&material, sizes.d_min_m);
     let v_app = approach_speed_m_s(&law, &material, &sizes);
     let load = spec.sigma_n_pa * area;
@@ -417,11 +394,7 @@ pub fn pack_observed(
         }
     }
     // Pressure control from rest.
-    cfg.top_wall = TopWallMode::Pressure {
-        sigma_n_pa: spec.sigma_n_pa,
-        mass_kg: wall_mass,
-        damping_n_s_m: wall_damping,
-    };
+    cfg.top_wall = pressure;
     cfg.z_top_m = sys.z_top_m();
     cfg.top_wall_vz_m_s = 0.0;
     let state = sys.spheres(false);

@@ -6,7 +6,7 @@
 //! contact history is empty (the pack stage's springs are not carried over). From an earlier
 //! run's final state (a chained case) the old profile is swapped for the new one, u_x +=
 //! (U_w − U_old)(z − z_mid)/H₀, and its springs are kept. The top wall starts with the start's
-//! ż. Wall mass and damping as in `pack::wall_mass_and_damping`.
+//! ż. Wall mass and damping as in `wall::wall_mass_and_damping`.
 //!
 //! The recorder may end the run after any sample ([`Recorder::should_stop`]), may take a
 //! checkpoint after any sample at which the run goes on ([`Recorder::checkpoint_due`]; the run
@@ -22,13 +22,13 @@ use crate::checkpoint::SystemCheckpoint;
 use crate::contact::ContactLaw;
 use crate::error::SimError;
 use crate::material::{rayleigh_time_s, resolve_alpha};
-use crate::pack::wall_mass_and_damping;
 use crate::record::{
     Packing, Recorder, Sample, ShearStart, ShearSummary, Snapshot, SphereKind, Spring,
 };
 use crate::spec::ShearSpec;
-use crate::system::{System, SystemConfig, TopWallMode};
+use crate::system::{System, SystemConfig};
 use crate::validate::validate_shear;
+use crate::wall::TopWallMode;
 
 fn check_packing(p: &Packing, skin: f64) -> Result<(f64, f64), SimError> {
     let bad = |reason: String| Err(SimError::InvalidPacking { reason });
@@ -125,7 +125,7 @@ pub(crate) fn shear_system_unchecked(
     }
     let mean_mass = mass_sum / n_mobile as f64;
     let d_mean = d_sum / n_mobile as f64;
-    let (wall_mass, wall_damping) = wall_mass_and_damping(
+    let top_wall = TopWallMode::pressure_control(
         &spec.wall,
         &law,
         mean_mass,
@@ -148,11 +148,7 @@ pub(crate) fn shear_system_unchecked(
         max_overlap_fraction: spec.numerics.max_overlap_fraction,
         kinetic_energy_limit_j: ke_limit,
         wall_speed_m_s: u_w,
-        top_wall: TopWallMode::Pressure {
-            sigma_n_pa: spec.sigma_n_pa,
-            mass_kg: wall_mass,
-            damping_n_s_m: wall_damping,
-        },
+        top_wall,
         z_bottom_m: packing.z_bottom_m,
         z_top_m: packing.z_top_m,
         top_wall_vz_m_s: packing.top_wall_vz_m_s,

@@ -10,7 +10,8 @@ use crate::contact::ContactLaw;
 use crate::material::rayleigh_time_s;
 use crate::record::{SphereKind, SphereState};
 use crate::spec::{ContactSpec, WallContactMass};
-use crate::system::{System, SystemConfig, TopWallMode};
+use crate::system::{System, SystemConfig};
+use crate::wall::TopWallMode;
 
 /// True when the squeezed sphere (diameter 2 mm, overlap `q` of its diameter on each side)
 /// diverges within 20 000 steps of dt = `dt_fraction` Rayleigh times: the engine's guard trips

@@ -27,22 +27,7 @@ use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState, Spring};
 use crate::spec::{Material, WallContactMass};
 use crate::vec3::{dot, is_finite, norm2, Vec3};
-
-/// How the top wall moves in z.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TopWallMode {
-    /// z fixed velocity (given at construction, usually 0).
-    Fixed,
-    /// M_w z̈ = F_z − σ_n L_x L_y − c_w ż.
-    Pressure {
-        /// Target normal stress σ_n, Pa.
-        sigma_n_pa: f64,
-        /// Wall mass M_w, kg.
-        mass_kg: f64,
-        /// Damping coefficient c_w, N s/m.
-        damping_n_s_m: f64,
-    },
-}
+use crate::wall::TopWallMode;
 
 /// Everything a [`System`] needs besides its spheres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,22 +66,10 @@ pub struct SystemConfig {
 
 const KE_CHECK_EVERY: u64 = 64;
 
-/// The mass sphere `kind` (own mass `own_kg`) brings to the reduced mass of its contacts, kg.
-///
-/// A glued sphere cannot move on its own: it moves with its wall. The collision a mobile sphere
-/// has with it is therefore a collision with the wall body, whose reduced mass is m_i for a
-/// prescribed wall (infinite mass: 1/∞ = 0 in m_eff = (1/m_i + 1/m_w)⁻¹) and m_i M_w/(m_i + M_w)
-/// for the pressure-controlled top wall, M_w being the mass its equation of motion uses. With
-/// that m_eff, η_n = α√(m_eff k_n) gives a wall impact the same restitution as a bulk one.
+/// The mass sphere `kind` (own mass `own_kg`) brings to the reduced mass of its contacts in
+/// this system, kg (see [`crate::wall::contact_mass_kg`]).
 pub fn contact_mass_kg(cfg: &SystemConfig, kind: SphereKind, own_kg: f64) -> f64 {
-    match (cfg.wall_contact_mass, kind) {
-        (_, SphereKind::Mobile) | (WallContactMass::GluedSphere, _) => own_kg,
-        (WallContactMass::Body, SphereKind::BottomWall) => f64::INFINITY,
-        (WallContactMass::Body, SphereKind::TopWall) => match cfg.top_wall {
-            TopWallMode::Fixed => f64::INFINITY,
-            TopWallMode::Pressure { mass_kg, .. } => mass_kg,
-        },
-    }
+    crate::wall::contact_mass_kg(cfg.wall_contact_mass, &cfg.top_wall, kind, own_kg)
 }
 
 /// A periodic box of spheres with optional rough walls. See the module docs for the step.
@@ -658,24 +631,10 @@ impl System {
         Ok(())
     }
 
-    /// The top wall's ż after a half kick from the contact force `fz_n` (unchanged when its z
-    /// is driven kinematically).
+    /// The top wall's ż after a half kick from the contact force `fz_n`.
     fn top_wall_half_kick(&self, fz_n: f64, h: f64) -> f64 {
-        match self.cfg.top_wall {
-            TopWallMode::Fixed => self.vz_top,
-            TopWallMode::Pressure {
-                sigma_n_pa,
-                mass_kg,
-                damping_n_s_m,
-            } => integrator::pressure_half_kick(
-                self.vz_top,
-                fz_n,
-                sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m,
-                damping_n_s_m,
-                mass_kg,
-                h,
-            ),
-        }
+        let c = &self.cfg;
+        c.top_wall.half_kick(self.vz_top, fz_n, c.lx_m, c.ly_m, h)
     }
 
     fn check_kinetic_energy(&self) -> Result<(), SimError> {

@@ -135,7 +135,7 @@ fn validate_contact(c: &ContactSpec) -> Result<(), SimError> {
             "contact.dissipation.alpha",
             a,
             (0.0..MAX_ALPHA).contains(&a),
-            "in [0, 2.2)",
+            &format!("in [0, {MAX_ALPHA})"),
         )?,
         Dissipation::Restitution(e) => {
             check(

@@ -554,7 +554,7 @@ pub(crate) fn nearest_case_per_mu_p<T>(
     });
     out.dedup_by(|later, first| {
         let (mu_l, mu_f) = (id(later).0, id(first).0);
-        (mu_l - mu_f).abs() <= 1e-9 * mu_l.abs().max(mu_f.abs())
+        same_mu_p(mu_l, mu_f)
     });
     out
 }

@@ -422,14 +422,12 @@ pub fn youngs_from_kappa(kappa: f64, poisson: f64, sigma_n_pa: f64) -> f64 {
     granrheo_sim::youngs_from_kappa(kappa, poisson, sigma_n_pa)
 }
 
-/// Mean sphere volume of diameters uniform in [d_min, d_max], m³ (π/6 ⟨d³⟩).
+/// Mean sphere volume of diameters uniform in [d_min, d_max], m³ (π/6 ⟨d³⟩): the engine's.
 pub fn mean_sphere_volume_m3(d_min: f64, d_max: f64) -> f64 {
-    let mean_d3 = if d_max > d_min {
-        (d_max.powi(4) - d_min.powi(4)) / (4.0 * (d_max - d_min))
-    } else {
-        d_min.powi(3)
-    };
-    std::f64::consts::PI / 6.0 * mean_d3
+    granrheo_sim::pack::mean_sphere_volume_m3(&granrheo_sim::SizeDistribution {
+        d_min_m: d_min,
+        d_max_m: d_max,
+    })
 }
 
 /// Where the values that the engine checks came from in the manifest.
