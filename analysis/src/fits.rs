@@ -137,7 +137,7 @@ pub fn same_mu_p(a: f64, b: f64) -> bool {
 /// One fitted parameter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FittedParam {
-    /// Parameter name as in shared/reference/paper.toml (e.g. `mu_c`, `delta_mu`, `I0`).
+    /// Parameter name as in analysis/paper_reference.toml (e.g. `mu_c`, `delta_mu`, `I0`).
     pub name: String,
     /// Best-fit value.
     pub value: f64,

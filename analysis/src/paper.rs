@@ -1,5 +1,5 @@
 //! The paper's reported values, read from one file: `analysis/paper_reference.toml` (a copy
-//! of shared/reference/paper.toml, embedded at compile time). The fits take their constants
+//! of the paper's reported values, embedded at compile time). The fits take their constants
 //! from it here, and the pipeline's report (`granrheo_pipeline::reference`) reads the whole
 //! table from the same text.
 

@@ -2,7 +2,7 @@
 //! that shears it as our engine does (`pair_style granular`, both walls as rigid bodies).
 //!
 //! The mapping of our contact law onto LAMMPS's `hertz/material … damping tsuji tangential
-//! mindlin` pins three conventions (../shared/ECOSYSTEM.md, checked against LAMMPS 20220106):
+//! mindlin` pins three conventions (read in LAMMPS 20220106's GRANULAR sources, Debian's package):
 //! - `damping tsuji` takes a restitution and turns it into α with Tsuji's polynomial
 //!   α(e) = 1.2728 − 4.2783e + 11.087e² − 22.348e³ + 27.467e⁴ − 18.022e⁵ + 4.8218e⁶; we pass
 //!   the root of α(e) = α ([`tsuji_restitution_for_alpha`]; e = 0.1141… for α = 0.9);

@@ -1,8 +1,7 @@
-//! The paper's reported values (`analysis/paper_reference.toml`, a copy of
-//! shared/reference/paper.toml, embedded at compile time by the analysis crate, whose fits read
-//! their constants from the same text), parsed with the toml crate: the constants of the published curves
-//! as typed structs for the figures, and the whole table for looking up any parameter the report
-//! compares against.
+//! The paper's reported values (`analysis/paper_reference.toml`, embedded at compile time by
+//! the analysis crate, whose fits read their constants from the same text), parsed with the
+//! toml crate: the constants of the published curves as typed structs for the figures, and the
+//! whole table for looking up any parameter the report compares against.
 
 use serde::Deserialize;
 

@@ -1,7 +1,7 @@
 //! The fit stage: every equation of the paper refitted to a campaign's per-case rows.
 //!
 //! [`campaign_fits`] reads the observe stage's [`ObservedCase`] rows and returns a
-//! [`CampaignFits`] whose groups are the section names of `shared/reference/paper.toml`
+//! [`CampaignFits`] whose groups are the section names of `analysis/paper_reference.toml`
 //! (`mu_of_I`, `phi_of_I`, `mu_s_of_mu_p`, `phi_m_of_mu_p`, `frictional_number`, `mu_of_M`,
 //! `phi_of_M`, `viscosity`, `theta`) plus an `input` group that counts the rows used.
 //!
