@@ -97,3 +97,88 @@ pub struct ObservedCase {
     /// Flow regime.
     pub regime: Option<FlowRegime>,
 }
+
+impl ObservedCase {
+    /// Every estimate with its column name in the observe table's order. The destructuring is
+    /// exhaustive, so a new field fails to compile here until it is given a column or marked as
+    /// not an estimate: this is the one list of the estimated observables.
+    pub fn estimates_mut(&mut self) -> Vec<(&'static str, &mut Estimate)> {
+        let ObservedCase {
+            case_id: _,
+            mu_p: _,
+            sigma_n_target_pa: _,
+            wall_speed_m_s: _,
+            mean_diameter_m: _,
+            onset_strain: _,
+            trusted: _,
+            start_from: _,
+            strain_sampled: _,
+            stop_reason: _,
+            sigma_n_pa,
+            sigma_n_top_pa,
+            sigma_n_bottom_pa,
+            tau_pa,
+            tau_top_pa,
+            tau_bottom_pa,
+            mu_eff,
+            shear_rate_per_s,
+            inertial_number,
+            inertial_number_bulk,
+            bulk_shear_rate_per_s,
+            frictional_number,
+            phi_s,
+            phi_gap,
+            eta_eff_pa_s,
+            granular_temperature_m2_s2,
+            theta,
+            z_c,
+            phi_nr,
+            rattler_fraction,
+            bulk_tau_pa,
+            bulk_sigma_n_pa,
+            force_tail_rate: _,
+            regime: _,
+        } = self;
+        vec![
+            ("sigma_n_pa", sigma_n_pa),
+            ("sigma_n_top_pa", sigma_n_top_pa),
+            ("sigma_n_bottom_pa", sigma_n_bottom_pa),
+            ("tau_pa", tau_pa),
+            ("tau_top_pa", tau_top_pa),
+            ("tau_bottom_pa", tau_bottom_pa),
+            ("mu_eff", mu_eff),
+            ("shear_rate_per_s", shear_rate_per_s),
+            ("inertial_number", inertial_number),
+            ("inertial_number_bulk", inertial_number_bulk),
+            ("bulk_shear_rate_per_s", bulk_shear_rate_per_s),
+            ("frictional_number", frictional_number),
+            ("phi_s", phi_s),
+            ("phi_gap", phi_gap),
+            ("eta_eff_pa_s", eta_eff_pa_s),
+            ("granular_temperature_m2_s2", granular_temperature_m2_s2),
+            ("theta", theta),
+            ("z_c", z_c),
+            ("phi_nr", phi_nr),
+            ("rattler_fraction", rattler_fraction),
+            ("bulk_tau_pa", bulk_tau_pa),
+            ("bulk_sigma_n_pa", bulk_sigma_n_pa),
+        ]
+    }
+
+    /// Every estimate (by value) with its column name, in [`ObservedCase::estimates_mut`]'s order.
+    pub fn estimates(&self) -> Vec<(&'static str, Estimate)> {
+        let mut copy = self.clone();
+        copy.estimates_mut()
+            .into_iter()
+            .map(|(name, e)| (name, *e))
+            .collect()
+    }
+
+    /// The estimate of column `name`, if it is one.
+    pub fn estimate_mut(&mut self, name: &str) -> Option<&mut Estimate> {
+        self.estimates_mut()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, e)| e)
+    }
+}

@@ -54,97 +54,9 @@ pub fn observe_settings(campaign: &Campaign, case: &Case) -> ObserveSettings {
     }
 }
 
-/// Every estimate of a row with its column name. The destructuring is exhaustive, so a new
-/// field of `ObservedCase` fails to compile here until it is given a column.
+/// Every estimate of a row with its column name (`ObservedCase::estimates`).
 pub fn estimate_columns(c: &ObservedCase) -> Vec<(&'static str, Estimate)> {
-    let ObservedCase {
-        case_id: _,
-        mu_p: _,
-        sigma_n_target_pa: _,
-        wall_speed_m_s: _,
-        mean_diameter_m: _,
-        onset_strain: _,
-        trusted: _,
-        start_from: _,
-        strain_sampled: _,
-        stop_reason: _,
-        sigma_n_pa,
-        sigma_n_top_pa,
-        sigma_n_bottom_pa,
-        tau_pa,
-        tau_top_pa,
-        tau_bottom_pa,
-        mu_eff,
-        shear_rate_per_s,
-        inertial_number,
-        inertial_number_bulk,
-        bulk_shear_rate_per_s,
-        frictional_number,
-        phi_s,
-        phi_gap,
-        eta_eff_pa_s,
-        granular_temperature_m2_s2,
-        theta,
-        z_c,
-        phi_nr,
-        rattler_fraction,
-        bulk_tau_pa,
-        bulk_sigma_n_pa,
-        force_tail_rate: _,
-        regime: _,
-    } = c;
-    vec![
-        ("sigma_n_pa", *sigma_n_pa),
-        ("sigma_n_top_pa", *sigma_n_top_pa),
-        ("sigma_n_bottom_pa", *sigma_n_bottom_pa),
-        ("tau_pa", *tau_pa),
-        ("tau_top_pa", *tau_top_pa),
-        ("tau_bottom_pa", *tau_bottom_pa),
-        ("mu_eff", *mu_eff),
-        ("shear_rate_per_s", *shear_rate_per_s),
-        ("inertial_number", *inertial_number),
-        ("inertial_number_bulk", *inertial_number_bulk),
-        ("bulk_shear_rate_per_s", *bulk_shear_rate_per_s),
-        ("frictional_number", *frictional_number),
-        ("phi_s", *phi_s),
-        ("phi_gap", *phi_gap),
-        ("eta_eff_pa_s", *eta_eff_pa_s),
-        ("granular_temperature_m2_s2", *granular_temperature_m2_s2),
-        ("theta", *theta),
-        ("z_c", *z_c),
-        ("phi_nr", *phi_nr),
-        ("rattler_fraction", *rattler_fraction),
-        ("bulk_tau_pa", *bulk_tau_pa),
-        ("bulk_sigma_n_pa", *bulk_sigma_n_pa),
-    ]
-}
-
-fn estimate_slot<'a>(c: &'a mut ObservedCase, name: &str) -> Option<&'a mut Estimate> {
-    Some(match name {
-        "sigma_n_pa" => &mut c.sigma_n_pa,
-        "sigma_n_top_pa" => &mut c.sigma_n_top_pa,
-        "sigma_n_bottom_pa" => &mut c.sigma_n_bottom_pa,
-        "tau_pa" => &mut c.tau_pa,
-        "tau_top_pa" => &mut c.tau_top_pa,
-        "tau_bottom_pa" => &mut c.tau_bottom_pa,
-        "mu_eff" => &mut c.mu_eff,
-        "shear_rate_per_s" => &mut c.shear_rate_per_s,
-        "inertial_number" => &mut c.inertial_number,
-        "inertial_number_bulk" => &mut c.inertial_number_bulk,
-        "bulk_shear_rate_per_s" => &mut c.bulk_shear_rate_per_s,
-        "frictional_number" => &mut c.frictional_number,
-        "phi_s" => &mut c.phi_s,
-        "phi_gap" => &mut c.phi_gap,
-        "eta_eff_pa_s" => &mut c.eta_eff_pa_s,
-        "granular_temperature_m2_s2" => &mut c.granular_temperature_m2_s2,
-        "theta" => &mut c.theta,
-        "z_c" => &mut c.z_c,
-        "phi_nr" => &mut c.phi_nr,
-        "rattler_fraction" => &mut c.rattler_fraction,
-        "bulk_tau_pa" => &mut c.bulk_tau_pa,
-        "bulk_sigma_n_pa" => &mut c.bulk_sigma_n_pa,
-        _ => return None,
-    })
+    c.estimates()
 }
 
 fn regime_name(r: Option<FlowRegime>) -> &'static str {
@@ -274,7 +186,8 @@ pub fn observed_from_table(t: &Table) -> Result<Vec<ObservedCase>> {
             t.f64s(&format!("{name}_n_eff"))?,
         );
         for (i, row) in rows.iter_mut().enumerate() {
-            *estimate_slot(row, name).expect("every estimate column has a slot") = Estimate {
+            *row.estimate_mut(name)
+                .expect("every estimate column has a slot") = Estimate {
                 mean: m[i],
                 se: se[i],
                 n_eff: ne[i],
@@ -555,7 +468,7 @@ mod tests {
         };
         let names: Vec<&str> = estimate_columns(&row).into_iter().map(|(n, _)| n).collect();
         for (k, name) in names.iter().enumerate() {
-            let e = estimate_slot(&mut row, name).unwrap();
+            let e = row.estimate_mut(name).unwrap();
             *e = Estimate {
                 mean: k as f64 + 0.5,
                 se: 0.01 * k as f64,
