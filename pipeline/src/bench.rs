@@ -422,6 +422,196 @@ pub fn engine_bench_with(
     })
 }
 
+/// One variant of the skip benchmark: what the engine is asked to do beyond stepping.
+#[derive(Clone, Debug)]
+pub struct SkipVariant {
+    /// Name in the table.
+    pub name: &'static str,
+    /// What it measures.
+    pub what: &'static str,
+    /// μ_p of the run.
+    pub mu_p: f64,
+    /// What is recorded.
+    pub record: RecordRequest,
+}
+
+/// The skip benchmark's result for one variant: the median over rounds.
+#[derive(Clone, Debug)]
+pub struct SkipRow {
+    /// The variant.
+    pub variant: SkipVariant,
+    /// Median wall seconds of the timed run.
+    pub seconds: f64,
+    /// Particle-steps per second at that median.
+    pub particle_steps_per_s: f64,
+    /// Pair-list rebuilds in the run.
+    pub neighbour_rebuilds: u64,
+    /// Samples the recorder received.
+    pub samples: u64,
+    /// Snapshots the recorder received.
+    pub snapshots: u64,
+}
+
+/// Counts what a run records.
+#[derive(Default)]
+struct Counting {
+    samples: u64,
+    snapshots: u64,
+}
+
+impl Recorder for Counting {
+    fn on_sample(&mut self, _sample: &Sample) {
+        self.samples += 1;
+    }
+    fn on_snapshot(&mut self, _snapshot: &Snapshot) {
+        self.snapshots += 1;
+    }
+}
+
+/// The variants of `granrheo bench skips`, for runs of `steps` steps on the reference cell
+/// (`steps_per_strain` of its shear rate): the bare engine; samples at the standard manifest's
+/// rate (every 0.002 strain), with the bulk stress, and every 10 steps (what computing the
+/// observables every few steps would cost); snapshots with contacts at the standard's rate
+/// (every 0.1 strain) but at least twice per run; the μ_p = 0 path against the frictional path
+/// at μ_p = 1e-12 (same contacts, no friction to speak of).
+pub fn skip_variants(steps: u64, steps_per_strain: f64) -> Vec<SkipVariant> {
+    let every = |strain: f64| ((strain * steps_per_strain).round() as u64).max(1);
+    let samples = RecordRequest {
+        sample_every_steps: every(0.002),
+        ..RecordRequest::default()
+    };
+    vec![
+        SkipVariant {
+            name: "bare",
+            what: "stepping only (μ_p = 0.4, nothing recorded)",
+            mu_p: 0.4,
+            record: RecordRequest::default(),
+        },
+        SkipVariant {
+            name: "samples",
+            what: "wall-stress samples every 0.002 strain (the standard's rate)",
+            mu_p: 0.4,
+            record: samples,
+        },
+        SkipVariant {
+            name: "samples+bulk",
+            what: "the same samples with the bulk (Love–Weber) stress",
+            mu_p: 0.4,
+            record: RecordRequest {
+                bulk_stress: true,
+                ..samples
+            },
+        },
+        SkipVariant {
+            name: "dense-samples",
+            what: "samples with the bulk stress every 10 steps",
+            mu_p: 0.4,
+            record: RecordRequest {
+                sample_every_steps: 10,
+                bulk_stress: true,
+                ..RecordRequest::default()
+            },
+        },
+        SkipVariant {
+            name: "snapshots",
+            what: "samples plus snapshots with particles and contacts every 0.1 strain",
+            mu_p: 0.4,
+            record: RecordRequest {
+                snapshot_every_steps: every(0.1).min(steps / 2).max(1),
+                snapshot_particles: true,
+                snapshot_contacts: true,
+                ..samples
+            },
+        },
+        SkipVariant {
+            name: "mu_p=0",
+            what: "the frictionless path (no tangential springs)",
+            mu_p: 0.0,
+            record: RecordRequest::default(),
+        },
+        SkipVariant {
+            name: "mu_p=1e-12",
+            what: "the frictional path with no friction to speak of",
+            mu_p: 1e-12,
+            record: RecordRequest::default(),
+        },
+    ]
+}
+
+/// `granrheo bench skips`: every [`skip_variants`] run for `steps` steps from the prepared
+/// reference cell, the variants alternated in each of `rounds` rounds (so that a drifting
+/// machine affects them alike, the order rotated from round to round); the median per variant.
+pub fn skip_bench(
+    threads: usize,
+    steps: u64,
+    rounds: usize,
+    only: Option<&str>,
+) -> Result<Vec<SkipRow>, String> {
+    if threads == 0 || steps == 0 || rounds == 0 {
+        return Err(format!(
+            "threads ({threads}), steps ({steps}) and rounds ({rounds}) must be ≥ 1"
+        ));
+    }
+    let (cell, _) = reference_cell(threads)?;
+    let (_, per_strain) =
+        shear_system(&cell, &reference_shear_spec(threads, 0.4, 1.0)).map_err(|e| e.to_string())?;
+    let steps_per_strain = per_strain as f64;
+    let strain = steps as f64 / steps_per_strain;
+    let mut variants = skip_variants(steps, steps_per_strain);
+    if let Some(name) = only {
+        variants.retain(|v| v.name == name);
+        if variants.is_empty() {
+            let known: Vec<&str> = skip_variants(steps, steps_per_strain)
+                .iter()
+                .map(|v| v.name)
+                .collect();
+            return Err(format!(
+                "unknown variant `{name}` (known: {})",
+                known.join(", ")
+            ));
+        }
+    }
+    let mut times = vec![Vec::new(); variants.len()];
+    let mut last: Vec<Option<(u64, u64, u64, u64)>> = vec![None; variants.len()];
+    for round in 0..rounds {
+        // Each round starts one variant later, so no variant is always first (cold) or last.
+        for k in (0..variants.len()).map(|j| (j + round) % variants.len()) {
+            let v = &variants[k];
+            let mut spec = reference_shear_spec(threads, v.mu_p, strain);
+            spec.record = v.record;
+            let mut rec = Counting::default();
+            let start = Instant::now();
+            let summary = shear(&cell, &spec, &mut rec).map_err(|e| e.to_string())?;
+            times[k].push(start.elapsed().as_secs_f64());
+            last[k] = Some((
+                summary.steps,
+                summary.neighbour_rebuilds,
+                rec.samples,
+                rec.snapshots,
+            ));
+        }
+    }
+    let n_total = cell.spheres.len() as f64;
+    Ok(variants
+        .into_iter()
+        .zip(times)
+        .zip(last)
+        .map(|((variant, mut t), counts)| {
+            t.sort_by(f64::total_cmp);
+            let seconds = t[t.len() / 2];
+            let (run_steps, rebuilds, samples, snapshots) = counts.unwrap_or_default();
+            SkipRow {
+                variant,
+                seconds,
+                particle_steps_per_s: n_total * run_steps as f64 / seconds,
+                neighbour_rebuilds: rebuilds,
+                samples,
+                snapshots,
+            }
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -47,6 +47,12 @@ fn main() {
             stages,
         } => cli::share::export_cmd(manifest, results, output, stages),
         Command::Import { bundle, results } => cli::share::import_cmd(bundle, results),
+        Command::BenchSkips {
+            threads,
+            steps,
+            rounds,
+            variant,
+        } => commands::bench_skips(*threads, *steps, *rounds, variant.as_deref()),
         Command::BenchLammps { rounds, steps } => cli::bench_lammps::bench_lammps(
             *rounds,
             steps.unwrap_or(granrheo_pipeline::bench::DEFAULT_STEPS),

@@ -29,6 +29,7 @@ Usage:
   granrheo bench engine [--threads N] [--steps N] [--json]
   granrheo bench plan MANIFEST [--json]
   granrheo bench lammps [--rounds N] [--steps N]
+  granrheo bench skips [--threads N] [--steps N] [--rounds N] [--variant NAME]
   granrheo help | --help | --version
 
 Options:
@@ -172,6 +173,17 @@ pub enum Command {
         /// JSON output.
         json: bool,
     },
+    /// `bench skips`: what each skip of the engine saves, variants alternated.
+    BenchSkips {
+        /// Engine threads.
+        threads: Option<usize>,
+        /// Steps per timed run.
+        steps: Option<u64>,
+        /// Rounds.
+        rounds: usize,
+        /// Only this variant.
+        variant: Option<String>,
+    },
     /// `bench lammps`: granrheo and LAMMPS alternately on the reference cell.
     BenchLammps {
         /// Rounds.
@@ -254,6 +266,7 @@ struct Options {
     recompute: Option<usize>,
     seed: Option<u64>,
     rounds: Option<usize>,
+    variant: Option<String>,
     seen: Vec<&'static str>,
 }
 
@@ -355,6 +368,7 @@ fn option_help(option: &str) -> &'static str {
         "--steps" => "  --steps N       steps to time (default: the benchmark's own)",
         "--json" => "  --json          one JSON object instead of text",
         "--rounds" => "  --rounds N      alternated rounds of each code (default 3)",
+        "--variant" => "  --variant NAME  run only this variant of `bench skips` (e.g. to count its instructions)",
         "-o" => "  -o FILE         the file to write",
         "--recompute" => "  --recompute N   recompute N cases (chosen by --seed) from their cached packings and\n                  confirm byte-identical shear and observe artifacts",
         "--seed" => "  --seed S        which cases --recompute picks (default 0)",
@@ -426,8 +440,8 @@ pub fn command_help(command: &str) -> Option<String> {
         ),
         "bench" => (
             "Times the engine on the reference cell (particle-steps per second and more), or the\nexpansion, DAG and plan of a manifest (seconds per stage, to check they grow linearly).",
-            "granrheo bench engine [--threads N] [--steps N] [--json]\n  granrheo bench plan MANIFEST [--json]\n  granrheo bench lammps [--rounds N] [--steps N]",
-            &["--threads", "--steps", "--json", "--rounds"],
+            "granrheo bench engine [--threads N] [--steps N] [--json]\n  granrheo bench plan MANIFEST [--json]\n  granrheo bench lammps [--rounds N] [--steps N]\n  granrheo bench skips [--threads N] [--steps N] [--rounds N] [--variant NAME]   (what each skip saves)",
+            &["--threads", "--steps", "--json", "--rounds", "--variant"],
         ),
         _ => return None,
     };
@@ -514,6 +528,10 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 let v = value("--shard")?;
                 o.shard = Some(shard(command, &v)?);
                 o.seen.push("--shard");
+            }
+            "--variant" => {
+                o.variant = Some(value("--variant")?);
+                o.seen.push("--variant");
             }
             "--rounds" => {
                 let v = value("--rounds")?;
@@ -802,6 +820,20 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                     json: o.json,
                 });
             }
+            if o.positional.first().is_some_and(|p| p == "skips") {
+                only(
+                    command,
+                    &o,
+                    &["--threads", "--steps", "--rounds", "--variant"],
+                )?;
+                positionals(command, &o, 1, 1, "")?;
+                return Ok(Command::BenchSkips {
+                    threads: o.threads,
+                    steps: o.steps,
+                    rounds: o.rounds.unwrap_or(3),
+                    variant: o.variant,
+                });
+            }
             if o.positional.first().is_some_and(|p| p == "lammps") {
                 only(command, &o, &["--steps", "--rounds"])?;
                 positionals(command, &o, 1, 1, "")?;
@@ -816,13 +848,13 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 &o,
                 1,
                 1,
-                "what to benchmark (`engine`, `plan` or `lammps`)",
+                "what to benchmark (`engine`, `plan`, `lammps` or `skips`)",
             )?;
             if o.positional[0] != "engine" {
                 return Err(usage_error(
                     command,
                     format!(
-                        "unknown benchmark `{}` (known: engine, plan, lammps)",
+                        "unknown benchmark `{}` (known: engine, plan, lammps, skips)",
                         o.positional[0]
                     ),
                 ));
@@ -889,6 +921,18 @@ mod tests {
         assert!(p("bench gpu")
             .unwrap_err()
             .contains("unknown benchmark `gpu`"));
+        assert_eq!(
+            p("bench skips --variant mu_p=0 --steps 10").unwrap(),
+            Command::BenchSkips {
+                threads: None,
+                steps: Some(10),
+                rounds: 3,
+                variant: Some("mu_p=0".into()),
+            }
+        );
+        assert!(p("bench engine --variant bare")
+            .unwrap_err()
+            .contains("`--variant` does not apply"));
         assert!(p("launch")
             .unwrap_err()
             .contains("unknown command `launch`"));

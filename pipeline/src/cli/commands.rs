@@ -608,6 +608,64 @@ pub fn bench(threads: Option<usize>, steps: Option<u64>, json: bool) -> Result<(
     Ok(())
 }
 
+/// `granrheo bench skips`: what each skip of the engine saves, as ratios to the bare engine
+/// measured in one invocation (variants alternated round by round).
+pub fn bench_skips(
+    threads: Option<usize>,
+    steps: Option<u64>,
+    rounds: usize,
+    variant: Option<&str>,
+) -> Result<()> {
+    use granrheo_pipeline::bench::skip_bench;
+    let threads = threads.unwrap_or(1);
+    let steps = steps.unwrap_or(4000);
+    let rows = skip_bench(threads, steps, rounds, variant).map_err(|message| Error::Stage {
+        stage: "bench".into(),
+        label: format!("skips, {threads} thread(s), {steps} steps"),
+        key: String::new(),
+        source: message.into(),
+    })?;
+    let bare = rows
+        .iter()
+        .find(|r| r.variant.name == "bare")
+        .unwrap_or(&rows[0])
+        .seconds;
+    println!(
+        "reference cell, {threads} thread(s), {steps} steps per run, median of {rounds} alternated rounds"
+    );
+    println!(
+        "{:<14} {:>9} {:>12} {:>8} {:>8} {:>9} {:>9}  what",
+        "variant", "seconds", "p-steps/s", "× bare", "samples", "snapshots", "rebuilds"
+    );
+    for r in &rows {
+        println!(
+            "{:<14} {:>9.3} {:>12.3e} {:>8.3} {:>8} {:>9} {:>9}  {}",
+            r.variant.name,
+            r.seconds,
+            r.particle_steps_per_s,
+            r.seconds / bare,
+            r.samples,
+            r.snapshots,
+            r.neighbour_rebuilds,
+            r.variant.what
+        );
+    }
+    let find = |name: &str| {
+        rows.iter()
+            .find(|r| r.variant.name == name)
+            .map(|r| r.seconds)
+    };
+    if let (Some(zero), Some(tiny)) = (find("mu_p=0"), find("mu_p=1e-12")) {
+        println!(
+            "skips: μ_p = 0 path saves {:.1} % against the frictional path; samples at the standard's rate cost {:.1} %, with the bulk stress {:.1} %",
+            100.0 * (1.0 - zero / tiny),
+            100.0 * (find("samples").unwrap_or(bare) / bare - 1.0),
+            100.0 * (find("samples+bulk").unwrap_or(bare) / bare - 1.0),
+        );
+    }
+    Ok(())
+}
+
 /// `granrheo bench plan MANIFEST`: wall seconds of loading (parse, validate, expand), building
 /// the DAG (keys included) and planning against an empty cache.
 pub fn bench_plan(manifest: &Path, json: bool) -> Result<()> {
