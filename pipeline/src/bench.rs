@@ -540,7 +540,9 @@ pub fn skip_variants(steps: u64, steps_per_strain: f64) -> Vec<SkipVariant> {
 
 /// `granrheo bench skips`: every [`skip_variants`] run for `steps` steps from the prepared
 /// reference cell, the variants alternated in each of `rounds` rounds (so that a drifting
-/// machine affects them alike, the order rotated from round to round); the median per variant.
+/// machine affects them alike, the order rotated from round to round); the median per variant
+/// (the upper one for an even count). A run's time includes building its system and first pair
+/// list, the same for every variant, which pulls short runs' ratios towards 1.
 pub fn skip_bench(
     threads: usize,
     steps: u64,

@@ -5,8 +5,8 @@
 
 use serde::Deserialize;
 
-/// The embedded reference file's text.
 use granrheo_analysis::fits::{same_mu_p, Group};
+/// The embedded reference file's text.
 pub use granrheo_analysis::paper::PAPER_REFERENCE_TOML;
 
 /// Eq. (3): μ_s = μ_c + Δμ/(1 + μ_0/μ_p).

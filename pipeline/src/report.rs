@@ -220,7 +220,7 @@ fn status_word(status: &FitStatus) -> (&'static str, &str) {
     }
 }
 
-/// The equation groups in report order: the required ones, then any other in order of first fit.
+/// The equation groups in report order: the required ones, then `input` (the row counts).
 fn group_order(fits: &CampaignFits) -> Vec<Group> {
     let mut groups: Vec<Group> = REQUIRED_GROUPS.to_vec();
     for f in &fits.fits {

@@ -1,8 +1,9 @@
 //! Velocity Verlet for one body at a time: the half kick of v and ω from the last forces and
 //! torques, the drift of the position, and the displacement since the last pair-list build
-//! (which decides the next rebuild); the top wall's kick is its drive's
-//! (`wall::TopWallMode::half_kick`). Which bodies step and in which order (fused into the force pass or not) is `system`'s and `force_pass`'s
-//! business; the arithmetic is written only here, so that every path takes the same bits.
+//! (which decides the next rebuild). Which bodies step and in which order (fused into the force
+//! pass or not) is `system`'s and `force_pass`'s business; the arithmetic is written only here
+//! (the top wall's kick only in its drive, `wall::TopWallMode::half_kick`), so that every path
+//! takes the same bits.
 //!
 //! Components are independent: kicking all three and then drifting all three gives the same
 //! bits as interleaving them component by component.

@@ -64,6 +64,7 @@ fn compose_fixture(text: &str) -> String {
     let mut lines: Vec<String> = base_text.lines().map(str::to_string).collect();
     lines[0] = description.to_string();
     let key_of = |l: &str| -> Option<String> {
+        let l = l.trim_start();
         let (k, _) = l.split_once('=')?;
         let k = k.trim();
         (!k.is_empty() && !l.starts_with('#') && !l.starts_with('[')).then(|| k.to_string())
@@ -101,6 +102,8 @@ fn compose_fixture(text: &str) -> String {
             let (name, raw) = rest.split_once(": ").expect("#+ section: line");
             let at = last_key(&lines, span(&lines, name).expect("#+ section exists")) + 1;
             lines.insert(at, raw.to_string());
+        } else if ["#-", "#+", "#@"].iter().any(|d| l.starts_with(d)) {
+            panic!("malformed overlay directive in a fixture: `{l}`");
         } else if l.starts_with('#') || l.trim().is_empty() {
             continue;
         } else if let Some(name) = l
@@ -194,13 +197,15 @@ fn bad_fixtures_fail_with_their_stated_messages() {
             }
         }
     }
-    let _ = std::fs::remove_dir_all(&composed_dir);
+    // Kept on failure, so that the composed manifests named in the messages can be read.
     assert!(
         problems.is_empty(),
-        "{} problem(s):\n{}",
+        "{} problem(s) (composed manifests in {}):\n{}",
         problems.len(),
+        composed_dir.display(),
         problems.join("\n")
     );
+    let _ = std::fs::remove_dir_all(&composed_dir);
 }
 
 #[test]

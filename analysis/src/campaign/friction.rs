@@ -112,7 +112,8 @@ pub(super) fn fit_eq3_eq4(settings: &CampaignFitSettings, per: &[PerMuP]) -> Vec
                     both.len(),
                     settings.min_mu_p_values
                 ),
-            ),
+            )
+            .drawn_by(which.model()),
         });
         let pts: Vec<(f64, f64, f64)> = per
             .iter()
@@ -241,7 +242,8 @@ fn single_fit(
             which.equation(),
             pts.len(),
             format!("{} mu_p values < {need} needed", pts.len()),
-        );
+        )
+        .drawn_by(which.model());
     }
     let mu_p: Vec<f64> = pts.iter().map(|t| t.0).collect();
     let y: Vec<f64> = pts.iter().map(|t| t.1).collect();

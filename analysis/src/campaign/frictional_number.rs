@@ -330,7 +330,7 @@ pub(super) fn fit_of_m(
     };
     let eq = format!("{text}, M with mu_fl = {mu_fl}, beta = {beta}");
     if let Some(skip) = too_few_for_m(group, label, &eq, pts) {
-        return skip;
+        return skip.drawn_by(model);
     }
     let (fit, weighted) = match which {
         Eq8::Excess => eq8a_fit(settings, pts, mu_fl, Some(beta)),

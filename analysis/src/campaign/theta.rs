@@ -84,19 +84,25 @@ pub(super) fn fit_theta(
 }
 
 /// The one shape of every Θ fit: with fewer than `min` points a skip entry (`short` says
-/// why), otherwise the fit.
+/// why), otherwise the fit; either way drawn by `model` when it is one curve.
+#[allow(clippy::too_many_arguments)]
 fn fit_group(
     label: &str,
     equation: &str,
+    model: Option<Model>,
     n: usize,
     min: usize,
     short: impl FnOnce() -> String,
     fit: impl FnOnce() -> EquationFit,
 ) -> EquationFit {
-    if n < min {
+    let f = if n < min {
         skipped(Group::Theta, label, equation, n, short())
     } else {
         fit()
+    };
+    match model {
+        Some(m) => f.drawn_by(m),
+        None => f,
     }
 }
 
@@ -132,7 +138,7 @@ fn theta_of_i(inp: &ThetaInputs, mu_p: f64, g: &[Row]) -> EquationFit {
     let eq = "Theta = c I^xi (fitted as ln Theta)";
     let pts: Vec<&Row> = g.iter().filter(|r| has_theta(r)).collect();
     let short = || format!("{} points with Theta > 0 (< 3)", pts.len());
-    let fit = fit_group(&label, eq, pts.len(), 3, short, || {
+    let fit = fit_group(&label, eq, None, pts.len(), 3, short, || {
         let x: Vec<f64> = pts.iter().map(|r| r.i.mean).collect();
         let y: Vec<f64> = pts.iter().map(|r| r.theta.mean.ln()).collect();
         let s: Vec<f64> = pts.iter().map(|r| r.theta.se / r.theta.mean).collect();
@@ -172,21 +178,28 @@ fn mu_ratio_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
         })
         .collect();
     let short = || format!("{} points (< 3)", pts.len());
-    fit_group(label, &eq, pts.len(), 3, short, || {
-        let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
-        let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-        let s: Vec<f64> = pts.iter().map(|t| t.2).collect();
-        let (fit, weighted) = log_power_law(inp.settings, &x, &y, &s, ["ln_c", "k"]);
-        let se = ses(&fit, weighted);
-        let params = vec![
-            exp_param("c", &fit, &se, 0, None),
-            plain(&fit, &se, 1, None),
-            measure("theta_exponent", 0.5),
-        ];
-        let note = "collapse measure: reduced chi2";
-        equation_fit(Group::Theta, label, &eq, &fit, params, weighted, note)
-            .drawn_by(Model::PowerLaw)
-    })
+    fit_group(
+        label,
+        &eq,
+        Some(Model::PowerLaw),
+        pts.len(),
+        3,
+        short,
+        || {
+            let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
+            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+            let s: Vec<f64> = pts.iter().map(|t| t.2).collect();
+            let (fit, weighted) = log_power_law(inp.settings, &x, &y, &s, ["ln_c", "k"]);
+            let se = ses(&fit, weighted);
+            let params = vec![
+                exp_param("c", &fit, &se, 0, None),
+                plain(&fit, &se, 1, None),
+                measure("theta_exponent", 0.5),
+            ];
+            let note = "collapse measure: reduced chi2";
+            equation_fit(Group::Theta, label, &eq, &fit, params, weighted, note)
+        },
+    )
 }
 
 /// Z_c Θ^0.5 against M: a smoothly broken power law of fixed width in ln M.
@@ -209,37 +222,45 @@ fn zc_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
         })
         .collect();
     let short = || format!("{} points (< 6)", pts.len());
-    fit_group(label, &eq, pts.len(), 6, short, || {
-        let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
-        let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-        let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
-        let model =
-            |p: &[f64], k: usize| models::broken_power_law_ln(x[k], p[0], p[1], p[2], p[3], wdt);
-        let (xlo, xhi) = min_max(x.iter().copied());
-        let ymean = y.iter().sum::<f64>() / y.len() as f64;
-        let starts: Vec<Vec<Parameter>> = ln_transition_starts(xlo, xhi)
-            .map(|lt| {
-                vec![
-                    Parameter::free("ln_y_t", ymean),
-                    Parameter::bounded("k1", 0.5, -20.0, 20.0),
-                    Parameter::bounded("k2", 1.5, -20.0, 20.0),
-                    Parameter::bounded("ln_M_t", lt, xlo.ln(), xhi.ln()),
-                ]
-            })
-            .collect();
-        let fit = best_of_starts(settings, &y, w.as_deref(), &model, &starts);
-        let se = ses(&fit, w.is_some());
-        let params = vec![
-            plain(&fit, &se, 1, None),
-            plain(&fit, &se, 2, None),
-            exp_param("M_t", &fit, &se, 3, Some(paper.zc_theta_vs_m_transition)),
-            exp_param("y_t", &fit, &se, 0, None),
-            measure("width_ln", wdt),
-        ];
-        let note = "M_t confined to the data's M range";
-        equation_fit(Group::Theta, label, &eq, &fit, params, w.is_some(), note)
-            .drawn_by(Model::BrokenPowerLaw)
-    })
+    fit_group(
+        label,
+        &eq,
+        Some(Model::BrokenPowerLaw),
+        pts.len(),
+        6,
+        short,
+        || {
+            let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
+            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+            let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
+            let model = |p: &[f64], k: usize| {
+                models::broken_power_law_ln(x[k], p[0], p[1], p[2], p[3], wdt)
+            };
+            let (xlo, xhi) = min_max(x.iter().copied());
+            let ymean = y.iter().sum::<f64>() / y.len() as f64;
+            let starts: Vec<Vec<Parameter>> = ln_transition_starts(xlo, xhi)
+                .map(|lt| {
+                    vec![
+                        Parameter::free("ln_y_t", ymean),
+                        Parameter::bounded("k1", 0.5, -20.0, 20.0),
+                        Parameter::bounded("k2", 1.5, -20.0, 20.0),
+                        Parameter::bounded("ln_M_t", lt, xlo.ln(), xhi.ln()),
+                    ]
+                })
+                .collect();
+            let fit = best_of_starts(settings, &y, w.as_deref(), &model, &starts);
+            let se = ses(&fit, w.is_some());
+            let params = vec![
+                plain(&fit, &se, 1, None),
+                plain(&fit, &se, 2, None),
+                exp_param("M_t", &fit, &se, 3, Some(paper.zc_theta_vs_m_transition)),
+                exp_param("y_t", &fit, &se, 0, None),
+                measure("width_ln", wdt),
+            ];
+            let note = "M_t confined to the data's M range";
+            equation_fit(Group::Theta, label, &eq, &fit, params, w.is_some(), note)
+        },
+    )
 }
 
 /// 1/φ_s = y0(μ_p) (1 + Θ/Θ_t)^k: one plateau per μ_p, a shared transition (not a single
@@ -262,7 +283,7 @@ fn inv_phi_s_transition(inp: &ThetaInputs) -> EquationFit {
             pts.len()
         )
     };
-    fit_group(label, eq, pts.len(), n_groups + 4, short, || {
+    fit_group(label, eq, None, pts.len(), n_groups + 4, short, || {
         let x: Vec<f64> = pts.iter().map(|t| t.0.theta.mean).collect();
         let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
         let w = weights(
@@ -317,33 +338,41 @@ fn inv_phi_transition(inp: &ThetaInputs) -> EquationFit {
         })
         .collect();
     let short = || format!("{} points (< 5)", pts.len());
-    fit_group(label, &eq, pts.len(), 5, short, || {
-        let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
-        let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-        let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
-        let model = |p: &[f64], k: usize| models::plateau_transition(x[k], p[0], p[1].exp(), p[2]);
-        let (ylo, _) = min_max(y.iter().copied());
-        let (xlo, xhi) = min_max(x.iter().copied());
-        let starts: Vec<Vec<Parameter>> = ln_transition_starts(xlo, xhi)
-            .map(|lt| {
-                vec![
-                    Parameter::bounded("y0", ylo, 0.0, 1e3),
-                    Parameter::bounded("ln_theta_t", lt, xlo.ln() - 5.0, xhi.ln() + 5.0),
-                    Parameter::bounded("k", 0.2, -20.0, 20.0),
-                ]
-            })
-            .collect();
-        let fit = best_of_starts(settings, &y, w.as_deref(), &model, &starts);
-        let se = ses(&fit, w.is_some());
-        let params = vec![
-            plain(&fit, &se, 0, None),
-            exp_param("theta_t", &fit, &se, 1, Some(paper.liquid_transition_theta)),
-            plain(&fit, &se, 2, None),
-        ];
-        let note = "phi_m per mu_p from phi_s(I) fits";
-        equation_fit(Group::Theta, label, &eq, &fit, params, w.is_some(), note)
-            .drawn_by(Model::PlateauTransition)
-    })
+    fit_group(
+        label,
+        &eq,
+        Some(Model::PlateauTransition),
+        pts.len(),
+        5,
+        short,
+        || {
+            let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
+            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+            let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
+            let model =
+                |p: &[f64], k: usize| models::plateau_transition(x[k], p[0], p[1].exp(), p[2]);
+            let (ylo, _) = min_max(y.iter().copied());
+            let (xlo, xhi) = min_max(x.iter().copied());
+            let starts: Vec<Vec<Parameter>> = ln_transition_starts(xlo, xhi)
+                .map(|lt| {
+                    vec![
+                        Parameter::bounded("y0", ylo, 0.0, 1e3),
+                        Parameter::bounded("ln_theta_t", lt, xlo.ln() - 5.0, xhi.ln() + 5.0),
+                        Parameter::bounded("k", 0.2, -20.0, 20.0),
+                    ]
+                })
+                .collect();
+            let fit = best_of_starts(settings, &y, w.as_deref(), &model, &starts);
+            let se = ses(&fit, w.is_some());
+            let params = vec![
+                plain(&fit, &se, 0, None),
+                exp_param("theta_t", &fit, &se, 1, Some(paper.liquid_transition_theta)),
+                plain(&fit, &se, 2, None),
+            ];
+            let note = "phi_m per mu_p from phi_s(I) fits";
+            equation_fit(Group::Theta, label, &eq, &fit, params, w.is_some(), note)
+        },
+    )
 }
 
 /// Z_c against φ_NR (`use_nr`) or against φ_s for contrast: one quadratic through all cases.
@@ -368,29 +397,36 @@ fn zc_collapse(inp: &ThetaInputs, use_nr: bool) -> EquationFit {
         })
         .collect();
     let short = || format!("{} points (< 5)", pts.len());
-    fit_group(label, eq, pts.len(), 5, short, || {
-        let (xlo, xhi) = min_max(pts.iter().map(|t| t.0));
-        let xc = 0.5 * (xlo + xhi);
-        let x: Vec<f64> = pts.iter().map(|t| t.0 - xc).collect();
-        let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-        let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
-        let model = |p: &[f64], k: usize| p[0] + p[1] * x[k] + p[2] * x[k] * x[k];
-        let start = vec![
-            Parameter::free("a", y.iter().sum::<f64>() / y.len() as f64),
-            Parameter::free("b", 0.0),
-            Parameter::free("c", 0.0),
-        ];
-        let fit = fit_points(inp.settings, &y, w.as_deref(), &model, &start);
-        let se = ses(&fit, w.is_some());
-        let params = vec![
-            plain(&fit, &se, 0, None),
-            plain(&fit, &se, 1, None),
-            plain(&fit, &se, 2, None),
-            measure("x_centre", xc),
-            measure("collapse_measure", fit.reduced_chi2),
-        ];
-        let note = "polynomial in (x - x_centre)";
-        equation_fit(Group::Theta, label, eq, &fit, params, w.is_some(), note)
-            .drawn_by(Model::Quadratic)
-    })
+    fit_group(
+        label,
+        eq,
+        Some(Model::Quadratic),
+        pts.len(),
+        5,
+        short,
+        || {
+            let (xlo, xhi) = min_max(pts.iter().map(|t| t.0));
+            let xc = 0.5 * (xlo + xhi);
+            let x: Vec<f64> = pts.iter().map(|t| t.0 - xc).collect();
+            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
+            let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
+            let model = |p: &[f64], k: usize| p[0] + p[1] * x[k] + p[2] * x[k] * x[k];
+            let start = vec![
+                Parameter::free("a", y.iter().sum::<f64>() / y.len() as f64),
+                Parameter::free("b", 0.0),
+                Parameter::free("c", 0.0),
+            ];
+            let fit = fit_points(inp.settings, &y, w.as_deref(), &model, &start);
+            let se = ses(&fit, w.is_some());
+            let params = vec![
+                plain(&fit, &se, 0, None),
+                plain(&fit, &se, 1, None),
+                plain(&fit, &se, 2, None),
+                measure("x_centre", xc),
+                measure("collapse_measure", fit.reduced_chi2),
+            ];
+            let note = "polynomial in (x - x_centre)";
+            equation_fit(Group::Theta, label, eq, &fit, params, w.is_some(), note)
+        },
+    )
 }

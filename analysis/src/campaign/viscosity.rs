@@ -29,8 +29,10 @@ pub(super) fn fit_viscosity(
     if use_pts.len() < 3 {
         let reason = format!("{} cases with 0 < phi_s/phi_m < 1 (< 3)", use_pts.len());
         return vec![
-            skipped(group, "printed", eq_p, use_pts.len(), reason.clone()),
-            skipped(group, "diverging", eq_d, use_pts.len(), reason.clone()),
+            skipped(group, "printed", eq_p, use_pts.len(), reason.clone())
+                .drawn_by(Model::ViscosityPrinted),
+            skipped(group, "diverging", eq_d, use_pts.len(), reason.clone())
+                .drawn_by(Model::ViscosityDiverging),
             skipped(
                 group,
                 "verdict",

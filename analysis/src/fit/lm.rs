@@ -12,7 +12,7 @@
 //! - Bounds: the trial point p + δ is projected onto the box [lower, upper] (a projected LM);
 //!   a parameter that sits on a bound while the descent direction points out of the box is held
 //!   there for that iteration (an active set). Which parameters carry bounds, and why, is decided
-//!   by the caller (see `campaign.rs`); a parameter that ends on a bound is flagged in
+//!   by the caller (see `campaign/`); a parameter that ends on a bound is flagged in
 //!   [`LmFit::at_bound`], because its standard error then describes the unconstrained curvature only.
 //! - Step bound (MINPACK's trust region): λ is raised until ‖D^{1/2}δ‖ ≤ Δ, with
 //!   Δ₀ = 10‖D^{1/2}p₀‖; Δ grows to 3‖D^{1/2}δ‖ after a good step (ρ > 0.75) and halves after a

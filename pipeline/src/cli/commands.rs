@@ -625,11 +625,11 @@ pub fn bench_skips(
         key: String::new(),
         source: message.into(),
     })?;
+    // Without the bare run (one --variant) there is no ratio to print: NaN shows as NaN.
     let bare = rows
         .iter()
         .find(|r| r.variant.name == "bare")
-        .unwrap_or(&rows[0])
-        .seconds;
+        .map_or(f64::NAN, |r| r.seconds);
     println!(
         "reference cell, {threads} thread(s), {steps} steps per run, median of {rounds} alternated rounds"
     );

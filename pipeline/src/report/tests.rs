@@ -98,7 +98,9 @@ fn fit(group: &str, label: &str, params: Vec<FittedParam>) -> EquationFit {
         .and_then(|k| label[k + 5..].split(' ').next()?.parse().ok());
     let model = match g {
         Group::MuOfI => Some(Model::MuOfI),
-        Group::PhiOfI => Some(Model::PhiOfI { alpha_free: true }),
+        Group::PhiOfI => Some(Model::PhiOfI {
+            alpha_free: !label.ends_with("alpha=1"),
+        }),
         Group::MuSOfMuP => Some(Model::MuSOfMuP),
         Group::PhiMOfMuP => Some(Model::PhiMOfMuP),
         Group::MuOfM => Some(Model::MuExcessOfM),

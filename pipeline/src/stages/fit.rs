@@ -1,9 +1,10 @@
 //! The fit stage: every observe row of the campaign → `granrheo_analysis::campaign::campaign_fits`.
 //!
 //! Artifacts: `fits.parquet` (one row per fitted parameter: `group`, `label`, `mu_p` (NaN for
-//! a campaign-wide fit), `model` (the curve's `granrheo_analysis::models::Model` name, empty
-//! for counts, measures and verdicts), `equation`, `param`, `value`, `se`, `paper` (NaN when the paper gives none), `r_squared`,
-//! `reduced_chi2`, `n_points`, `status` ∈ {converged, not_converged, skipped}, `status_detail`;
+//! a campaign-wide fit), `model` (the curve's `granrheo_analysis::models::Model` name, also
+//! on a skipped fit; empty for counts, collapse measures, verdicts and the one-plateau-per-μ_p
+//! fit), `equation`, `param`, `value`, `se`, `paper` (NaN when the paper gives none),
+//! `r_squared`, `reduced_chi2`, `n_points`, `status` ∈ {converged, not_converged, skipped}, `status_detail`;
 //! a fit without parameters has one row with an empty `param`) and `observed.parquet` (every
 //! case's observe row in case order, the table the fits read — handy for users).
 
