@@ -298,7 +298,11 @@ fn too_few_points_are_skipped_with_a_reason() {
         "{:?}",
         f.status
     );
-    assert_eq!(f.model, Some(Model::MuOfI), "a skipped fit still names its model");
+    assert_eq!(
+        f.model,
+        Some(Model::MuOfI),
+        "a skipped fit still names its model"
+    );
     let f = find_fit(&fits, "mu_s_of_mu_p", "free_mu0").unwrap();
     assert!(matches!(f.status, FitStatus::Skipped(_)));
     assert_eq!(f.model, Some(Model::MuSOfMuP));
