@@ -120,6 +120,30 @@ pub mod label {
     pub const PAPER_M: &str = "paper_M";
     /// Eq. 9's model comparison.
     pub const VERDICT: &str = "verdict";
+    /// Eq. 9 as printed.
+    pub const PRINTED: &str = "printed";
+    /// Eq. 9 in the diverging form.
+    pub const DIVERGING: &str = "diverging";
+    /// Eq. 9 as printed with the paper's constants, evaluated on our points.
+    pub const PAPER_PRINTED: &str = "paper_printed";
+    /// The collapse measure with no friction term (M ∝ I).
+    pub const BETA_ZERO: &str = "beta=0";
+    /// The collapse with β fitted, judged on φ_m − φ_s (Eq. 8b).
+    pub const BEST_COLLAPSE_PHI: &str = "best_collapse_phi";
+    /// The Eq. 8b collapse measure at the paper's (μ_fl, β).
+    pub const PAPER_MU_FL_BETA_PHI: &str = "paper_mu_fl_beta_phi";
+    /// (μ_eff/μ_s) Θ^0.5 against M.
+    pub const MU_RATIO_THETA_VS_M: &str = "mu_ratio_theta_vs_M";
+    /// Z_c Θ^0.5 against M.
+    pub const ZC_THETA_VS_M: &str = "zc_theta_vs_M";
+    /// 1/φ_s against Θ, one plateau per μ_p.
+    pub const INV_PHI_S_TRANSITION: &str = "inv_phi_s_transition";
+    /// 1/(φ_J + φ_s − φ_m) against Θ.
+    pub const INV_PHI_TRANSITION: &str = "inv_phi_transition";
+    /// Z_c against φ_NR through all cases.
+    pub const ZC_VS_PHI_NR: &str = "zc_vs_phi_nr";
+    /// Z_c against φ_s through all cases.
+    pub const ZC_VS_PHI_S: &str = "zc_vs_phi_s";
 }
 
 /// The label of a per-μ_p fit (`mu_p=0.1`, `mu_p=0.00001`: shortest round-trip decimal).

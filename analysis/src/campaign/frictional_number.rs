@@ -209,7 +209,7 @@ pub(super) fn fit_frictional_number(
     // The measure at the paper's (μ_fl, β) and with no friction term (M ∝ I).
     for (sub, mu_fl, b) in [
         (label::PAPER_MU_FL_BETA, paper.mu_fl, paper.beta),
-        ("beta=0", settings.mu_fl, 0.0),
+        (label::BETA_ZERO, settings.mu_fl, 0.0),
     ] {
         let (fit, weighted) = eq8a_fit(settings, excess, mu_fl, Some(b));
         let se = ses(&fit, weighted);
@@ -250,7 +250,7 @@ pub(super) fn fit_frictional_number(
         );
         out.push(equation_fit(
             group,
-            "best_collapse_phi",
+            label::BEST_COLLAPSE_PHI,
             &eqb,
             &fit,
             params,
@@ -266,7 +266,7 @@ pub(super) fn fit_frictional_number(
         ];
         out.push(equation_fit(
             group,
-            "paper_mu_fl_beta_phi",
+            label::PAPER_MU_FL_BETA_PHI,
             &eqb,
             &fit,
             params,
@@ -279,7 +279,7 @@ pub(super) fn fit_frictional_number(
     } else {
         out.push(skipped(
             group,
-            "best_collapse_phi",
+            label::BEST_COLLAPSE_PHI,
             &eqb,
             deficit.len(),
             "need >= 2 mu_p and >= (mu_p values + 5) cases".to_string(),

@@ -51,7 +51,7 @@ mod viscosity;
 
 use crate::case::{Estimate, ObservedCase};
 use crate::fit::LmOptions;
-use crate::fits::{mu_p_label, same_mu_p, CampaignFits, EquationFit, FitStatus, Group};
+use crate::fits::{label, mu_p_label, same_mu_p, CampaignFits, EquationFit, FitStatus, Group};
 pub use crate::paper::PaperValues;
 
 use common::{finite, measure, skipped};
@@ -265,9 +265,9 @@ pub fn campaign_fits(rows: &[ObservedCase], settings: &CampaignFitSettings) -> C
         .collect();
     let (fn_fits, best_beta) = fit_frictional_number(settings, &excess, &deficit);
     out.extend(fn_fits);
-    let mut m_choices = vec![("paper_M", paper.mu_fl, paper.beta)];
+    let mut m_choices = vec![(label::PAPER_M, paper.mu_fl, paper.beta)];
     if let Some(b) = best_beta {
-        m_choices.insert(0, ("best_M", settings.mu_fl, b));
+        m_choices.insert(0, (label::BEST_M, settings.mu_fl, b));
     }
     for (label, mu_fl, beta) in &m_choices {
         out.push(fit_of_m(

@@ -3,7 +3,7 @@
 //! function per fit, each through [`fit_group`].
 
 use crate::fit::{LmFit, Parameter};
-use crate::fits::{mu_p_label, same_mu_p, EquationFit, Group, Model};
+use crate::fits::{label, mu_p_label, same_mu_p, EquationFit, Group, Model};
 use crate::models;
 
 use super::common::*;
@@ -162,7 +162,7 @@ fn theta_of_i(inp: &ThetaInputs, mu_p: f64, g: &[Row]) -> EquationFit {
 
 /// (μ_eff/μ_s) Θ^0.5 = c M^k.
 fn mu_ratio_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
-    let label = "mu_ratio_theta_vs_M";
+    let label = label::MU_RATIO_THETA_VS_M;
     let eq = format!(
         "(mu_eff/mu_s) Theta^0.5 = c M^k (fitted in log space), {}",
         inp.m_text()
@@ -205,7 +205,7 @@ fn mu_ratio_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
 /// Z_c Θ^0.5 against M: a smoothly broken power law of fixed width in ln M.
 fn zc_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
     let (settings, paper) = (inp.settings, &inp.settings.paper);
-    let label = "zc_theta_vs_M";
+    let label = label::ZC_THETA_VS_M;
     let wdt = settings.transition_width_ln;
     let eq = format!(
         "ln(Z_c Theta^0.5) = smoothly broken power law in M (slopes k1, k2, transition M_t, width {wdt} in ln M), {}",
@@ -267,7 +267,7 @@ fn zc_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
 /// curve, so no model: the figures draw Θ_t).
 fn inv_phi_s_transition(inp: &ThetaInputs) -> EquationFit {
     let (settings, paper) = (inp.settings, &inp.settings.paper);
-    let label = "inv_phi_s_transition";
+    let label = label::INV_PHI_S_TRANSITION;
     let eq =
         "1/phi_s = y0(mu_p) (1 + Theta/Theta_t)^k, one plateau y0 per mu_p, shared Theta_t and k";
     let pts: Vec<(Row, f64)> = inp
@@ -324,7 +324,7 @@ fn inv_phi_s_transition(inp: &ThetaInputs) -> EquationFit {
 /// 1/(φ_J + φ_s − φ_m) = y0 (1 + Θ/Θ_t)^k.
 fn inv_phi_transition(inp: &ThetaInputs) -> EquationFit {
     let (settings, paper) = (inp.settings, &inp.settings.paper);
-    let label = "inv_phi_transition";
+    let label = label::INV_PHI_TRANSITION;
     let eq = format!(
         "1/(phi_J + phi_s - phi_m) = y0 (1 + Theta/Theta_t)^k, phi_J = {}",
         settings.phi_j
@@ -379,12 +379,12 @@ fn inv_phi_transition(inp: &ThetaInputs) -> EquationFit {
 fn zc_collapse(inp: &ThetaInputs, use_nr: bool) -> EquationFit {
     let (label, eq) = if use_nr {
         (
-            "zc_vs_phi_nr",
+            label::ZC_VS_PHI_NR,
             "Z_c = a + b phi_NR + c phi_NR^2 through all cases; collapse measure = reduced chi2",
         )
     } else {
         (
-            "zc_vs_phi_s",
+            label::ZC_VS_PHI_S,
             "Z_c = a + b phi_s + c phi_s^2 through all cases; collapse measure = reduced chi2",
         )
     };

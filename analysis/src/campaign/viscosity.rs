@@ -29,9 +29,9 @@ pub(super) fn fit_viscosity(
     if use_pts.len() < 3 {
         let reason = format!("{} cases with 0 < phi_s/phi_m < 1 (< 3)", use_pts.len());
         return vec![
-            skipped(group, "printed", eq_p, use_pts.len(), reason.clone())
+            skipped(group, label::PRINTED, eq_p, use_pts.len(), reason.clone())
                 .drawn_by(Model::ViscosityPrinted),
-            skipped(group, "diverging", eq_d, use_pts.len(), reason.clone())
+            skipped(group, label::DIVERGING, eq_d, use_pts.len(), reason.clone())
                 .drawn_by(Model::ViscosityDiverging),
             skipped(
                 group,
@@ -48,8 +48,8 @@ pub(super) fn fit_viscosity(
     let mut out = Vec::new();
     let mut chi = [f64::NAN; 2];
     for (k, (label, eq, sign, drawn)) in [
-        ("printed", eq_p, 1.0, Model::ViscosityPrinted),
-        ("diverging", eq_d, -1.0, Model::ViscosityDiverging),
+        (label::PRINTED, eq_p, 1.0, Model::ViscosityPrinted),
+        (label::DIVERGING, eq_d, -1.0, Model::ViscosityDiverging),
     ]
     .into_iter()
     .enumerate()
@@ -84,7 +84,7 @@ pub(super) fn fit_viscosity(
         let n = use_pts.len();
         out.push(EquationFit {
             group,
-            label: "paper_printed".to_string(),
+            label: label::PAPER_PRINTED.to_string(),
             mu_p: None,
             // An evaluation of the paper's curve, which the figures draw from paper.toml.
             model: None,

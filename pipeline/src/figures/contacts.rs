@@ -1,7 +1,7 @@
 //! Figures 9–10: the coordination number Z_c (against φ_s, φ_m − φ_s, I, and Z_cΘ^0.5 against M,
 //! with the φ_NR and φ_s/φ_m insets) and the contact-force histograms.
 
-use granrheo_analysis::fits::Group;
+use granrheo_analysis::fits::{label, Group};
 
 use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale, Series, SeriesStyle};
 use super::{
@@ -124,7 +124,7 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
         ctx.inputs.rows.iter().map(|r| ctx.frictional_number(r).0),
         Scale::Log10,
     );
-    if let Some(fit) = ctx.fit_labelled(Group::Theta, "zc_theta_vs_M") {
+    if let Some(fit) = ctx.fit_labelled(Group::Theta, label::ZC_THETA_VS_M) {
         if let (Some(f), Some((lo, hi))) = (fit.curve(), m_range) {
             let pts = curve(lo, hi, Scale::Log10, 120, f);
             d.series.push(line(
@@ -144,7 +144,10 @@ pub(crate) fn figure_9(ctx: &Context) -> FigureOutput {
     }
     // The Z_c(φ) collapse measure: one quadratic through every case, against φ_s and φ_NR.
     let mut notes = vec![ctx.m_note()];
-    for (label, panel) in [("zc_vs_phi_s", &mut a), ("zc_vs_phi_nr", &mut inset_a)] {
+    for (label, panel) in [
+        (label::ZC_VS_PHI_S, &mut a),
+        (label::ZC_VS_PHI_NR, &mut inset_a),
+    ] {
         let Some(fit) = ctx.fit_labelled(Group::Theta, label) else {
             continue;
         };

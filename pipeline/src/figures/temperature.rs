@@ -1,7 +1,7 @@
 //! Figures 7–8: the dimensionless granular temperature Θ = ρT_g/σ_n against I, the
 //! (μ_eff/μ_s)Θ^0.5 collapse against M, and the inverse solid fraction against Θ.
 
-use granrheo_analysis::fits::Group;
+use granrheo_analysis::fits::{label, Group};
 
 use super::svg::{Axis, Dash, Figure, Guide, LegendPos, Panel, Point, Scale};
 use super::{
@@ -83,7 +83,7 @@ pub(crate) fn figure_7(ctx: &Context) -> FigureOutput {
         ctx.inputs.rows.iter().map(|r| ctx.frictional_number(r).0),
         Scale::Log10,
     );
-    let collapse_fit = ctx.fit_labelled(Group::Theta, "mu_ratio_theta_vs_M");
+    let collapse_fit = ctx.fit_labelled(Group::Theta, label::MU_RATIO_THETA_VS_M);
     if let (Some(fit), Some((lo, hi))) = (collapse_fit, m_range) {
         if let Some(f) = fit.curve() {
             let k = param(fit, &["k", "exponent"]).unwrap_or(f64::NAN);
@@ -166,7 +166,7 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
         });
     }
     // 1/φ_s: one plateau per μ_p (fitted, not reported) and a shared Θ_t: drawn as a guide.
-    if let Some(fit) = ctx.fit_labelled(Group::Theta, "inv_phi_s_transition") {
+    if let Some(fit) = ctx.fit_labelled(Group::Theta, label::INV_PHI_S_TRANSITION) {
         if let Some(t) = param(fit, &["theta_t"]) {
             a.guides.push(Guide {
                 value: t,
@@ -176,7 +176,7 @@ pub(crate) fn figure_8(ctx: &Context) -> FigureOutput {
         }
     }
     let theta_range = extent(ctx.inputs.rows.iter().map(|r| r.theta.mean), Scale::Log10);
-    if let Some(fit) = ctx.fit_labelled(Group::Theta, "inv_phi_transition") {
+    if let Some(fit) = ctx.fit_labelled(Group::Theta, label::INV_PHI_TRANSITION) {
         if let (Some(f), Some((lo, hi))) = (fit.curve(), theta_range) {
             b.series.push(line(
                 "y_{0}(1 + Θ/Θ_{t})^{k}, ours",

@@ -134,7 +134,7 @@ pub const HEADLINE: &[HeadlineConstant] = &[
         "Θ transition",
         "Fig. 8",
         Group::Theta,
-        Labelled("inv_phi_s_transition"),
+        Labelled(label::INV_PHI_S_TRANSITION),
         "theta_t",
     ),
     constant("ξ (μ_p = 1e-5)", "Fig. 7", Group::Theta, AtMuP(1e-5), "xi"),
@@ -143,7 +143,7 @@ pub const HEADLINE: &[HeadlineConstant] = &[
         "ζ (diverging form)",
         "Eq. 9",
         Group::Viscosity,
-        Labelled("diverging"),
+        Labelled(label::DIVERGING),
         "zeta",
     ),
 ];
