@@ -16,7 +16,7 @@
 //!    for two binary contact times (Hertz, two mean spheres at the approach speed) in a row,
 //!    longer than any single impact lasts.
 //! 4. Pressure control: the wall is stopped (ż = 0) and then obeys M_w z̈ = F_z − σ_n L_x L_y −
-//!    c_w ż (see [`crate::wall::wall_mass_and_damping`]), until, at a check every [`SETTLE_CHECK_EVERY`]
+//!    c_w ż (see [`crate::wall::TopWallMode::pressure_control`]), until, at a check every [`SETTLE_CHECK_EVERY`]
 //!    steps, the mobile translational kinetic energy per sphere (spin is left out: a rattler
 //!    without contacts keeps its spin forever) and the wall's kinetic energy per mobile
 //!    sphere are both below `ke_per_sphere_tolerance` σ_n d̄³ and |F_z − σ_n L_x L_y| ≤

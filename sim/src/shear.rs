@@ -6,7 +6,7 @@
 //! contact history is empty (the pack stage's springs are not carried over). From an earlier
 //! run's final state (a chained case) the old profile is swapped for the new one, u_x +=
 //! (U_w − U_old)(z − z_mid)/H₀, and its springs are kept. The top wall starts with the start's
-//! ż. Wall mass and damping as in `wall::wall_mass_and_damping`.
+//! ż. Wall mass and damping as in `wall::TopWallMode::pressure_control`.
 //!
 //! The recorder may end the run after any sample ([`Recorder::should_stop`]), may take a
 //! checkpoint after any sample at which the run goes on ([`Recorder::checkpoint_due`]; the run

@@ -20,6 +20,14 @@ pub(super) fn weights(sig: &[f64]) -> Option<Vec<f64>> {
     }
 }
 
+/// Points (x, y, σ) as three columns.
+pub(super) fn columns(pts: &[(f64, f64, f64)]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let x = pts.iter().map(|t| t.0).collect();
+    let y = pts.iter().map(|t| t.1).collect();
+    let s = pts.iter().map(|t| t.2).collect();
+    (x, y, s)
+}
+
 pub(super) fn fit_points(
     settings: &CampaignFitSettings,
     y: &[f64],

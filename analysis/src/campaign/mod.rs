@@ -134,6 +134,11 @@ struct PerMuP {
     phi_m: Option<(f64, f64)>,
 }
 
+/// The per-μ_p results of `mu_p`, if it has any.
+fn of_mu_p(per: &[PerMuP], mu_p: f64) -> Option<&PerMuP> {
+    per.iter().find(|q| same_mu_p(q.mu_p, mu_p))
+}
+
 /// Refit every equation of the paper to a campaign's rows (see the module documentation).
 pub fn campaign_fits(rows: &[ObservedCase], settings: &CampaignFitSettings) -> CampaignFits {
     let mut out = Vec::new();
@@ -245,16 +250,8 @@ pub fn campaign_fits(rows: &[ObservedCase], settings: &CampaignFitSettings) -> C
     out.extend(fit_eq3_eq4(settings, &per));
 
     // ---- frictional number and Eq. 8
-    let mu_s_of = |mu_p: f64| {
-        per.iter()
-            .find(|q| same_mu_p(q.mu_p, mu_p))
-            .and_then(|q| q.mu_s)
-    };
-    let phi_m_of = |mu_p: f64| {
-        per.iter()
-            .find(|q| same_mu_p(q.mu_p, mu_p))
-            .and_then(|q| q.phi_m)
-    };
+    let mu_s_of = |mu_p: f64| of_mu_p(&per, mu_p).and_then(|q| q.mu_s);
+    let phi_m_of = |mu_p: f64| of_mu_p(&per, mu_p).and_then(|q| q.phi_m);
     let excess: Vec<(Row, f64)> = data
         .iter()
         .filter_map(|r| mu_s_of(r.mu_p).map(|(ms, _)| (*r, ms)))

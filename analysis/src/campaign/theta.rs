@@ -7,7 +7,7 @@ use crate::fits::{label, mu_p_label, same_mu_p, EquationFit, Group, Model};
 use crate::models;
 
 use super::common::*;
-use super::{CampaignFitSettings, PerMuP, Row};
+use super::{of_mu_p, CampaignFitSettings, PerMuP, Row};
 
 /// What every Θ fit reads: the settings, the rows by μ_p, the per-μ_p μ_s and φ_m, and the
 /// (μ_fl, β) of M.
@@ -37,17 +37,11 @@ impl ThetaInputs<'_> {
     }
 
     fn mu_s_of(&self, mu_p: f64) -> Option<(f64, f64)> {
-        self.per
-            .iter()
-            .find(|q| same_mu_p(q.mu_p, mu_p))
-            .and_then(|q| q.mu_s)
+        of_mu_p(self.per, mu_p).and_then(|q| q.mu_s)
     }
 
     fn phi_m_of(&self, mu_p: f64) -> Option<(f64, f64)> {
-        self.per
-            .iter()
-            .find(|q| same_mu_p(q.mu_p, mu_p))
-            .and_then(|q| q.phi_m)
+        of_mu_p(self.per, mu_p).and_then(|q| q.phi_m)
     }
 }
 
@@ -186,9 +180,7 @@ fn mu_ratio_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
         3,
         short,
         || {
-            let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
-            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-            let s: Vec<f64> = pts.iter().map(|t| t.2).collect();
+            let (x, y, s) = columns(&pts);
             let (fit, weighted) = log_power_law(inp.settings, &x, &y, &s, ["ln_c", "k"]);
             let se = ses(&fit, weighted);
             let params = vec![
@@ -230,9 +222,8 @@ fn zc_theta_vs_m(inp: &ThetaInputs) -> EquationFit {
         6,
         short,
         || {
-            let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
-            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-            let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
+            let (x, y, s) = columns(&pts);
+            let w = weights(&s);
             let model = |p: &[f64], k: usize| {
                 models::broken_power_law_ln(x[k], p[0], p[1], p[2], p[3], wdt)
             };
@@ -346,9 +337,8 @@ fn inv_phi_transition(inp: &ThetaInputs) -> EquationFit {
         5,
         short,
         || {
-            let x: Vec<f64> = pts.iter().map(|t| t.0).collect();
-            let y: Vec<f64> = pts.iter().map(|t| t.1).collect();
-            let w = weights(&pts.iter().map(|t| t.2).collect::<Vec<_>>());
+            let (x, y, s) = columns(&pts);
+            let w = weights(&s);
             let model =
                 |p: &[f64], k: usize| models::plateau_transition(x[k], p[0], p[1].exp(), p[2]);
             let (ylo, _) = min_max(y.iter().copied());

@@ -179,15 +179,18 @@ pub fn observed_from_table(t: &Table) -> Result<Vec<ObservedCase>> {
             ..ObservedCase::default()
         });
     }
+    // Every estimate's three columns, in `ObservedCase::estimates_mut`'s order.
+    let mut columns = Vec::new();
     for (name, _) in estimate_columns(&ObservedCase::default()) {
-        let (m, se, ne) = (
+        columns.push((
             t.f64s(name)?,
             t.f64s(&format!("{name}_se"))?,
             t.f64s(&format!("{name}_n_eff"))?,
-        );
-        for (i, row) in rows.iter_mut().enumerate() {
-            *row.estimate_mut(name)
-                .expect("every estimate column has a slot") = Estimate {
+        ));
+    }
+    for (i, row) in rows.iter_mut().enumerate() {
+        for ((_, e), (m, se, ne)) in row.estimates_mut().into_iter().zip(&columns) {
+            *e = Estimate {
                 mean: m[i],
                 se: se[i],
                 n_eff: ne[i],

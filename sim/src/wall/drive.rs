@@ -23,7 +23,11 @@ pub enum TopWallMode {
 }
 
 impl TopWallMode {
-    /// Pressure control at `sigma_n_pa` with the mass and damping of [`wall_mass_and_damping`].
+    /// Pressure control at `sigma_n_pa`. Wall mass M_w = mass_factor × m̄ × (glued spheres in
+    /// the top wall), kg, and damping c_w = damping_ratio × 2√(M_w k_eff), N s/m, where k_eff is
+    /// an estimate of the packing's stiffness against the wall: per contact 1.5 k_n √δ̄ (two mean
+    /// spheres, δ̄ the overlap under the mean contact force σ_n d̄²), L_x L_y/d̄² contacts in
+    /// parallel per layer, and H/d̄ layers in series.
     #[allow(clippy::too_many_arguments)]
     pub fn pressure_control(
         control: &WallControl,
@@ -35,20 +39,15 @@ impl TopWallMode {
         height_m: f64,
         sigma_n_pa: f64,
     ) -> Self {
-        let (mass_kg, damping_n_s_m) = wall_mass_and_damping(
-            control,
-            law,
-            mean_mobile_mass_kg,
-            n_top_wall,
-            d_mean_m,
-            area_m2,
-            height_m,
-            sigma_n_pa,
-        );
+        let mass_kg = control.mass_factor * mean_mobile_mass_kg * n_top_wall.max(1) as f64;
+        let k_n = 4.0 / 3.0 * (0.25 * d_mean_m).sqrt() * law.e_eff_pa;
+        let delta = (sigma_n_pa * d_mean_m * d_mean_m / k_n).cbrt().powi(2);
+        let layers = (height_m / d_mean_m).max(1.0);
+        let k_eff = 1.5 * k_n * delta.sqrt() * (area_m2 / (d_mean_m * d_mean_m)) / layers;
         TopWallMode::Pressure {
             sigma_n_pa,
             mass_kg,
-            damping_n_s_m,
+            damping_n_s_m: control.damping_ratio * 2.0 * (mass_kg * k_eff).sqrt(),
         }
     }
 
@@ -76,30 +75,6 @@ impl TopWallMode {
             }
         }
     }
-}
-
-/// Wall mass M_w = mass_factor × m̄ × (glued spheres in the top wall), kg, and damping
-/// c_w = damping_ratio × 2√(M_w k_eff), N s/m, where k_eff is an estimate of the packing's
-/// stiffness against the wall: per contact 1.5 k_n √δ̄ (two mean spheres, δ̄ the overlap under
-/// the mean contact force σ_n d̄²), L_x L_y/d̄² contacts in parallel per layer, and H/d̄ layers
-/// in series.
-#[allow(clippy::too_many_arguments)]
-pub fn wall_mass_and_damping(
-    control: &WallControl,
-    law: &ContactLaw,
-    mean_mobile_mass_kg: f64,
-    n_top_wall: usize,
-    d_mean_m: f64,
-    area_m2: f64,
-    height_m: f64,
-    sigma_n_pa: f64,
-) -> (f64, f64) {
-    let mass = control.mass_factor * mean_mobile_mass_kg * n_top_wall.max(1) as f64;
-    let k_n = 4.0 / 3.0 * (0.25 * d_mean_m).sqrt() * law.e_eff_pa;
-    let delta = (sigma_n_pa * d_mean_m * d_mean_m / k_n).cbrt().powi(2);
-    let layers = (height_m / d_mean_m).max(1.0);
-    let k_eff = 1.5 * k_n * delta.sqrt() * (area_m2 / (d_mean_m * d_mean_m)) / layers;
-    (mass, control.damping_ratio * 2.0 * (mass * k_eff).sqrt())
 }
 
 /// The mass sphere `kind` (own mass `own_kg`) brings to the reduced mass of its contacts, kg.

@@ -6,5 +6,5 @@
 pub mod drive;
 pub mod layer;
 
-pub use drive::{contact_mass_kg, wall_mass_and_damping, TopWallMode};
+pub use drive::{contact_mass_kg, TopWallMode};
 pub use layer::*;
