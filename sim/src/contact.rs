@@ -14,9 +14,10 @@
 //! With a single material, k_t/k_n = 6 G_eff/E_eff and η_t/η_n = √(k_t/k_n) are constants, so
 //! a pair needs only k_n and η_n.
 
+use crate::lanes::Lane;
 use crate::material::shear_modulus_pa;
 use crate::spec::{ContactSpec, NormalFloor};
-use crate::vec3::{cross, dot, norm2, scale, sub, Vec3};
+use crate::vec3::Vec3;
 
 /// Validated, resolved contact-law constants for one material.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,6 +102,9 @@ pub struct PairForce {
 /// Force of a pair with overlap (δ > 0 is assumed: call only when |branch| < R_i + R_j).
 /// `xi` is the pair's tangential spring (m), updated in place; `dt_s` the time step.
 /// `frictional = false` (μ_p = 0) skips the tangential path and leaves `xi` untouched.
+///
+/// The one-lane form of [`pair_forces`], which is the law's only text: a pair takes the same
+/// bits whether the force pass evaluates it alone or beside others.
 #[inline(always)]
 pub fn pair_force(
     law: &ContactLaw,
@@ -111,78 +115,238 @@ pub fn pair_force(
     dt_s: f64,
     frictional: bool,
 ) -> PairForce {
-    let r2 = norm2(kin.branch);
-    let r = r2.sqrt();
-    let inv_r = 1.0 / r;
-    let n = scale(kin.branch, inv_r);
+    let lanes = PairLanes {
+        branch: kin.branch,
+        r_i: kin.r_i,
+        r_j: kin.r_j,
+        v_rel: kin.v_rel,
+        omega_i: kin.omega_i,
+        omega_j: kin.omega_j,
+        k_n,
+        eta_n,
+    };
+    let f = pair_forces(law, &lanes, xi, dt_s, frictional);
+    PairForce {
+        force_on_i: f.force_on_i,
+        f_n: f.f_n,
+        f_t: f.f_t,
+        torque_per_radius: f.torque_per_radius,
+        delta: f.delta,
+    }
+}
+
+/// Kinematics and constants of touching pairs, one per lane of `T` (the fields of
+/// [`PairKinematics`], with each pair's k_n in N/m^{3/2} and η_n in N s/m^{5/4}).
+#[derive(Clone, Copy, Debug)]
+pub struct PairLanes<T> {
+    /// Branch vectors r_i − r_j (minimum image), m.
+    pub branch: [T; 3],
+    /// R_i, m.
+    pub r_i: T,
+    /// R_j, m.
+    pub r_j: T,
+    /// v_i − v_j, m/s.
+    pub v_rel: [T; 3],
+    /// ω_i, rad/s.
+    pub omega_i: [T; 3],
+    /// ω_j, rad/s.
+    pub omega_j: [T; 3],
+    /// k_n, N/m^{3/2}.
+    pub k_n: T,
+    /// η_n, N s/m^{5/4}.
+    pub eta_n: T,
+}
+
+/// [`PairForce`] per lane of `T`.
+#[derive(Clone, Copy, Debug)]
+pub struct PairForceLanes<T> {
+    /// Total force on i, N.
+    pub force_on_i: [T; 3],
+    /// Normal force (positive repulsive), N.
+    pub f_n: T,
+    /// Tangential force on i, N.
+    pub f_t: [T; 3],
+    /// −n × F_t, N.
+    pub torque_per_radius: [T; 3],
+    /// Overlap δ, m.
+    pub delta: T,
+}
+
+#[inline(always)]
+fn dot<T: Lane>(a: &[T; 3], b: &[T; 3]) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn cross<T: Lane>(a: &[T; 3], b: &[T; 3]) -> [T; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The law for touching pairs, one per lane of `T` (see [`pair_force`] for one): the formulas
+/// of the module docs in a fixed order of IEEE operations, with the law's branches written as
+/// selections between values computed in every lane, so that a lane's bits depend neither on
+/// `T` nor on its neighbours. `xi` holds the springs (m), updated in place when `frictional`.
+#[inline(always)]
+pub fn pair_forces<T: Lane>(
+    law: &ContactLaw,
+    kin: &PairLanes<T>,
+    xi: &mut [T; 3],
+    dt_s: f64,
+    frictional: bool,
+) -> PairForceLanes<T> {
+    let zero = T::splat(0.0);
+    let r = dot(&kin.branch, &kin.branch).sqrt();
+    let inv_r = T::splat(1.0) / r;
+    let n = kin.branch.map(|b| b * inv_r);
     let delta = kin.r_i + kin.r_j - r;
     let sqrt_d = delta.sqrt();
     let quart_d = sqrt_d.sqrt();
-    let v_n = dot(kin.v_rel, n);
-    let mut f_n = k_n * delta * sqrt_d - eta_n * quart_d * v_n;
-    if law.clamped && f_n < 0.0 {
-        f_n = 0.0;
+    let v_n = dot(&kin.v_rel, &n);
+    let mut f_n = kin.k_n * delta * sqrt_d - kin.eta_n * quart_d * v_n;
+    if law.clamped {
+        f_n = T::select(f_n.lt(zero), zero, f_n);
     }
-    let mut force = scale(n, f_n);
-    let mut f_t = [0.0; 3];
-    let mut torque = [0.0; 3];
+    let mut force = n.map(|c| c * f_n);
+    let mut f_t = [zero; 3];
+    let mut torque = [zero; 3];
     if frictional {
-        let w = [
-            kin.r_i * kin.omega_i[0] + kin.r_j * kin.omega_j[0],
-            kin.r_i * kin.omega_i[1] + kin.r_j * kin.omega_j[1],
-            kin.r_i * kin.omega_i[2] + kin.r_j * kin.omega_j[2],
-        ];
-        let v_c = sub(kin.v_rel, cross(w, n));
-        let v_cn = dot(v_c, n);
-        let v_t = [
-            v_c[0] - v_cn * n[0],
-            v_c[1] - v_cn * n[1],
-            v_c[2] - v_cn * n[2],
-        ];
-        // Rotate the spring into the current tangent plane, keeping its length.
-        let old2 = norm2(*xi);
-        if old2 > 0.0 {
-            let xn = dot(*xi, n);
-            let p = [xi[0] - xn * n[0], xi[1] - xn * n[1], xi[2] - xn * n[2]];
-            let p2 = norm2(p);
-            if p2 > 0.0 {
-                let s = (old2 / p2).sqrt();
-                *xi = scale(p, s);
-            } else {
-                *xi = [0.0; 3];
-            }
+        let w: [T; 3] =
+            std::array::from_fn(|c| kin.r_i * kin.omega_i[c] + kin.r_j * kin.omega_j[c]);
+        let w_x_n = cross(&w, &n);
+        let v_c: [T; 3] = std::array::from_fn(|c| kin.v_rel[c] - w_x_n[c]);
+        let v_cn = dot(&v_c, &n);
+        let v_t: [T; 3] = std::array::from_fn(|c| v_c[c] - v_cn * n[c]);
+        // Rotate the spring into the current tangent plane, keeping its length (a spring of
+        // length 0 stays as it is; one along the normal is reset).
+        let old2 = dot(xi, xi);
+        let xn = dot(xi, &n);
+        let p: [T; 3] = std::array::from_fn(|c| xi[c] - xn * n[c]);
+        let p2 = dot(&p, &p);
+        let s = (old2 / p2).sqrt();
+        let (turns, keeps_length) = (old2.gt(zero), p2.gt(zero));
+        *xi = std::array::from_fn(|c| {
+            let rotated = T::select(keeps_length, p[c] * s, zero);
+            T::select(turns, rotated, xi[c]) + v_t[c] * T::splat(dt_s)
+        });
+        let k_t = T::splat(law.kt_over_kn) * kin.k_n * sqrt_d;
+        let eta_t = T::splat(law.etat_over_etan) * kin.eta_n * quart_d;
+        let trial: [T; 3] = std::array::from_fn(|c| -k_t * xi[c] - eta_t * v_t[c]);
+        // Coulomb: cap |F_t| at μ_p max(F_n, 0) and reset ξ to reproduce the capped force.
+        let cap = T::splat(law.mu_p) * f_n.max_zero();
+        let ft2 = dot(&trial, &trial);
+        let shrink = T::select(ft2.gt(zero), cap / ft2.sqrt(), zero);
+        let inv_kt = T::splat(1.0) / k_t;
+        let slips = ft2.gt(cap * cap);
+        for c in 0..3 {
+            let capped = trial[c] * shrink;
+            xi[c] = T::select(slips, -(capped + eta_t * v_t[c]) * inv_kt, xi[c]);
+            f_t[c] = T::select(slips, capped, trial[c]);
         }
-        xi[0] += v_t[0] * dt_s;
-        xi[1] += v_t[1] * dt_s;
-        xi[2] += v_t[2] * dt_s;
-        let k_t = law.kt_over_kn * k_n * sqrt_d;
-        let eta_t = law.etat_over_etan * eta_n * quart_d;
-        f_t = [
-            -k_t * xi[0] - eta_t * v_t[0],
-            -k_t * xi[1] - eta_t * v_t[1],
-            -k_t * xi[2] - eta_t * v_t[2],
-        ];
-        let cap = law.mu_p * f_n.max(0.0);
-        let ft2 = norm2(f_t);
-        if ft2 > cap * cap {
-            let s = if ft2 > 0.0 { cap / ft2.sqrt() } else { 0.0 };
-            f_t = scale(f_t, s);
-            let inv_kt = 1.0 / k_t;
-            *xi = [
-                -(f_t[0] + eta_t * v_t[0]) * inv_kt,
-                -(f_t[1] + eta_t * v_t[1]) * inv_kt,
-                -(f_t[2] + eta_t * v_t[2]) * inv_kt,
-            ];
-        }
-        force = [force[0] + f_t[0], force[1] + f_t[1], force[2] + f_t[2]];
-        let c = cross(n, f_t);
-        torque = [-c[0], -c[1], -c[2]];
+        force = std::array::from_fn(|c| force[c] + f_t[c]);
+        torque = cross(&n, &f_t).map(|c| -c);
     }
-    PairForce {
+    PairForceLanes {
         force_on_i: force,
         f_n,
         f_t,
         torque_per_radius: torque,
         delta,
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64", target_feature = "avx"))]
+mod four_lanes {
+    use super::*;
+    use crate::lanes::F64x4;
+    use crate::rng::CaseRng;
+
+    fn law(mu_p: f64, clamped: bool) -> ContactLaw {
+        ContactLaw {
+            e_eff_pa: 3.0e7,
+            g_eff_pa: 1.2e7,
+            alpha: 0.6,
+            mu_p,
+            clamped,
+            kt_over_kn: 6.0 * 1.2 / 3.0,
+            etat_over_etan: (6.0f64 * 1.2 / 3.0).sqrt(),
+        }
+    }
+
+    /// A touching pair with random kinematics; `kind` picks the spring: zero, along the
+    /// normal (reset by the rotation), small (sticks) or long (slips).
+    fn pair(rng: &mut CaseRng, kind: usize) -> (PairKinematics, f64, f64, Vec3) {
+        let mut u = |lo: f64, hi: f64| rng.uniform_in(lo, hi);
+        let (r_i, r_j) = (u(0.8e-3, 1.2e-3), u(0.8e-3, 1.2e-3));
+        let dir = [u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)];
+        let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+        let dist = (r_i + r_j) * (1.0 - u(1e-6, 2e-2));
+        let branch = dir.map(|c| c / len * dist);
+        let mut v = || [u(-0.1, 0.1), u(-0.1, 0.1), u(-0.1, 0.1)];
+        let (v_rel, omega_i, omega_j) = (v(), v().map(|c| c * 100.0), v().map(|c| c * 100.0));
+        let xi = match kind {
+            0 => [0.0; 3],
+            1 => branch.map(|c| c * 1e-3),
+            2 => v().map(|c| c * 1e-6),
+            _ => v().map(|c| c * 1e-2),
+        };
+        let kin = PairKinematics {
+            branch,
+            r_i,
+            r_j,
+            v_rel,
+            omega_i,
+            omega_j,
+        };
+        (kin, u(1e5, 1e7), u(0.0, 10.0), xi)
+    }
+
+    /// Four pairs at once give each pair's one-lane bits: forces, torques, overlap, spring.
+    #[test]
+    fn four_lanes_give_the_bits_of_one() {
+        let mut rng = CaseRng::new(7);
+        let dt = 1e-6;
+        for trial in 0..4000 {
+            let law = law([0.4, 1e-5, 1.0][trial % 3], trial % 2 == 0);
+            let frictional = trial % 7 != 0;
+            let pairs: Vec<_> = (0..4).map(|l| pair(&mut rng, (trial + l) % 4)).collect();
+            let lane = |f: &dyn Fn(usize) -> f64| F64x4::from_array([f(0), f(1), f(2), f(3)]);
+            let lane3 = |f: &dyn Fn(usize, usize) -> f64| {
+                [lane(&|l| f(0, l)), lane(&|l| f(1, l)), lane(&|l| f(2, l))]
+            };
+            let lanes = PairLanes {
+                branch: lane3(&|c, l| pairs[l].0.branch[c]),
+                r_i: lane(&|l| pairs[l].0.r_i),
+                r_j: lane(&|l| pairs[l].0.r_j),
+                v_rel: lane3(&|c, l| pairs[l].0.v_rel[c]),
+                omega_i: lane3(&|c, l| pairs[l].0.omega_i[c]),
+                omega_j: lane3(&|c, l| pairs[l].0.omega_j[c]),
+                k_n: lane(&|l| pairs[l].1),
+                eta_n: lane(&|l| pairs[l].2),
+            };
+            let mut springs = lane3(&|c, l| pairs[l].3[c]);
+            let four = pair_forces(&law, &lanes, &mut springs, dt, frictional);
+            let bits3 = |v: [F64x4; 3], l: usize| v.map(|x| x.to_array()[l].to_bits());
+            for (l, (kin, k_n, eta_n, xi)) in pairs.iter().enumerate() {
+                let mut xi = *xi;
+                let one = pair_force(&law, *k_n, *eta_n, kin, &mut xi, dt, frictional);
+                assert_eq!(bits3(four.force_on_i, l), one.force_on_i.map(f64::to_bits));
+                assert_eq!(bits3(four.f_t, l), one.f_t.map(f64::to_bits));
+                assert_eq!(
+                    bits3(four.torque_per_radius, l),
+                    one.torque_per_radius.map(f64::to_bits)
+                );
+                assert_eq!(four.f_n.to_array()[l].to_bits(), one.f_n.to_bits());
+                assert_eq!(four.delta.to_array()[l].to_bits(), one.delta.to_bits());
+                assert_eq!(
+                    bits3(springs, l),
+                    xi.map(f64::to_bits),
+                    "trial {trial} lane {l}"
+                );
+            }
+        }
     }
 }

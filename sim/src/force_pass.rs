@@ -25,6 +25,14 @@
 //! Step 1 of domain m reads spheres of earlier domains; those are integrated (step 6) only
 //! after their domain has seen `ready[m]`, so no sphere is written while another thread reads
 //! it.
+//!
+//! Evaluation. A run of pairs is taken [`BLOCK`] pairs at a time in three sweeps: the distance
+//! test (which lists the touching pairs), the contact law for the listed pairs four at a time
+//! in AVX registers (`contact::pair_forces` over `lanes::F64x4`; a build without AVX takes
+//! them one at a time, with the same bits), and the additions in pair order. Evaluating a
+//! pair reads only kinematics and its own spring, never a force, so evaluating a block before
+//! adding it changes no sum's order. (docs/measurements.md §21: 1.4× the one-pair loop at one
+//! thread.)
 
 // `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -32,8 +40,10 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::checkpoint::PairOutput;
-use crate::contact::{pair_force, ContactLaw, PairKinematics};
+use crate::contact::{pair_force, pair_forces, ContactLaw, PairKinematics, PairLanes};
 use crate::integrator;
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+use crate::lanes::Lane;
 use crate::neighbor::Pair;
 use crate::parallel::{Disjoint, Pool};
 use crate::vec3::{is_finite, norm2, Vec3};
@@ -66,6 +76,10 @@ pub(crate) fn outranks(w: (f64, usize), b: (f64, usize)) -> bool {
     }
 }
 
+/// Pairs per block of the force pass ([`Batch::add_pairs`]): its touching list (1 KiB) and
+/// outputs (≤ 14 KiB) stay in the L1 cache between the law and the additions.
+const BLOCK: usize = 256;
+
 /// Spins a domain waits for a later one (which needs only a few µs for its step 1) before it
 /// yields its core to the thread it waits for.
 const SPINS_BEFORE_YIELD: u32 = 20_000;
@@ -90,8 +104,9 @@ pub(crate) struct Layout {
     /// domain m's are `cross_in[cross_in_bounds[m]..[m + 1]]`.
     pub cross_in: Vec<u32>,
     pub cross_in_bounds: Vec<usize>,
-    /// Output of each cross pair (as `pair_out`), written in step 1 by the domain of its j.
-    pub cross_out: Vec<PairOutput>,
+    /// Scratch of the pass: the touching pairs among each domain's incoming cross pairs,
+    /// within its range of `cross_in`.
+    incoming_touching: Vec<u32>,
     /// Per domain, the pass that last claimed it and the pass that last published step 1.
     claim: Vec<AtomicU64>,
     ready: Vec<AtomicU64>,
@@ -142,7 +157,7 @@ impl Layout {
             self.cross_in.extend(list);
             self.cross_in_bounds.push(self.cross_in.len());
         }
-        self.cross_out = vec![PairOutput::default(); self.cross_rows.len()];
+        self.incoming_touching = vec![0; self.cross_in.len()];
         self.claim = (0..d).map(|_| AtomicU64::new(0)).collect();
         self.ready = (0..d).map(|_| AtomicU64::new(0)).collect();
     }
@@ -161,7 +176,7 @@ impl Layout {
             + cap(&self.cross_bounds)
             + cap(&self.cross_in)
             + cap(&self.cross_in_bounds)
-            + cap(&self.cross_out)
+            + cap(&self.incoming_touching)
             + cap(&self.claim)
             + cap(&self.ready)
     }
@@ -296,17 +311,18 @@ pub(crate) fn force_pass(
         for f in state.ft.iter_mut() {
             *f = [0.0; 6];
         }
-        let worst = scatter_pairs(
-            law.law,
-            law.dt,
-            law.frictional,
-            law.limit,
-            state.pairs,
-            state.kin,
-            state.ft,
-            state.xi,
-            state.out,
-        );
+        let mut slots = Slices {
+            xi: state.xi,
+            out: state.out,
+        };
+        let batch = Batch {
+            law: &law,
+            pairs: state.pairs,
+            kin: state.kin,
+            base: 0,
+        };
+        let mut worst = None;
+        batch.add_pairs(0..state.pairs.len(), &[], &mut slots, state.ft, &mut worst);
         let (first_non_finite, max_disp2) = motion.second_half(0, state.ft, state.kin);
         return vec![DomainReport {
             worst_overlap: worst,
@@ -332,7 +348,7 @@ pub(crate) fn force_pass(
         ft: Disjoint::new(state.ft),
         xi: Disjoint::new(state.xi),
         out: Disjoint::new(state.out),
-        cross_out: Disjoint::new(&mut layout.cross_out),
+        incoming_touching: Disjoint::new(&mut layout.incoming_touching),
         reports: Disjoint::new(&mut reports),
         motion,
     };
@@ -340,42 +356,279 @@ pub(crate) fn force_pass(
     reports
 }
 
-/// One thread, one domain: evaluates every pair in order and adds it onto both spheres.
-/// Returns the worst overlap above the limit. Kept out of line so that its hot loop is compiled
-/// on its own (inlined into `force_pass` it ran 8 % slower with one codegen unit and 17–25 %
-/// slower with sixteen, measured with `granrheo bench engine --threads 1`).
-#[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn scatter_pairs(
-    law: ContactLaw,
-    dt: f64,
-    frictional: bool,
-    limit: f64,
-    pairs: &[Pair],
-    kin: &[Kin],
-    ft: &mut [[f64; 6]],
-    xi: &mut [Vec3],
-    out: &mut [PairOutput],
-) -> Option<(f64, usize)> {
-    let mut worst: Option<(f64, usize)> = None;
-    let mut dummy = [0.0; 3];
-    #[allow(clippy::needless_range_loop)] // k indexes pairs, xi and out alike
-    for k in 0..pairs.len() {
-        let p = &pairs[k];
-        let i = p.i as usize;
-        let j = p.j as usize;
-        let spring = if frictional { &mut xi[k] } else { &mut dummy };
-        match eval_pair(&law, dt, frictional, p, &kin[i], &kin[j], spring) {
-            None => out[k].touching = 0.0,
-            Some((o, ratio)) => {
-                out[k] = o;
-                add_i_side(&mut ft[i], &o);
-                add_j_side(&mut ft[j], &o);
-                note_overlap(&mut worst, ratio, k, limit);
+/// Where the pass keeps each pair's spring and output.
+trait PairSlots {
+    fn spring(&mut self, k: usize) -> &mut Vec3;
+    fn output(&mut self, k: usize) -> &mut PairOutput;
+}
+
+/// One domain's springs and outputs, as plain slices.
+struct Slices<'a> {
+    xi: &'a mut [Vec3],
+    out: &'a mut [PairOutput],
+}
+
+impl PairSlots for Slices<'_> {
+    #[inline(always)]
+    fn spring(&mut self, k: usize) -> &mut Vec3 {
+        &mut self.xi[k]
+    }
+    #[inline(always)]
+    fn output(&mut self, k: usize) -> &mut PairOutput {
+        &mut self.out[k]
+    }
+}
+
+/// The pairs of one domain and the kinematics of its spheres (`kin[s - base]` for sphere s).
+struct Batch<'a> {
+    law: &'a PassLaw,
+    pairs: &'a [Pair],
+    kin: &'a [Kin],
+    base: usize,
+}
+
+impl Batch<'_> {
+    /// Evaluates the pairs `ks` (pair indices, increasing) in three sweeps: the distance test
+    /// (a pair that does not touch has its spring reset and its output marked), then the law
+    /// for the touching ones, four at a time where the CPU can (the same bits as one at a
+    /// time: `lanes`). Writes the touching pairs into `touching` (at least as long as `ks`)
+    /// and returns their number; `worst` goes on from the pairs evaluated before (the worst
+    /// overlap above the limit, as `note_overlap` keeps it).
+    fn evaluate_pairs(
+        &self,
+        ks: impl Iterator<Item = usize>,
+        touching: &mut [u32],
+        slots: &mut impl PairSlots,
+        worst: &mut Option<(f64, usize)>,
+    ) -> usize {
+        let (_, count) = self.sift(ks, touching, slots);
+        evaluate(self, &touching[..count], slots, worst);
+        count
+    }
+
+    /// Evaluates the pairs `range` except those listed in `skip` (increasing) and adds each
+    /// touching one onto both its spheres (`ft[s - base]`), [`BLOCK`] pairs at a time, so
+    /// that the touching list and the outputs just written are still in the L1 cache when
+    /// they are added. Each sphere's sum keeps the order of one sweep in pair order.
+    fn add_pairs(
+        &self,
+        range: std::ops::Range<usize>,
+        skip: &[u32],
+        slots: &mut impl PairSlots,
+        ft: &mut [[f64; 6]],
+        worst: &mut Option<(f64, usize)>,
+    ) {
+        let mut touching = [0u32; BLOCK];
+        let mut next_skip = 0usize;
+        for lo in range.clone().step_by(BLOCK) {
+            let block = lo..(lo + BLOCK).min(range.end);
+            let ks = block.filter(|&k| {
+                let skipped = next_skip < skip.len() && skip[next_skip] as usize == k;
+                next_skip += usize::from(skipped);
+                !skipped
+            });
+            let (_, count) = self.sift(ks, &mut touching, slots);
+            evaluate(self, &touching[..count], slots, worst);
+            self.add_both_sides(&touching[..count], slots, ft);
+        }
+    }
+
+    /// Adds the evaluated pairs `touching` onto both their spheres (`ft[s - base]`), in the
+    /// order given: pair order gives each sphere's sum the order one sweep in pair order
+    /// would.
+    fn add_both_sides(&self, touching: &[u32], slots: &mut impl PairSlots, ft: &mut [[f64; 6]]) {
+        for &k in touching {
+            let k = k as usize;
+            let p = &self.pairs[k];
+            let o = *slots.output(k);
+            add_i_side(&mut ft[p.i as usize - self.base], &o);
+            add_j_side(&mut ft[p.j as usize - self.base], &o);
+        }
+    }
+
+    /// The distance test: writes the touching pairs of `ks` into `touching` (at least as
+    /// long as `ks`); resets the others' springs and marks them not touching. Returns the
+    /// numbers of pairs tested and touching.
+    #[inline(always)]
+    fn sift(
+        &self,
+        ks: impl Iterator<Item = usize>,
+        touching: &mut [u32],
+        slots: &mut impl PairSlots,
+    ) -> (usize, usize) {
+        let (mut tested, mut count) = (0usize, 0usize);
+        for k in ks {
+            tested += 1;
+            let p = &self.pairs[k];
+            let (a, b) = (
+                &self.kin[p.i as usize - self.base],
+                &self.kin[p.j as usize - self.base],
+            );
+            if touches(p, a, b) {
+                touching[count] = k as u32;
+                count += 1;
+            } else {
+                if self.law.frictional {
+                    *slots.spring(k) = [0.0; 3];
+                }
+                slots.output(k).touching = 0.0;
+            }
+        }
+        (tested, count)
+    }
+
+    /// The law for the touching pairs `touching`, one at a time: writes each one's output
+    /// (and spring) and notes its overlap in `worst`, in pair order. What a build without
+    /// AVX runs; bitwise [`Self::evaluate_by_four`] (the test `four_lanes_give_the_bits_of_one`).
+    #[inline(always)]
+    #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx"), allow(dead_code))]
+    fn evaluate_one_by_one(
+        &self,
+        touching: &[u32],
+        slots: &mut impl PairSlots,
+        worst: &mut Option<(f64, usize)>,
+    ) {
+        let law = self.law;
+        let mut dummy = [0.0; 3];
+        for &k in touching {
+            let k = k as usize;
+            let p = &self.pairs[k];
+            let (a, b) = (
+                &self.kin[p.i as usize - self.base],
+                &self.kin[p.j as usize - self.base],
+            );
+            let spring = if law.frictional {
+                slots.spring(k)
+            } else {
+                &mut dummy
+            };
+            if let Some((o, ratio)) = eval_pair(&law.law, law.dt, law.frictional, p, a, b, spring) {
+                *slots.output(k) = o;
+                note_overlap(worst, ratio, k, law.limit);
             }
         }
     }
-    worst
+
+    /// As [`Self::evaluate_one_by_one`], four pairs at a time in AVX registers (the same
+    /// bits: `lanes` module docs).
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    #[inline(always)]
+    fn evaluate_by_four(
+        &self,
+        touching: &[u32],
+        slots: &mut impl PairSlots,
+        worst: &mut Option<(f64, usize)>,
+    ) {
+        use crate::lanes::F64x4;
+        let law = self.law;
+        for chunk in touching.chunks(4) {
+            // A short last chunk repeats its last pair in the spare lanes, whose results are
+            // dropped.
+            let idx: [usize; 4] = [0, 1, 2, 3].map(|l| chunk[l.min(chunk.len() - 1)] as usize);
+            let p = idx.map(|k| &self.pairs[k]);
+            let a = p.map(|p| &self.kin[p.i as usize - self.base]);
+            let b = p.map(|p| &self.kin[p.j as usize - self.base]);
+            let lane = |f: &dyn Fn(usize) -> f64| F64x4::from_array([f(0), f(1), f(2), f(3)]);
+            let lane3 = |f: &dyn Fn(usize, usize) -> f64| {
+                [lane(&|l| f(0, l)), lane(&|l| f(1, l)), lane(&|l| f(2, l))]
+            };
+            let branch = [0, 1, 2, 3].map(|l| branch_vector(p[l], a[l], b[l]));
+            let lanes = PairLanes {
+                branch: lane3(&|c, l| branch[l][c]),
+                r_i: lane(&|l| a[l].radius),
+                r_j: lane(&|l| b[l].radius),
+                v_rel: lane3(&|c, l| a[l].vel[c] - b[l].vel[c]),
+                omega_i: lane3(&|c, l| a[l].omega[c]),
+                omega_j: lane3(&|c, l| b[l].omega[c]),
+                k_n: lane(&|l| p[l].k_n),
+                eta_n: lane(&|l| p[l].eta_n),
+            };
+            let mut springs = if law.frictional {
+                let xi = idx.map(|k| *slots.spring(k));
+                lane3(&|c, l| xi[l][c])
+            } else {
+                [F64x4::splat(0.0); 3]
+            };
+            let f = pair_forces(&law.law, &lanes, &mut springs, law.dt, law.frictional);
+            let force = f.force_on_i.map(F64x4::to_array);
+            let torque = f.torque_per_radius.map(F64x4::to_array);
+            let spring = springs.map(F64x4::to_array);
+            let delta = f.delta.to_array();
+            for (l, &k) in idx.iter().enumerate().take(chunk.len()) {
+                *slots.output(k) = PairOutput {
+                    force_on_i_n: [force[0][l], force[1][l], force[2][l]],
+                    torque_per_radius_n: [torque[0][l], torque[1][l], torque[2][l]],
+                    touching: 1.0,
+                };
+                if law.frictional {
+                    *slots.spring(k) = [spring[0][l], spring[1][l], spring[2][l]];
+                }
+                let ratio = overlap_ratio(delta[l], a[l], b[l]);
+                note_overlap(worst, ratio, k, law.limit);
+            }
+        }
+    }
+}
+
+/// [`Batch::evaluate_by_four`] in a build for CPUs with AVX (the default: `.cargo/config.toml`),
+/// else [`Batch::evaluate_one_by_one`]; the same bits either way. Kept out of line so that
+/// its loop is compiled on its own (inlined into the pass, the one-pair loop ran 8–25 %
+/// slower, `granrheo bench engine --threads 1`).
+#[inline(never)]
+fn evaluate(
+    batch: &Batch<'_>,
+    touching: &[u32],
+    slots: &mut impl PairSlots,
+    worst: &mut Option<(f64, usize)>,
+) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    batch.evaluate_by_four(touching, slots, worst);
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    batch.evaluate_one_by_one(touching, slots, worst);
+}
+
+/// A domain's springs and outputs in the shared views. A pair's are touched by one domain's
+/// job: a non-cross pair's by its domain's, a cross pair's by the domain of its j (step 1),
+/// and read by the domain of its i only after that one has published (step 5).
+struct DomainSlots<'s, 'a> {
+    xi: &'s Disjoint<'a, Vec3>,
+    out: &'s Disjoint<'a, PairOutput>,
+}
+
+impl PairSlots for DomainSlots<'_, '_> {
+    #[inline(always)]
+    fn spring(&mut self, k: usize) -> &mut Vec3 {
+        // SAFETY: only for the pairs this job touches (type docs).
+        unsafe { self.xi.get(k) }
+    }
+    #[inline(always)]
+    fn output(&mut self, k: usize) -> &mut PairOutput {
+        // SAFETY: as for `spring`.
+        unsafe { self.out.get(k) }
+    }
+}
+
+/// δ / min(d_i, d_j), what the guard limits.
+#[inline(always)]
+fn overlap_ratio(delta: f64, a: &Kin, b: &Kin) -> f64 {
+    delta / (2.0 * a.radius.min(b.radius))
+}
+
+/// r_i − r_j of pair `p` (minimum image), m.
+#[inline(always)]
+fn branch_vector(p: &Pair, a: &Kin, b: &Kin) -> Vec3 {
+    [
+        a.pos[0] - b.pos[0] + p.shift_x,
+        a.pos[1] - b.pos[1] + p.shift_y,
+        a.pos[2] - b.pos[2],
+    ]
+}
+
+/// Whether pair `p` overlaps (also when its distance is NaN, so that the guard sees it).
+#[inline(always)]
+fn touches(p: &Pair, a: &Kin, b: &Kin) -> bool {
+    let reach = a.radius + b.radius;
+    !(norm2(branch_vector(p, a, b)) >= reach * reach)
 }
 
 /// Keeps pair k as the worst overlap when its ratio is above `limit` (or NaN) and above the
@@ -419,18 +672,12 @@ fn eval_pair(
     b: &Kin,
     spring: &mut Vec3,
 ) -> Option<(PairOutput, f64)> {
-    let branch = [
-        a.pos[0] - b.pos[0] + p.shift_x,
-        a.pos[1] - b.pos[1] + p.shift_y,
-        a.pos[2] - b.pos[2],
-    ];
-    let reach = a.radius + b.radius;
-    if norm2(branch) >= reach * reach {
+    if !touches(p, a, b) {
         *spring = [0.0; 3];
         return None;
     }
     let kinm = PairKinematics {
-        branch,
+        branch: branch_vector(p, a, b),
         r_i: a.radius,
         r_j: b.radius,
         v_rel: [
@@ -447,7 +694,7 @@ fn eval_pair(
         torque_per_radius_n: pf.torque_per_radius,
         touching: 1.0,
     };
-    Some((o, pf.delta / (2.0 * a.radius.min(b.radius))))
+    Some((o, overlap_ratio(pf.delta, a, b)))
 }
 
 /// Everything the domain jobs of one pass share.
@@ -467,7 +714,7 @@ struct Shared<'a> {
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
     out: Disjoint<'a, PairOutput>,
-    cross_out: Disjoint<'a, PairOutput>,
+    incoming_touching: Disjoint<'a, u32>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
 }
@@ -491,42 +738,38 @@ impl Shared<'_> {
 
     fn run(&self, m: usize) {
         let law = self.law;
-        let l = law.law;
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
-        let incoming = &self.cross_in[self.cross_in_bounds[m]..self.cross_in_bounds[m + 1]];
-        let mut dummy = [0.0; 3];
-        // 1. The cross pairs ending in this domain.
-        let mut worst: Option<(f64, usize)> = None;
+        let (in0, in1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
+        let incoming = &self.cross_in[in0..in1];
+        let mut slots = DomainSlots {
+            xi: &self.xi,
+            out: &self.out,
+        };
+        // 1. The cross pairs ending in this domain. Their i spheres were last written by
+        // another core: ask for all their cache lines at once rather than one miss per pair.
         for &c in incoming {
-            let k = self.cross_rows[c as usize] as usize;
-            let p = &self.pairs[k];
-            // SAFETY: sphere i lies in an earlier domain, which does not write it before it
-            // has seen `ready[m]`; j is this domain's; pair k's spring, output and cross
-            // output are touched by this job only (until published).
-            let (a, b) = unsafe {
-                (
-                    self.kin.get_ref(p.i as usize),
-                    self.kin.get_ref(p.j as usize),
-                )
-            };
-            let spring = if law.frictional {
-                unsafe { self.xi.get(k) }
-            } else {
-                &mut dummy
-            };
-            let (o, out) = unsafe { (self.cross_out.get(c as usize), self.out.get(k)) };
-            match eval_pair(&l, law.dt, law.frictional, p, a, b, spring) {
-                None => {
-                    o.touching = 0.0;
-                    out.touching = 0.0;
-                }
-                Some((v, ratio)) => {
-                    *o = v;
-                    *out = v;
-                    note_overlap(&mut worst, ratio, k, law.limit);
-                }
-            }
+            let i = self.pairs[self.cross_rows[c as usize] as usize].i as usize;
+            self.kin.prefetch(i);
         }
+        let mut worst: Option<(f64, usize)> = None;
+        let incoming_touching = {
+            let batch = Batch {
+                law: &law,
+                pairs: self.pairs,
+                // SAFETY: the spheres of earlier domains are not written before they have seen
+                // `ready[m]`, and this domain's only in its step 6; this borrow ends before
+                // `ready[m]` is published.
+                kin: unsafe { self.kin.range_ref(0, s1) },
+                base: 0,
+            };
+            // SAFETY: each domain's scratch is its own range of `cross_in`.
+            let touching = unsafe { self.incoming_touching.range(in0, in1) };
+            let ks = incoming
+                .iter()
+                .map(|&c| self.cross_rows[c as usize] as usize);
+            let count = batch.evaluate_pairs(ks, touching, &mut slots, &mut worst);
+            &touching[..count]
+        };
         self.ready[m].store(self.epoch, Ordering::Release);
         // 2. Their j side, first of all the additions to this domain's spheres.
         // SAFETY: this domain's forces are touched by this job only.
@@ -534,45 +777,23 @@ impl Shared<'_> {
         for f in ft.iter_mut() {
             *f = [0.0; 6];
         }
-        for &c in incoming {
-            // SAFETY: written in step 1 of this job.
-            let o = unsafe { self.cross_out.get_ref(c as usize) };
-            if o.is_touching() {
-                let j = self.pairs[self.cross_rows[c as usize] as usize].j as usize;
-                add_j_side(&mut ft[j - s0], o);
-            }
+        for &k in incoming_touching {
+            let k = k as usize;
+            let o = *slots.output(k);
+            add_j_side(&mut ft[self.pairs[k].j as usize - s0], &o);
         }
         // 3. Own pairs, in order, skipping the cross ones.
         let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
         let (c0, c1) = (self.cross_bounds[m], self.cross_bounds[m + 1]);
+        let batch = Batch {
+            law: &law,
+            pairs: self.pairs,
+            // SAFETY: this domain's spheres are only read during this pass until step 6.
+            kin: unsafe { self.kin.range_ref(s0, s1) },
+            base: s0,
+        };
         let own_cross = &self.cross_rows[c0..c1];
-        let mut next_cross = 0usize;
-        // SAFETY: this domain's spheres are only read during this pass until step 6.
-        let kin = unsafe { self.kin.range_ref(s0, s1) };
-        for k in p0..p1 {
-            if next_cross < own_cross.len() && own_cross[next_cross] as usize == k {
-                next_cross += 1;
-                continue;
-            }
-            let p = &self.pairs[k];
-            let (i, j) = (p.i as usize - s0, p.j as usize - s0);
-            // SAFETY: a non-cross pair of this domain is touched by this job only.
-            let spring = if law.frictional {
-                unsafe { self.xi.get(k) }
-            } else {
-                &mut dummy
-            };
-            let out = unsafe { self.out.get(k) };
-            match eval_pair(&l, law.dt, law.frictional, p, &kin[i], &kin[j], spring) {
-                None => out.touching = 0.0,
-                Some((o, ratio)) => {
-                    *out = o;
-                    add_i_side(&mut ft[i], &o);
-                    add_j_side(&mut ft[j], &o);
-                    note_overlap(&mut worst, ratio, k, law.limit);
-                }
-            }
-        }
+        batch.add_pairs(p0..p1, own_cross, &mut slots, ft, &mut worst);
         // 4. Every later domain has evaluated its incoming cross pairs.
         for later in m + 1..self.ready.len() {
             let mut spins = 0u32;
@@ -587,13 +808,16 @@ impl Shared<'_> {
                 }
             }
         }
-        // 5. The i side of this domain's cross pairs, last of the additions to their i.
-        for c in c0..c1 {
-            // SAFETY: published by the domain of its j (step 4).
-            let o = unsafe { self.cross_out.get_ref(c) };
+        // 5. The i side of this domain's cross pairs, last of the additions to their i (their
+        // outputs were written by another core: lines asked for all at once, as in step 1).
+        for &k in own_cross {
+            self.out.prefetch(k as usize);
+        }
+        for &k in own_cross {
+            // Published by the domain of its j (step 4).
+            let o = *slots.output(k as usize);
             if o.is_touching() {
-                let i = self.pairs[self.cross_rows[c] as usize].i as usize;
-                add_i_side(&mut ft[i - s0], o);
+                add_i_side(&mut ft[self.pairs[k as usize].i as usize - s0], &o);
             }
         }
         // 6. Integrate. SAFETY: every later domain is past step 1, so nobody else reads these

@@ -27,6 +27,7 @@ pub mod contact;
 pub mod error;
 mod force_pass;
 mod integrator;
+pub mod lanes;
 pub mod material;
 pub mod neighbor;
 pub mod pack;
