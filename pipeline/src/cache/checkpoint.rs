@@ -56,6 +56,11 @@ pub struct CheckpointIndex {
     pub step: u64,
     /// Strain at the checkpoint.
     pub strain: f64,
+    /// Wall time spent computing the node up to the checkpoint, s, summed over the parts of a
+    /// resumed run (so that the entry's recorded time is the whole run's); 0 in an index
+    /// written before it was recorded.
+    #[serde(default)]
+    pub compute_s: f64,
     /// The state file.
     pub state: CheckpointFile,
     /// The record files, oldest first.
@@ -167,13 +172,13 @@ impl CheckpointDir {
         postcard::from_bytes(&bytes).map_err(|e| Unusable(format!("{}: {e}", path.display())))
     }
 
-    /// Writes checkpoint `previous.checkpoint + 1` (or 1): the new records, the state, then the
-    /// index; then removes the state it replaces. Returns the new index.
+    /// Writes checkpoint `previous.checkpoint + 1` (or 1) at `step`, `strain` after
+    /// `compute_s` of computing: the new records, the state, then the index; then removes the
+    /// state it replaces. Returns the new index.
     pub fn write<S: Serialize, R: Serialize>(
         &self,
         previous: Option<&CheckpointIndex>,
-        step: u64,
-        strain: f64,
+        (step, strain, compute_s): (u64, f64, f64),
         state: &S,
         new_records: &R,
     ) -> Result<CheckpointIndex> {
@@ -191,6 +196,7 @@ impl CheckpointDir {
             checkpoint: k,
             step,
             strain,
+            compute_s,
             state: state_file,
             records,
         };
@@ -255,14 +261,13 @@ mod tests {
         let first = c
             .write(
                 None,
-                10,
-                0.5,
+                (10, 0.5, 0.0),
                 &vec![1.0f64, -0.0, f64::MIN_POSITIVE],
                 &vec![1u32, 2],
             )
             .unwrap();
         let second = c
-            .write(Some(&first), 20, 1.0, &vec![2.5f64], &vec![3u32])
+            .write(Some(&first), (20, 1.0, 0.0), &vec![2.5f64], &vec![3u32])
             .unwrap();
         assert_eq!(second.checkpoint, 2);
         assert!(

@@ -51,7 +51,8 @@ pub struct EntryMeta {
     pub physics_revision: u32,
     /// Version of the granrheo-pipeline crate that wrote it.
     pub crate_version: String,
-    /// Wall time of the computation, s (not part of any key).
+    /// Wall time of the computation, s, summed over the parts of a run resumed from
+    /// checkpoints (not part of any key).
     pub wall_time_s: f64,
     /// Upstream artifacts, in the order the stage reads them.
     pub inputs: Vec<InputKey>,

@@ -212,6 +212,7 @@ impl CacheStore {
             key: key.to_string(),
             final_dir: self.entry_dir(stage, key),
             started: Instant::now(),
+            earlier_s: AtomicU64::new(0f64.to_bits()),
             committed: false,
         })
     }
@@ -386,6 +387,8 @@ pub struct EntryWriter {
     key: String,
     final_dir: PathBuf,
     started: Instant,
+    /// Compute time of earlier parts of a resumed run, s (f64 bits).
+    earlier_s: AtomicU64,
     committed: bool,
 }
 
@@ -393,6 +396,13 @@ impl EntryWriter {
     /// The temporary directory (stages may write extra files here).
     pub fn dir(&self) -> &Path {
         &self.tmp
+    }
+
+    /// Counts `s` seconds computed by earlier parts of the run (one resumed from a checkpoint)
+    /// into the entry's recorded wall time.
+    pub fn add_earlier_compute_s(&self, s: f64) {
+        let sum = f64::from_bits(self.earlier_s.load(Ordering::Relaxed)) + s;
+        self.earlier_s.store(sum.to_bits(), Ordering::Relaxed);
     }
 
     /// Path of an artifact file in the temporary directory.
@@ -435,7 +445,8 @@ impl EntryWriter {
             label: info.label,
             physics_revision: info.physics_revision,
             crate_version: env!("CARGO_PKG_VERSION").to_string(),
-            wall_time_s: self.started.elapsed().as_secs_f64(),
+            wall_time_s: f64::from_bits(self.earlier_s.load(Ordering::Relaxed))
+                + self.started.elapsed().as_secs_f64(),
             inputs: info.inputs,
             files,
             summary: info.summary,

@@ -105,6 +105,10 @@ struct Checkpointer {
     /// Next checkpoint by strain (∞ when not by strain).
     next_strain: f64,
     last_at: Instant,
+    /// When this part of the run began, and the compute time of the parts before it (from
+    /// the checkpoint it resumed), s.
+    part_started: Instant,
+    earlier_s: f64,
     index: Option<CheckpointIndex>,
     samples_done: usize,
     snapshots_done: usize,
@@ -119,6 +123,8 @@ impl Checkpointer {
             policy,
             next_strain: f64::INFINITY,
             last_at: Instant::now(),
+            part_started: Instant::now(),
+            earlier_s: 0.0,
             index: None,
             samples_done: 0,
             snapshots_done: 0,
@@ -177,11 +183,17 @@ impl<'a> ColumnRecorder<'a> {
         }
         if let Some(c) = &mut self.checkpoints {
             c.schedule_after(loaded.index.strain);
+            c.earlier_s = loaded.index.compute_s;
             c.index = Some(loaded.index);
             c.samples_done = self.samples.len();
             c.snapshots_done = self.snapshots.len();
         }
         loaded.state.system
+    }
+
+    /// Compute time of the parts of the run before the checkpoint it resumed from, s.
+    pub fn earlier_compute_s(&self) -> f64 {
+        self.checkpoints.as_ref().map_or(0.0, |c| c.earlier_s)
     }
 
     /// Why checkpointing stopped during the run, if it did.
@@ -306,10 +318,9 @@ impl Recorder for ColumnRecorder<'_> {
             samples: &self.samples[c.samples_done..],
             snapshots: &self.snapshots[c.snapshots_done..],
         };
-        match c
-            .dir
-            .write(c.index.as_ref(), checkpoint.step, strain, &state, &chunk)
-        {
+        let compute_s = c.earlier_s + c.part_started.elapsed().as_secs_f64();
+        let at = (checkpoint.step, strain, compute_s);
+        match c.dir.write(c.index.as_ref(), at, &state, &chunk) {
             Ok(index) => {
                 c.index = Some(index);
                 c.samples_done = self.samples.len();
@@ -777,6 +788,7 @@ pub fn run(
         }
         None => granrheo_sim::shear_from(&start, &spec, &mut recorder)?,
     };
+    ctx.out.add_earlier_compute_s(recorder.earlier_compute_s());
     if let Some(why) = recorder.checkpoint_failure() {
         (ctx.note)(&format!("checkpoints stopped during the run: {why}"));
     }

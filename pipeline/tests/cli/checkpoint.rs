@@ -121,11 +121,32 @@ fn a_killed_case_resumes_from_its_checkpoint_to_the_same_bytes() {
         ),
         "{lines:#?}"
     );
+    // The compute time of the killed part is carried: each index records the time so far,
+    // and the resumed entry's recorded wall time includes it.
+    let left: Vec<(String, f64)> = checkpoint_indexes(&third)
+        .iter()
+        .map(|p| {
+            let t: toml::Table = std::fs::read_to_string(p).unwrap().parse().unwrap();
+            let key = t["key"].as_str().unwrap().to_owned();
+            (key, t["compute_s"].as_float().expect("compute_s recorded"))
+        })
+        .collect();
+    assert!(left.iter().all(|(_, s)| *s > 0.0), "{left:?}");
     let said = run_to_end(&manifest, &third, &[]);
     resumed += said
         .matches("resumed from its checkpoint at strain")
         .count();
     assert_eq!(artifact_digests(&third), reference, "{said}");
+    for (key, before_s) in &left {
+        let meta = third.join("cache-v1/shear").join(key).join("meta.toml");
+        let t: toml::Table = std::fs::read_to_string(&meta).unwrap().parse().unwrap();
+        let wall_s = t["wall_time_s"].as_float().unwrap();
+        assert!(
+            wall_s >= *before_s,
+            "{}: {wall_s} s recorded, {before_s} s before the kill",
+            meta.display()
+        );
+    }
     assert!(resumed >= 1, "no rerun resumed from a checkpoint: {said}");
     for d in [m, whole, dir, again, third] {
         std::fs::remove_dir_all(&d).unwrap();
