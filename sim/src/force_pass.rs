@@ -40,10 +40,8 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::checkpoint::PairOutput;
-use crate::contact::{pair_force, pair_forces, ContactLaw, PairKinematics, PairLanes};
+use crate::contact::{pair_force, ContactLaw, PairKinematics};
 use crate::integrator;
-#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
-use crate::lanes::Lane;
 use crate::neighbor::Pair;
 use crate::parallel::{Disjoint, Pool};
 use crate::vec3::{is_finite, norm2, Vec3};
@@ -519,7 +517,8 @@ impl Batch<'_> {
         slots: &mut impl PairSlots,
         worst: &mut Option<(f64, usize)>,
     ) {
-        use crate::lanes::F64x4;
+        use crate::contact::{pair_forces, PairLanes};
+        use crate::lanes::{F64x4, Lane};
         let law = self.law;
         for chunk in touching.chunks(4) {
             // A short last chunk repeats its last pair in the spare lanes, whose results are
