@@ -276,22 +276,32 @@ mod four_lanes {
         }
     }
 
-    /// A touching pair with random kinematics; `kind` picks the spring: zero, along the
-    /// normal (reset by the rotation), small (sticks) or long (slips).
+    /// A touching pair with random kinematics; `kind` picks the spring: zero, nearly along
+    /// the normal (turned through a large angle), small (sticks), long (slips), or exactly
+    /// along an exact normal (reset by the rotation: the branch lies on an axis with a
+    /// power-of-two length, so that n is exact and the spring's tangential part is 0).
     fn pair(rng: &mut CaseRng, kind: usize) -> (PairKinematics, f64, f64, Vec3) {
         let mut u = |lo: f64, hi: f64| rng.uniform_in(lo, hi);
-        let (r_i, r_j) = (u(0.8e-3, 1.2e-3), u(0.8e-3, 1.2e-3));
-        let dir = [u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)];
-        let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-        let dist = (r_i + r_j) * (1.0 - u(1e-6, 2e-2));
-        let branch = dir.map(|c| c / len * dist);
+        let (r_i, r_j) = (u(0.99e-3, 1.2e-3), u(0.99e-3, 1.2e-3));
+        let branch = if kind == 4 {
+            let mut b = [0.0; 3];
+            let sign = if u(-1.0, 1.0) < 0.0 { -1.0 } else { 1.0 };
+            b[(u(0.0, 3.0) as usize).min(2)] = sign / 512.0;
+            b
+        } else {
+            let dir = [u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)];
+            let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+            let dist = (r_i + r_j) * (1.0 - u(1e-6, 2e-2));
+            dir.map(|c| c / len * dist)
+        };
         let mut v = || [u(-0.1, 0.1), u(-0.1, 0.1), u(-0.1, 0.1)];
         let (v_rel, omega_i, omega_j) = (v(), v().map(|c| c * 100.0), v().map(|c| c * 100.0));
         let xi = match kind {
             0 => [0.0; 3],
             1 => branch.map(|c| c * 1e-3),
             2 => v().map(|c| c * 1e-6),
-            _ => v().map(|c| c * 1e-2),
+            3 => v().map(|c| c * 1e-2),
+            _ => branch.map(|c| c / 1024.0),
         };
         let kin = PairKinematics {
             branch,
@@ -312,7 +322,7 @@ mod four_lanes {
         for trial in 0..4000 {
             let law = law([0.4, 1e-5, 1.0][trial % 3], trial % 2 == 0);
             let frictional = trial % 7 != 0;
-            let pairs: Vec<_> = (0..4).map(|l| pair(&mut rng, (trial + l) % 4)).collect();
+            let pairs: Vec<_> = (0..4).map(|l| pair(&mut rng, (trial + l) % 5)).collect();
             let lane = |f: &dyn Fn(usize) -> f64| F64x4::from_array([f(0), f(1), f(2), f(3)]);
             let lane3 = |f: &dyn Fn(usize, usize) -> f64| {
                 [lane(&|l| f(0, l)), lane(&|l| f(1, l)), lane(&|l| f(2, l))]

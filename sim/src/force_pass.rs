@@ -14,8 +14,9 @@
 //! earlier domain) come first of all its pairs, and its own cross pairs ((x, j) with j in a
 //! later domain) come last. Domain m's job, one region per step:
 //! 1. evaluate the cross pairs ending in m (the spring and output of each such pair are
-//!    touched only here), then publish them (`ready[m]`);
-//! 2. add their j side to its spheres;
+//!    written only here), then publish them (`ready[m]`);
+//! 2. add their j side to its spheres (reading the outputs, now shared with step 5 of the
+//!    domain of their i);
 //! 3. evaluate and add its own non-cross pairs in pair order;
 //! 4. wait until every later domain has published (running any that no thread has claimed
 //!    yet, so one thread alone, or a thread whose partner is late, never deadlocks);
@@ -31,8 +32,8 @@
 //! in AVX registers (`contact::pair_forces` over `lanes::F64x4`; a build without AVX takes
 //! them one at a time, with the same bits), and the additions in pair order. Evaluating a
 //! pair reads only kinematics and its own spring, never a force, so evaluating a block before
-//! adding it changes no sum's order. (docs/measurements.md §21: 1.4× the one-pair loop at one
-//! thread.)
+//! adding it changes no sum's order. (docs/measurements.md §21: 1.16–1.40× the one-pair loop
+//! at one thread, depending on the machine's noise.)
 
 // `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -377,7 +378,8 @@ impl PairSlots for Slices<'_> {
     }
 }
 
-/// The pairs of one domain and the kinematics of its spheres (`kin[s - base]` for sphere s).
+/// A run of pairs and the kinematics of the spheres they touch (`kin[s - base]` for sphere s:
+/// a domain's own spheres, or in step 1 every sphere up to the end of the domain).
 struct Batch<'a> {
     law: &'a PassLaw,
     pairs: &'a [Pair],
@@ -399,7 +401,7 @@ impl Batch<'_> {
         slots: &mut impl PairSlots,
         worst: &mut Option<(f64, usize)>,
     ) -> usize {
-        let (_, count) = self.sift(ks, touching, slots);
+        let count = self.sift(ks, touching, slots);
         evaluate(self, &touching[..count], slots, worst);
         count
     }
@@ -425,7 +427,7 @@ impl Batch<'_> {
                 next_skip += usize::from(skipped);
                 !skipped
             });
-            let (_, count) = self.sift(ks, &mut touching, slots);
+            let count = self.sift(ks, &mut touching, slots);
             evaluate(self, &touching[..count], slots, worst);
             self.add_both_sides(&touching[..count], slots, ft);
         }
@@ -446,17 +448,16 @@ impl Batch<'_> {
 
     /// The distance test: writes the touching pairs of `ks` into `touching` (at least as
     /// long as `ks`); resets the others' springs and marks them not touching. Returns the
-    /// numbers of pairs tested and touching.
+    /// number of touching pairs.
     #[inline(always)]
     fn sift(
         &self,
         ks: impl Iterator<Item = usize>,
         touching: &mut [u32],
         slots: &mut impl PairSlots,
-    ) -> (usize, usize) {
-        let (mut tested, mut count) = (0usize, 0usize);
+    ) -> usize {
+        let mut count = 0usize;
         for k in ks {
-            tested += 1;
             let p = &self.pairs[k];
             let (a, b) = (
                 &self.kin[p.i as usize - self.base],
@@ -472,12 +473,13 @@ impl Batch<'_> {
                 slots.output(k).touching = 0.0;
             }
         }
-        (tested, count)
+        count
     }
 
     /// The law for the touching pairs `touching`, one at a time: writes each one's output
     /// (and spring) and notes its overlap in `worst`, in pair order. What a build without
-    /// AVX runs; bitwise [`Self::evaluate_by_four`] (the test `four_lanes_give_the_bits_of_one`).
+    /// AVX runs. Its law is bitwise the four-lane one (`contact::four_lanes`), and smoke gives
+    /// the same bytes with either build (docs/measurements.md §21).
     #[inline(always)]
     #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx"), allow(dead_code))]
     fn evaluate_one_by_one(
@@ -586,9 +588,10 @@ fn evaluate(
     batch.evaluate_one_by_one(touching, slots, worst);
 }
 
-/// A domain's springs and outputs in the shared views. A pair's are touched by one domain's
-/// job: a non-cross pair's by its domain's, a cross pair's by the domain of its j (step 1),
-/// and read by the domain of its i only after that one has published (step 5).
+/// A domain's springs and outputs in the shared views, for writing: a non-cross pair's by its
+/// domain's job, a cross pair's by the job of the domain of its j in step 1 only. Reads of a
+/// cross pair's output after step 1 (steps 2 and 5, two domains at once) go through
+/// `Disjoint::get_ref`, never through these.
 struct DomainSlots<'s, 'a> {
     xi: &'s Disjoint<'a, Vec3>,
     out: &'s Disjoint<'a, PairOutput>,
@@ -630,11 +633,14 @@ fn touches(p: &Pair, a: &Kin, b: &Kin) -> bool {
     !(norm2(branch_vector(p, a, b)) >= reach * reach)
 }
 
-/// Keeps pair k as the worst overlap when its ratio is above `limit` (or NaN) and above the
-/// worst so far (the first of equals, in pair order, stays).
+/// Keeps pair k as the worst overlap when its ratio is above `limit` (or NaN) and it
+/// outranks the worst so far.
 #[inline(always)]
 fn note_overlap(worst: &mut Option<(f64, usize)>, ratio: f64, k: usize, limit: f64) {
-    if !(ratio <= limit) && worst.is_none_or(|w| ratio > w.0) {
+    // `outranks`, which also merges the domains' reports: NaN first, then the larger ratio,
+    // then the lower index (a pass in pair order meets the lower index first), so that one
+    // thread and several report the same pair, NaN included.
+    if !(ratio <= limit) && worst.is_none_or(|w| outranks((ratio, k), w)) {
         *worst = Some((ratio, k));
     }
 }
@@ -778,7 +784,9 @@ impl Shared<'_> {
         }
         for &k in incoming_touching {
             let k = k as usize;
-            let o = *slots.output(k);
+            // SAFETY: written in step 1 of this job; from now on only read (here and by step 5
+            // of the domain of its i).
+            let o = unsafe { *self.out.get_ref(k) };
             add_j_side(&mut ft[self.pairs[k].j as usize - s0], &o);
         }
         // 3. Own pairs, in order, skipping the cross ones.
@@ -814,7 +822,8 @@ impl Shared<'_> {
         }
         for &k in own_cross {
             // Published by the domain of its j (step 4).
-            let o = *slots.output(k as usize);
+            // SAFETY: published by the domain of its j (step 4) and only read from then on.
+            let o = unsafe { *self.out.get_ref(k as usize) };
             if o.is_touching() {
                 add_i_side(&mut ft[self.pairs[k as usize].i as usize - s0], &o);
             }

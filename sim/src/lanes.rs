@@ -1,8 +1,9 @@
 //! The arithmetic the contact law is written in: one f64 (a pair alone) or four in a 256-bit
 //! AVX register (four pairs at once). Both take the IEEE-rounded result of each operation
 //! (add, sub, mul, div, sqrt are correctly rounded in either form, and nothing is fused), and
-//! the law's branches are selections, so a pair gets the same bits in either form: the force
-//! pass may evaluate a pair alone at one thread count and in a batch at another.
+//! the law's branches are selections, so a pair gets the same bits in either form and whatever
+//! its neighbours in a batch: a build without AVX evaluates pairs one at a time, and the
+//! tests compare the two.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -21,7 +22,10 @@ pub trait Lane:
     fn splat(x: f64) -> Self;
     /// √x (correctly rounded).
     fn sqrt(self) -> Self;
-    /// max(x, 0), with NaN giving 0 (as `f64::max`).
+    /// x where x > 0, else +0 (so NaN and −0 give +0). `f64::max(x, 0.0)`, which the law used
+    /// before, agrees except perhaps at x = −0, which the law never meets: it takes this of
+    /// F_n = k_n δ^{3/2} − η_n δ^{1/4} v_n, a difference is −0 only as (−0) − (+0), and
+    /// k_n δ^{3/2} is never −0 (k_n > 0, and δ = (R_i + R_j) − r is +0 at worst).
     fn max_zero(self) -> Self;
     /// x > y (false where either is NaN).
     fn gt(self, y: Self) -> Self::Mask;
@@ -43,7 +47,7 @@ impl Lane for f64 {
     }
     #[inline(always)]
     fn max_zero(self) -> Self {
-        // As the AVX form: 0 for NaN and for either zero, else x.
+        // As the AVX form: +0 for NaN and for either zero, else x.
         if self > 0.0 {
             self
         } else {
@@ -164,7 +168,8 @@ mod avx {
 mod tests {
     use super::*;
 
-    /// The edge values of each operation: zeros of both signs, NaN, infinities, subnormals.
+    /// The edge values of each operation: zeros of both signs, NaN, infinities, subnormals
+    /// (bit for bit, except that a NaN need only be a NaN: its payload is not compared).
     #[test]
     fn four_lanes_round_and_compare_as_one() {
         let edge = [
