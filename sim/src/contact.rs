@@ -323,21 +323,17 @@ mod four_lanes {
             let law = law([0.4, 1e-5, 1.0][trial % 3], trial % 2 == 0);
             let frictional = trial % 7 != 0;
             let pairs: Vec<_> = (0..4).map(|l| pair(&mut rng, (trial + l) % 5)).collect();
-            let lane = |f: &dyn Fn(usize) -> f64| F64x4::from_array([f(0), f(1), f(2), f(3)]);
-            let lane3 = |f: &dyn Fn(usize, usize) -> f64| {
-                [lane(&|l| f(0, l)), lane(&|l| f(1, l)), lane(&|l| f(2, l))]
-            };
             let lanes = PairLanes {
-                branch: lane3(&|c, l| pairs[l].0.branch[c]),
-                r_i: lane(&|l| pairs[l].0.r_i),
-                r_j: lane(&|l| pairs[l].0.r_j),
-                v_rel: lane3(&|c, l| pairs[l].0.v_rel[c]),
-                omega_i: lane3(&|c, l| pairs[l].0.omega_i[c]),
-                omega_j: lane3(&|c, l| pairs[l].0.omega_j[c]),
-                k_n: lane(&|l| pairs[l].1),
-                eta_n: lane(&|l| pairs[l].2),
+                branch: F64x4::gather3(|c, l| pairs[l].0.branch[c]),
+                r_i: F64x4::gather(|l| pairs[l].0.r_i),
+                r_j: F64x4::gather(|l| pairs[l].0.r_j),
+                v_rel: F64x4::gather3(|c, l| pairs[l].0.v_rel[c]),
+                omega_i: F64x4::gather3(|c, l| pairs[l].0.omega_i[c]),
+                omega_j: F64x4::gather3(|c, l| pairs[l].0.omega_j[c]),
+                k_n: F64x4::gather(|l| pairs[l].1),
+                eta_n: F64x4::gather(|l| pairs[l].2),
             };
-            let mut springs = lane3(&|c, l| pairs[l].3[c]);
+            let mut springs = F64x4::gather3(|c, l| pairs[l].3[c]);
             let four = pair_forces(&law, &lanes, &mut springs, dt, frictional);
             let bits3 = |v: [F64x4; 3], l: usize| v.map(|x| x.to_array()[l].to_bits());
             for (l, (kin, k_n, eta_n, xi)) in pairs.iter().enumerate() {

@@ -529,24 +529,20 @@ impl Batch<'_> {
             let p = idx.map(|k| &self.pairs[k]);
             let a = p.map(|p| &self.kin[p.i as usize - self.base]);
             let b = p.map(|p| &self.kin[p.j as usize - self.base]);
-            let lane = |f: &dyn Fn(usize) -> f64| F64x4::from_array([f(0), f(1), f(2), f(3)]);
-            let lane3 = |f: &dyn Fn(usize, usize) -> f64| {
-                [lane(&|l| f(0, l)), lane(&|l| f(1, l)), lane(&|l| f(2, l))]
-            };
             let branch = [0, 1, 2, 3].map(|l| branch_vector(p[l], a[l], b[l]));
             let lanes = PairLanes {
-                branch: lane3(&|c, l| branch[l][c]),
-                r_i: lane(&|l| a[l].radius),
-                r_j: lane(&|l| b[l].radius),
-                v_rel: lane3(&|c, l| a[l].vel[c] - b[l].vel[c]),
-                omega_i: lane3(&|c, l| a[l].omega[c]),
-                omega_j: lane3(&|c, l| b[l].omega[c]),
-                k_n: lane(&|l| p[l].k_n),
-                eta_n: lane(&|l| p[l].eta_n),
+                branch: F64x4::gather3(|c, l| branch[l][c]),
+                r_i: F64x4::gather(|l| a[l].radius),
+                r_j: F64x4::gather(|l| b[l].radius),
+                v_rel: F64x4::gather3(|c, l| a[l].vel[c] - b[l].vel[c]),
+                omega_i: F64x4::gather3(|c, l| a[l].omega[c]),
+                omega_j: F64x4::gather3(|c, l| b[l].omega[c]),
+                k_n: F64x4::gather(|l| p[l].k_n),
+                eta_n: F64x4::gather(|l| p[l].eta_n),
             };
             let mut springs = if law.frictional {
                 let xi = idx.map(|k| *slots.spring(k));
-                lane3(&|c, l| xi[l][c])
+                F64x4::gather3(|c, l| xi[l][c])
             } else {
                 [F64x4::splat(0.0); 3]
             };
@@ -750,12 +746,8 @@ impl Shared<'_> {
             xi: &self.xi,
             out: &self.out,
         };
-        // 1. The cross pairs ending in this domain. Their i spheres were last written by
-        // another core: ask for all their cache lines at once rather than one miss per pair.
-        for &c in incoming {
-            let i = self.pairs[self.cross_rows[c as usize] as usize].i as usize;
-            self.kin.prefetch(i);
-        }
+        // 1. The cross pairs ending in this domain (their i spheres were last written by
+        // another core).
         let mut worst: Option<(f64, usize)> = None;
         let incoming_touching = {
             let batch = Batch {
@@ -816,10 +808,7 @@ impl Shared<'_> {
             }
         }
         // 5. The i side of this domain's cross pairs, last of the additions to their i (their
-        // outputs were written by another core: lines asked for all at once, as in step 1).
-        for &k in own_cross {
-            self.out.prefetch(k as usize);
-        }
+        // outputs were written by another core).
         for &k in own_cross {
             // Published by the domain of its j (step 4).
             // SAFETY: published by the domain of its j (step 4) and only read from then on.

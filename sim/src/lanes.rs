@@ -92,6 +92,16 @@ mod avx {
             // SAFETY: the build targets CPUs with AVX (the module's cfg).
             F64x4(unsafe { _mm256_set_pd(x[3], x[2], x[1], x[0]) })
         }
+        /// Lane l is `f(l)`: four pairs' values gathered into one register.
+        #[inline(always)]
+        pub fn gather(f: impl Fn(usize) -> f64) -> Self {
+            Self::from_array([f(0), f(1), f(2), f(3)])
+        }
+        /// Component c of lane l is `f(c, l)`: four pairs' vectors gathered by component.
+        #[inline(always)]
+        pub fn gather3(f: impl Fn(usize, usize) -> f64) -> [Self; 3] {
+            [0, 1, 2].map(|c| Self::gather(|l| f(c, l)))
+        }
         /// The four lanes.
         #[inline(always)]
         pub fn to_array(self) -> [f64; 4] {

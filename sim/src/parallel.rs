@@ -365,27 +365,6 @@ impl<'a, T> Disjoint<'a, T> {
         unsafe { std::slice::from_raw_parts(self.ptr.add(lo), hi - lo) }
     }
 
-    /// Asks the cache for every 64-byte line element `k` spans, ahead of its use (a hint: no
-    /// memory is read or written, and an index out of bounds is ignored).
-    #[inline(always)]
-    pub fn prefetch(&self, k: usize) {
-        #[cfg(target_arch = "x86_64")]
-        if k < self.len && std::mem::size_of::<T>() > 0 {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let first = self.ptr.wrapping_add(k) as *const i8;
-            let last = first.wrapping_add(std::mem::size_of::<T>() - 1);
-            // From the line that holds the first byte to the one that holds the last.
-            let mut line = first.wrapping_sub(first as usize % 64);
-            while line <= last {
-                // SAFETY: a prefetch never faults and reads nothing.
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(line) };
-                line = line.wrapping_add(64);
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = k;
-    }
-
     /// Element `k`, shared (panics when out of bounds).
     ///
     /// # Safety
