@@ -45,9 +45,16 @@ fn main() {
     let t0 = Instant::now();
     sys.advance(shear_steps).expect("shear");
     println!(
-        "sheared {strain} strain ({shear_steps} steps) in {:.1} s: {:.3e} particle-steps/s",
+        "sheared {strain} strain ({shear_steps} steps) in {:.1} s: {:.3e} particle-steps/s, {} neighbour rebuilds",
         t0.elapsed().as_secs_f64(),
-        sys.len() as f64 * shear_steps as f64 / t0.elapsed().as_secs_f64()
+        sys.len() as f64 * shear_steps as f64 / t0.elapsed().as_secs_f64(),
+        sys.neighbour_rebuilds()
+    );
+    println!(
+        "{} spheres, {:.2} Verlet pairs and {:.2} contacts per sphere",
+        sys.len(),
+        sys.verlet_pair_count() as f64 / sys.len() as f64,
+        sys.contact_stats().0 as f64 / sys.len() as f64
     );
     let state = sys.spheres(true);
     let sheared = Packing {

@@ -381,12 +381,30 @@ pub fn engine_bench_with(
     steps: u64,
     mu_p: f64,
 ) -> Result<EngineBenchReport, String> {
-    if threads == 0 || steps == 0 {
+    engine_bench_tiled(threads, steps, mu_p, (1, 1))
+}
+
+/// As [`engine_bench_with`] on the reference cell repeated `tile` = (nx, ny) times in x and
+/// y (`granrheo_sim::pack::tile`): the same state per sphere in a cell nx·ny times larger, so
+/// that the ratio to (1, 1) measures what the cell's size alone costs.
+pub fn engine_bench_tiled(
+    threads: usize,
+    steps: u64,
+    mu_p: f64,
+    tile: (usize, usize),
+) -> Result<EngineBenchReport, String> {
+    if threads == 0 || steps == 0 || tile.0 == 0 || tile.1 == 0 {
         return Err(format!(
-            "threads ({threads}) and steps ({steps}) must be ≥ 1"
+            "threads ({threads}), steps ({steps}) and tile ({}x{}) must be ≥ 1",
+            tile.0, tile.1
         ));
     }
-    let (cell, from_cache) = reference_cell(threads)?;
+    let (small, from_cache) = reference_cell(threads)?;
+    let cell = if tile == (1, 1) {
+        small
+    } else {
+        granrheo_sim::pack::tile(&small, tile.0, tile.1)
+    };
     let spec = reference_shear_spec(threads, mu_p, 1e3);
     let (mut sys, _) = shear_system(&cell, &spec).map_err(|e| e.to_string())?;
     let c0 = sys.contact_stats().0;

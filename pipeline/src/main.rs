@@ -92,8 +92,9 @@ fn main() {
         Command::Bench {
             threads,
             steps,
+            tile,
             json,
-        } => commands::bench(*threads, *steps, *json),
+        } => commands::bench(*threads, *steps, *tile, *json),
         Command::BenchPlan { manifest, json } => commands::bench_plan(manifest, *json),
     };
     if let Err(e) = result {

@@ -82,6 +82,59 @@ fn spatial_sort(items: &mut [(f64, f64, f64, f64)], cell: f64) {
     });
 }
 
+/// `packing` repeated `nx` × `ny` times in x and y (a cell of nx L_x × ny L_y with the same
+/// local structure, velocities included), tags re-sorted spatially within each kind as
+/// [`pack`] sorts them (bottom wall, mobile, top wall). What the engine benchmark's large
+/// cells are: every sphere has the neighbourhood it has in the small cell, so only the cell's
+/// size differs.
+pub fn tile(packing: &Packing, nx: usize, ny: usize) -> Packing {
+    let (lx, ly) = (packing.lx_m, packing.ly_m);
+    let cell = packing
+        .spheres
+        .iter()
+        .map(|s| 2.0 * s.radius_m)
+        .fold(0.0f64, f64::max);
+    let mut spheres = Vec::with_capacity(packing.spheres.len() * nx * ny);
+    for kind in [
+        SphereKind::BottomWall,
+        SphereKind::Mobile,
+        SphereKind::TopWall,
+    ] {
+        let mut copies: Vec<SphereState> = Vec::new();
+        for s in packing.spheres.iter().filter(|s| s.kind == kind) {
+            for ix in 0..nx {
+                for iy in 0..ny {
+                    let mut c = *s;
+                    c.pos_m[0] += ix as f64 * lx;
+                    c.pos_m[1] += iy as f64 * ly;
+                    copies.push(c);
+                }
+            }
+        }
+        copies.sort_by(|a, b| {
+            let slab = |s: &SphereState| {
+                (
+                    (s.pos_m[2] / cell).floor() as i64,
+                    (s.pos_m[1] / cell).floor() as i64,
+                )
+            };
+            slab(a)
+                .cmp(&slab(b))
+                .then(a.pos_m[0].total_cmp(&b.pos_m[0]))
+        });
+        spheres.extend(copies);
+    }
+    for (k, s) in spheres.iter_mut().enumerate() {
+        s.tag = k as u32;
+    }
+    Packing {
+        lx_m: nx as f64 * lx,
+        ly_m: ny as f64 * ly,
+        spheres,
+        ..packing.clone()
+    }
+}
+
 /// Random non-overlapping insertion of `n` spheres with centres in z ∈ [z_lo + R, z_hi − R].
 /// Returns (x, y, z, r).
 fn insert_spheres(

@@ -95,3 +95,62 @@ fn a_one_to_three_size_distribution_packs() {
     let h = packing.z_top_m - packing.z_bottom_m;
     assert!(h > 0.0 && h.is_finite());
 }
+
+/// A tiled packing (the engine benchmark's large cells) is the small one repeated: nx·ny
+/// times the spheres, the box, the same walls, tags 0.. by kind, and, since the copies are
+/// periodic images of each other, exactly nx·ny times the contacts and the same force per
+/// sphere and the same wall force per area.
+#[test]
+fn a_tiled_packing_repeats_the_small_one_exactly() {
+    use granrheo_sim::{pack::tile, shear_system};
+    let p = granrheo_tests::small_packing(3);
+    let (nx, ny) = (2, 3);
+    let t = tile(&p, nx, ny);
+    assert_eq!(t.spheres.len(), p.spheres.len() * nx * ny);
+    assert_eq!(t.lx_m, 2.0 * p.lx_m);
+    assert_eq!(t.ly_m, 3.0 * p.ly_m);
+    assert_eq!((t.z_bottom_m, t.z_top_m), (p.z_bottom_m, p.z_top_m));
+    assert!(t.spheres.iter().enumerate().all(|(k, s)| s.tag == k as u32));
+    let count =
+        |q: &granrheo_sim::Packing, kind| q.spheres.iter().filter(|s| s.kind == kind).count();
+    for kind in [
+        SphereKind::BottomWall,
+        SphereKind::Mobile,
+        SphereKind::TopWall,
+    ] {
+        assert_eq!(count(&t, kind), nx * ny * count(&p, kind));
+    }
+    let rank = |k: SphereKind| match k {
+        SphereKind::BottomWall => 0,
+        SphereKind::Mobile => 1,
+        SphereKind::TopWall => 2,
+    };
+    assert!(
+        t.spheres
+            .windows(2)
+            .all(|w| rank(w[0].kind) <= rank(w[1].kind)),
+        "bottom wall, mobile, top wall"
+    );
+    let spec =
+        granrheo_tests::small_shear_spec(0.4, 0.01, 0.1, 1, granrheo_sim::RecordRequest::default());
+    let (small, _) = shear_system(&p, &spec).unwrap();
+    let (big, _) = shear_system(&t, &spec).unwrap();
+    assert_eq!(
+        big.contact_stats().0,
+        (nx * ny) as u64 * small.contact_stats().0
+    );
+    assert_eq!(big.verlet_pair_count(), nx * ny * small.verlet_pair_count());
+    // The bottom wall is prescribed (infinitely heavy) in both cells: its contacts are the
+    // same contacts, so its force per copy agrees to rounding. The pressure-controlled top
+    // wall of the tiled cell weighs nx·ny times more, which changes the reduced mass of its
+    // contacts (m_i M_w/(m_i + M_w); M_w is the mass of its glued spheres, tens of m_i in the
+    // small cell) and so their damping: 1.6e-4 of the wall force here.
+    for (kind, tol) in [(SphereKind::BottomWall, 1e-9), (SphereKind::TopWall, 2e-3)] {
+        let (fs, fb) = (small.wall_force_n(kind)[2], big.wall_force_n(kind)[2]);
+        assert!(
+            (fb / (nx * ny) as f64 - fs).abs() <= tol * fs.abs(),
+            "{kind:?} force {fb} against {} × {fs}",
+            nx * ny
+        );
+    }
+}

@@ -26,7 +26,7 @@ Usage:
   granrheo snapshot export MANIFEST CASE_ID [--results DIR] -o OUT
   granrheo slurm MANIFEST [--results SHARED_DIR] -o job.sh [--threads N] [--max-parallel K]
   granrheo gc [--results DIR] [--dry-run]          (alias: clean)
-  granrheo bench engine [--threads N] [--steps N] [--json]
+  granrheo bench engine [--threads N] [--steps N] [--tile NXxNY] [--json]
   granrheo bench plan MANIFEST [--json]
   granrheo bench lammps [--rounds N] [--steps N]
   granrheo bench skips [--threads N] [--steps N] [--rounds N] [--variant NAME]
@@ -197,6 +197,8 @@ pub enum Command {
         threads: Option<usize>,
         /// Steps.
         steps: Option<u64>,
+        /// The reference cell repeated (nx, ny) times.
+        tile: (usize, usize),
         /// JSON output.
         json: bool,
     },
@@ -267,6 +269,7 @@ struct Options {
     seed: Option<u64>,
     rounds: Option<usize>,
     variant: Option<String>,
+    tile: Option<(usize, usize)>,
     seen: Vec<&'static str>,
 }
 
@@ -368,6 +371,7 @@ fn option_help(option: &str) -> &'static str {
         "--steps" => "  --steps N       steps to time (default: the benchmark's own)",
         "--json" => "  --json          one JSON object instead of text",
         "--rounds" => "  --rounds N      alternated rounds of each code (default 3)",
+        "--tile" => "  --tile NXxNY    time the reference cell repeated NX × NY times in x and y (the same\n                  local structure in a larger cell; default 1x1)",
         "--variant" => "  --variant NAME  run only this variant of `bench skips` (e.g. to count its instructions)",
         "-o" => "  -o FILE         the file to write",
         "--recompute" => "  --recompute N   recompute N cases (chosen by --seed) from their cached packings and\n                  confirm byte-identical shear and observe artifacts",
@@ -440,8 +444,8 @@ pub fn command_help(command: &str) -> Option<String> {
         ),
         "bench" => (
             "Times the engine on the reference cell (particle-steps per second and more), or the\nexpansion, DAG and plan of a manifest (seconds per stage, to check they grow linearly).",
-            "granrheo bench engine [--threads N] [--steps N] [--json]\n  granrheo bench plan MANIFEST [--json]\n  granrheo bench lammps [--rounds N] [--steps N]\n  granrheo bench skips [--threads N] [--steps N] [--rounds N] [--variant NAME]   (what each skip saves)",
-            &["--threads", "--steps", "--json", "--rounds", "--variant"],
+            "granrheo bench engine [--threads N] [--steps N] [--tile NXxNY] [--json]\n  granrheo bench plan MANIFEST [--json]\n  granrheo bench lammps [--rounds N] [--steps N]\n  granrheo bench skips [--threads N] [--steps N] [--rounds N] [--variant NAME]   (what each skip saves)",
+            &["--threads", "--steps", "--tile", "--json", "--rounds", "--variant"],
         ),
         _ => return None,
     };
@@ -528,6 +532,25 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 let v = value("--shard")?;
                 o.shard = Some(shard(command, &v)?);
                 o.seen.push("--shard");
+            }
+            "--tile" => {
+                let v = value("--tile")?;
+                let bad = || {
+                    usage_error(
+                        command,
+                        format!("--tile `{v}`: expected NXxNY with NX, NY in [1, 16] (e.g. 2x3)"),
+                    )
+                };
+                let (nx, ny) = v.split_once('x').ok_or_else(bad)?;
+                let (nx, ny): (usize, usize) = (
+                    nx.parse().map_err(|_| bad())?,
+                    ny.parse().map_err(|_| bad())?,
+                );
+                if !(1..=16).contains(&nx) || !(1..=16).contains(&ny) {
+                    return Err(bad());
+                }
+                o.tile = Some((nx, ny));
+                o.seen.push("--tile");
             }
             "--variant" => {
                 o.variant = Some(value("--variant")?);
@@ -842,7 +865,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                     steps: o.steps,
                 });
             }
-            only(command, &o, &["--threads", "--steps", "--json"])?;
+            only(command, &o, &["--threads", "--steps", "--tile", "--json"])?;
             positionals(
                 command,
                 &o,
@@ -862,6 +885,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             Ok(Command::Bench {
                 threads: o.threads,
                 steps: o.steps,
+                tile: o.tile.unwrap_or((1, 1)),
                 json: o.json,
             })
         }
@@ -933,6 +957,22 @@ mod tests {
         assert!(p("bench engine --variant bare")
             .unwrap_err()
             .contains("`--variant` does not apply"));
+        assert_eq!(
+            p("bench engine --tile 2x3 --json").unwrap(),
+            Command::Bench {
+                threads: None,
+                steps: None,
+                tile: (2, 3),
+                json: true
+            }
+        );
+        for bad in ["2", "0x1", "2x17", "axb", "2x"] {
+            let e = p(&format!("bench engine --tile {bad}")).unwrap_err();
+            assert!(e.contains("expected NXxNY with NX, NY in [1, 16]"), "{e}");
+        }
+        assert!(p("bench skips --tile 2x2")
+            .unwrap_err()
+            .contains("`--tile` does not apply"));
         assert!(p("launch")
             .unwrap_err()
             .contains("unknown command `launch`"));

@@ -590,13 +590,21 @@ pub fn gc_cmd(results: &Path, dry_run: bool) -> Result<()> {
 }
 
 /// `granrheo bench engine`: particle-steps per second of the engine on the reference cell.
-pub fn bench(threads: Option<usize>, steps: Option<u64>, json: bool) -> Result<()> {
-    use granrheo_pipeline::bench::{engine_bench, DEFAULT_STEPS};
+pub fn bench(
+    threads: Option<usize>,
+    steps: Option<u64>,
+    tile: (usize, usize),
+    json: bool,
+) -> Result<()> {
+    use granrheo_pipeline::bench::{engine_bench_tiled, DEFAULT_STEPS};
     let threads = threads.unwrap_or(1);
     let steps = steps.unwrap_or(DEFAULT_STEPS);
-    let report = engine_bench(threads, steps).map_err(|message| Error::Stage {
+    let report = engine_bench_tiled(threads, steps, 0.4, tile).map_err(|message| Error::Stage {
         stage: "bench".into(),
-        label: format!("engine, {threads} thread(s), {steps} steps"),
+        label: format!(
+            "engine, {threads} thread(s), {steps} steps, tile {}x{}",
+            tile.0, tile.1
+        ),
         key: String::new(),
         source: message.into(),
     })?;
