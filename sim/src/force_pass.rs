@@ -25,7 +25,9 @@
 //!
 //! Step 1 of domain m reads spheres of earlier domains; those are integrated (step 6) only
 //! after their domain has seen `ready[m]`, so no sphere is written while another thread reads
-//! it.
+//! it. The cross pairs' springs and outputs live, during the pass, in arrays of their own
+//! (gathered before it, scattered back after it), so that each domain's own pairs are a plain
+//! slice of the per-pair arrays that no other domain touches.
 //!
 //! Evaluation. A run of pairs is taken [`BLOCK`] pairs at a time in three sweeps: the distance
 //! test (which lists the touching pairs), the contact law for the listed pairs four at a time
@@ -106,6 +108,14 @@ pub(crate) struct Layout {
     /// Scratch of the pass: the touching pairs among each domain's incoming cross pairs,
     /// within its range of `cross_in`.
     incoming_touching: Vec<u32>,
+    /// The cross pairs' springs and outputs during a pass, by cross index (position in
+    /// `cross_rows`): gathered from the per-pair arrays before it, scattered back after it,
+    /// so that each domain's own range of those arrays is a plain slice no other domain
+    /// touches.
+    cross_xi: Vec<Vec3>,
+    cross_out: Vec<PairOutput>,
+    /// Cross index of each pair (`u32::MAX` for a non-cross pair).
+    cross_index: Vec<u32>,
     /// Per domain, the pass that last claimed it and the pass that last published step 1.
     claim: Vec<AtomicU64>,
     ready: Vec<AtomicU64>,
@@ -157,6 +167,12 @@ impl Layout {
             self.cross_in_bounds.push(self.cross_in.len());
         }
         self.incoming_touching = vec![0; self.cross_in.len()];
+        self.cross_xi = vec![[0.0; 3]; self.cross_rows.len()];
+        self.cross_out = vec![PairOutput::default(); self.cross_rows.len()];
+        self.cross_index = vec![u32::MAX; pairs.len()];
+        for (c, &k) in self.cross_rows.iter().enumerate() {
+            self.cross_index[k as usize] = c as u32;
+        }
         self.claim = (0..d).map(|_| AtomicU64::new(0)).collect();
         self.ready = (0..d).map(|_| AtomicU64::new(0)).collect();
     }
@@ -176,6 +192,9 @@ impl Layout {
             + cap(&self.cross_in)
             + cap(&self.cross_in_bounds)
             + cap(&self.incoming_touching)
+            + cap(&self.cross_xi)
+            + cap(&self.cross_out)
+            + cap(&self.cross_index)
             + cap(&self.claim)
             + cap(&self.ready)
     }
@@ -330,6 +349,12 @@ pub(crate) fn force_pass(
         }];
     }
     layout.epoch += 1;
+    let frictional = law.frictional;
+    if frictional {
+        for (x, &k) in layout.cross_xi.iter_mut().zip(&layout.cross_rows) {
+            *x = state.xi[k as usize];
+        }
+    }
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {
         law,
@@ -345,13 +370,23 @@ pub(crate) fn force_pass(
         ready: &layout.ready,
         kin: Disjoint::new(state.kin),
         ft: Disjoint::new(state.ft),
-        xi: Disjoint::new(state.xi),
-        out: Disjoint::new(state.out),
+        xi: Disjoint::new(&mut *state.xi),
+        out: Disjoint::new(&mut *state.out),
+        cross_xi: Disjoint::new(&mut layout.cross_xi),
+        cross_out: Disjoint::new(&mut layout.cross_out),
+        cross_index: &layout.cross_index,
         incoming_touching: Disjoint::new(&mut layout.incoming_touching),
         reports: Disjoint::new(&mut reports),
         motion,
     };
     pool.for_each(domains, |m| shared.try_run(m));
+    // `shared`'s borrows of `state` end here (its last use).
+    for (c, &k) in layout.cross_rows.iter().enumerate() {
+        if frictional {
+            state.xi[k as usize] = layout.cross_xi[c];
+        }
+        state.out[k as usize] = layout.cross_out[c];
+    }
     reports
 }
 
@@ -361,7 +396,7 @@ trait PairSlots {
     fn output(&mut self, k: usize) -> &mut PairOutput;
 }
 
-/// One domain's springs and outputs, as plain slices.
+/// Every pair's spring and output, as plain slices (the one-thread pass).
 struct Slices<'a> {
     xi: &'a mut [Vec3],
     out: &'a mut [PairOutput],
@@ -375,6 +410,26 @@ impl PairSlots for Slices<'_> {
     #[inline(always)]
     fn output(&mut self, k: usize) -> &mut PairOutput {
         &mut self.out[k]
+    }
+}
+
+/// The springs and outputs of a domain's own pairs `base..`, as plain slices (`xi` is empty
+/// when not frictional). Kept apart from [`Slices`] so that the one-thread pass indexes
+/// without the offset (≈ 3 % of its time, `bench engine --threads 1`).
+struct OwnSlices<'a> {
+    xi: &'a mut [Vec3],
+    out: &'a mut [PairOutput],
+    base: usize,
+}
+
+impl PairSlots for OwnSlices<'_> {
+    #[inline(always)]
+    fn spring(&mut self, k: usize) -> &mut Vec3 {
+        &mut self.xi[k - self.base]
+    }
+    #[inline(always)]
+    fn output(&mut self, k: usize) -> &mut PairOutput {
+        &mut self.out[k - self.base]
     }
 }
 
@@ -410,6 +465,9 @@ impl Batch<'_> {
     /// touching one onto both its spheres (`ft[s - base]`), [`BLOCK`] pairs at a time, so
     /// that the touching list and the outputs just written are still in the L1 cache when
     /// they are added. Each sphere's sum keeps the order of one sweep in pair order.
+    /// Inlined into each caller: compiled on its own it ran 1.2–1.36× slower
+    /// (docs/measurements.md §23).
+    #[inline(always)]
     fn add_pairs(
         &self,
         range: std::ops::Range<usize>,
@@ -584,25 +642,25 @@ fn evaluate(
     batch.evaluate_one_by_one(touching, slots, worst);
 }
 
-/// A domain's springs and outputs in the shared views, for writing: a non-cross pair's by its
-/// domain's job, a cross pair's by the job of the domain of its j in step 1 only. Reads of a
-/// cross pair's output after step 1 (steps 2 and 5, two domains at once) go through
-/// `Disjoint::get_ref`, never through these.
-struct DomainSlots<'s, 'a> {
+/// The cross pairs' springs and outputs (by cross index), for writing by the job of the
+/// domain of their j in step 1 only. Reads of a cross pair's output after step 1 (steps 2
+/// and 5, two domains at once) go through `Disjoint::get_ref`, never through these.
+struct CrossSlots<'s, 'a> {
     xi: &'s Disjoint<'a, Vec3>,
     out: &'s Disjoint<'a, PairOutput>,
+    index: &'a [u32],
 }
 
-impl PairSlots for DomainSlots<'_, '_> {
+impl PairSlots for CrossSlots<'_, '_> {
     #[inline(always)]
     fn spring(&mut self, k: usize) -> &mut Vec3 {
-        // SAFETY: only for the pairs this job touches (type docs).
-        unsafe { self.xi.get(k) }
+        // SAFETY: only for the cross pairs ending in this job's domain (type docs).
+        unsafe { self.xi.get(self.index[k] as usize) }
     }
     #[inline(always)]
     fn output(&mut self, k: usize) -> &mut PairOutput {
         // SAFETY: as for `spring`.
-        unsafe { self.out.get(k) }
+        unsafe { self.out.get(self.index[k] as usize) }
     }
 }
 
@@ -715,6 +773,9 @@ struct Shared<'a> {
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
     out: Disjoint<'a, PairOutput>,
+    cross_xi: Disjoint<'a, Vec3>,
+    cross_out: Disjoint<'a, PairOutput>,
+    cross_index: &'a [u32],
     incoming_touching: Disjoint<'a, u32>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
@@ -742,9 +803,10 @@ impl Shared<'_> {
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
         let (in0, in1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
         let incoming = &self.cross_in[in0..in1];
-        let mut slots = DomainSlots {
-            xi: &self.xi,
-            out: &self.out,
+        let mut cross_slots = CrossSlots {
+            xi: &self.cross_xi,
+            out: &self.cross_out,
+            index: self.cross_index,
         };
         // 1. The cross pairs ending in this domain (their i spheres were last written by
         // another core).
@@ -764,7 +826,7 @@ impl Shared<'_> {
             let ks = incoming
                 .iter()
                 .map(|&c| self.cross_rows[c as usize] as usize);
-            let count = batch.evaluate_pairs(ks, touching, &mut slots, &mut worst);
+            let count = batch.evaluate_pairs(ks, touching, &mut cross_slots, &mut worst);
             &touching[..count]
         };
         self.ready[m].store(self.epoch, Ordering::Release);
@@ -778,7 +840,7 @@ impl Shared<'_> {
             let k = k as usize;
             // SAFETY: written in step 1 of this job; from now on only read (here and by step 5
             // of the domain of its i).
-            let o = unsafe { *self.out.get_ref(k) };
+            let o = unsafe { *self.cross_out.get_ref(self.cross_index[k] as usize) };
             add_j_side(&mut ft[self.pairs[k].j as usize - s0], &o);
         }
         // 3. Own pairs, in order, skipping the cross ones.
@@ -792,6 +854,19 @@ impl Shared<'_> {
             base: s0,
         };
         let own_cross = &self.cross_rows[c0..c1];
+        // SAFETY: pairs p0..p1 are this domain's; the other domains write only the cross
+        // arrays, never these entries.
+        let mut slots = unsafe {
+            OwnSlices {
+                xi: if law.frictional {
+                    self.xi.range(p0, p1)
+                } else {
+                    self.xi.range(0, 0)
+                },
+                out: self.out.range(p0, p1),
+                base: p0,
+            }
+        };
         batch.add_pairs(p0..p1, own_cross, &mut slots, ft, &mut worst);
         // 4. Every later domain has evaluated its incoming cross pairs.
         for later in m + 1..self.ready.len() {
@@ -809,10 +884,9 @@ impl Shared<'_> {
         }
         // 5. The i side of this domain's cross pairs, last of the additions to their i (their
         // outputs were written by another core).
-        for &k in own_cross {
-            // Published by the domain of its j (step 4).
+        for (c, &k) in (c0..c1).zip(own_cross) {
             // SAFETY: published by the domain of its j (step 4) and only read from then on.
-            let o = unsafe { *self.out.get_ref(k as usize) };
+            let o = unsafe { *self.cross_out.get_ref(c) };
             if o.is_touching() {
                 add_i_side(&mut ft[self.pairs[k as usize].i as usize - s0], &o);
             }

@@ -24,8 +24,11 @@ const SPIN_BEFORE_PARK: Duration = Duration::from_millis(2);
 /// A region whose caller, after finishing its own chunks, waits for chunks claimed by other
 /// members longer than it worked itself plus this margin (a member descheduled mid-chunk on an
 /// oversubscribed machine) makes the caller run the next [`SOLO_REGIONS`] regions alone; the
-/// chunks and so the results are the same either way.
-const STRAGGLER_MARGIN: Duration = Duration::from_micros(200);
+/// chunks and so the results are the same either way. A descheduled member loses a scheduler
+/// time slice (milliseconds); at 0.2 ms the rule also fired on an idle machine, whenever a
+/// worker unparked late after a solo stretch, which started the next one: the worker sat
+/// parked half the time and 2 threads ran 20–40 % slower (docs/measurements.md §23).
+const STRAGGLER_MARGIN: Duration = Duration::from_millis(2);
 /// See [`STRAGGLER_MARGIN`].
 const SOLO_REGIONS: u32 = 256;
 
