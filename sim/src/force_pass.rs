@@ -350,10 +350,14 @@ pub(crate) fn force_pass(
     }
     layout.epoch += 1;
     let frictional = law.frictional;
-    if frictional {
-        for (x, &k) in layout.cross_xi.iter_mut().zip(&layout.cross_rows) {
-            *x = state.xi[k as usize];
+    // Gathered as they are, outputs included: a pair that does not touch keeps its last force
+    // fields (only its flag is cleared), in the per-pair array as before, so checkpoints hold
+    // the same bytes at any thread count, after a restore too.
+    for (c, &k) in layout.cross_rows.iter().enumerate() {
+        if frictional {
+            layout.cross_xi[c] = state.xi[k as usize];
         }
+        layout.cross_out[c] = state.out[k as usize];
     }
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {

@@ -171,3 +171,41 @@ fn small_runs_get_at_most_one_thread_per_thousand_spheres() {
     assert_eq!(threads_for(1, 100_000), 1);
     assert_eq!(threads_for(4, 0), 1);
 }
+
+/// A checkpoint taken some steps after a restore holds the bytes of the run that never
+/// stopped, at one thread and at two: every pair's output, a separated pair's last force
+/// fields included (they survive in the per-pair array until the next rebuild, and the
+/// two-thread pass must carry them through its cross-pair arrays).
+#[test]
+fn checkpoints_after_a_restore_are_the_same_at_one_and_two_threads() {
+    let packing = pack(&small_pack_spec(250, 15e-3, 12e-3, 0.4, 31, 1)).unwrap();
+    // Saved at several steps, compared 40 steps later (before the next rebuild, which
+    // clears every output).
+    let run = |threads: usize, at: u64| {
+        let spec = small_shear_spec(0.4, 0.1, 10.0, threads, RecordRequest::default());
+        let (mut whole, _) = shear_system(&packing, &spec).unwrap();
+        whole.advance(at).unwrap();
+        let saved = whole.checkpoint();
+        whole.advance(40).unwrap();
+        let (mut resumed, _) = shear_system(&packing, &spec).unwrap();
+        resumed.restore(&saved).unwrap();
+        resumed.advance(40).unwrap();
+        (whole.checkpoint(), resumed.checkpoint())
+    };
+    for at in [600, 1200, 1800, 2400] {
+        let (one_whole, one_resumed) = run(1, at);
+        let (two_whole, two_resumed) = run(2, at);
+        assert!(
+            one_whole == one_resumed,
+            "one thread: resumed at {at} differs"
+        );
+        assert!(
+            two_whole == one_whole,
+            "two threads differ from one at {at}"
+        );
+        assert!(
+            two_resumed == one_whole,
+            "two threads, resumed at {at}, differ from one"
+        );
+    }
+}
