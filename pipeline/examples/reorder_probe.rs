@@ -13,7 +13,7 @@ use std::time::Instant;
 use granrheo_pipeline::manifest::load_campaign;
 use granrheo_pipeline::parquet_io::read_table;
 use granrheo_pipeline::stages::pack::packing_from_table;
-use granrheo_sim::{shear_system, Packing, SphereKind, SphereState};
+use granrheo_sim::{shear_system, Packing};
 
 fn rate(packing: &Packing, spec: &granrheo_sim::ShearSpec, steps: u64) -> f64 {
     let (mut sys, _) = shear_system(packing, spec).expect("shear system");
@@ -63,46 +63,12 @@ fn main() {
         z_bottom_m: packing.z_bottom_m,
         z_top_m: sys.z_top_m(),
         top_wall_vz_m_s: 0.0,
-        spheres: state.clone(),
+        spheres: state,
         steps: packing.steps,
         final_kinetic_energy_j: 0.0,
     };
-    // Re-tag the mobile spheres in the packing's spatial order; walls keep their tags.
-    let cell = state
-        .iter()
-        .map(|s| 2.0 * s.radius_m)
-        .fold(0.0f64, f64::max);
-    let mut mobile: Vec<SphereState> = state
-        .iter()
-        .filter(|s| s.kind == SphereKind::Mobile)
-        .copied()
-        .collect();
-    let first = mobile.iter().map(|s| s.tag).min().unwrap_or(0);
-    mobile.sort_by(|a, b| {
-        let ka = (
-            (a.pos_m[2] / cell).floor() as i64,
-            (a.pos_m[1] / cell).floor() as i64,
-        );
-        let kb = (
-            (b.pos_m[2] / cell).floor() as i64,
-            (b.pos_m[1] / cell).floor() as i64,
-        );
-        ka.cmp(&kb).then(a.pos_m[0].total_cmp(&b.pos_m[0]))
-    });
-    for (k, s) in mobile.iter_mut().enumerate() {
-        s.tag = first + k as u32;
-    }
-    let mut resorted: Vec<SphereState> = state
-        .iter()
-        .filter(|s| s.kind != SphereKind::Mobile)
-        .copied()
-        .chain(mobile)
-        .collect();
-    resorted.sort_by_key(|s| s.tag);
-    let resorted = Packing {
-        spheres: resorted,
-        ..sheared.clone()
-    };
+    // Re-tagged in the packing's spatial order (each kind on its own, as the pack stage sorts).
+    let resorted = granrheo_sim::pack::tile(&sheared, 1, 1);
     for round in 0..2 {
         println!(
             "round {round}: sheared order {:.3e}, re-sorted {:.3e} particle-steps/s ({steps} steps each)",

@@ -74,19 +74,22 @@ pub fn approach_speed_m_s(law: &ContactLaw, material: &Material, sizes: &SizeDis
     (16.0 * law.e_eff_pa * r_eff.sqrt() * delta * delta * delta.sqrt() / (15.0 * m_eff)).sqrt()
 }
 
+/// The spatial tag order of centres `a` and `b` (x, y, z): by z slab of width `cell`, then y
+/// row, then x.
+fn spatial_order(a: [f64; 3], b: [f64; 3], cell: f64) -> std::cmp::Ordering {
+    let slab = |p: [f64; 3]| ((p[2] / cell).floor() as i64, (p[1] / cell).floor() as i64);
+    slab(a).cmp(&slab(b)).then(a[0].total_cmp(&b[0]))
+}
+
 fn spatial_sort(items: &mut [(f64, f64, f64, f64)], cell: f64) {
-    items.sort_by(|a, b| {
-        let ka = ((a.2 / cell).floor() as i64, (a.1 / cell).floor() as i64);
-        let kb = ((b.2 / cell).floor() as i64, (b.1 / cell).floor() as i64);
-        ka.cmp(&kb).then(a.0.total_cmp(&b.0))
-    });
+    items.sort_by(|a, b| spatial_order([a.0, a.1, a.2], [b.0, b.1, b.2], cell));
 }
 
 /// `packing` repeated `nx` × `ny` times in x and y (a cell of nx L_x × ny L_y with the same
 /// local structure, velocities included), tags re-sorted spatially within each kind as
 /// [`pack`] sorts them (bottom wall, mobile, top wall). What the engine benchmark's large
 /// cells are: every sphere has the neighbourhood it has in the small cell, so only the cell's
-/// size differs.
+/// size differs. `tile(p, 1, 1)` is `p` re-tagged spatially.
 pub fn tile(packing: &Packing, nx: usize, ny: usize) -> Packing {
     let (lx, ly) = (packing.lx_m, packing.ly_m);
     let cell = packing
@@ -111,17 +114,7 @@ pub fn tile(packing: &Packing, nx: usize, ny: usize) -> Packing {
                 }
             }
         }
-        copies.sort_by(|a, b| {
-            let slab = |s: &SphereState| {
-                (
-                    (s.pos_m[2] / cell).floor() as i64,
-                    (s.pos_m[1] / cell).floor() as i64,
-                )
-            };
-            slab(a)
-                .cmp(&slab(b))
-                .then(a.pos_m[0].total_cmp(&b.pos_m[0]))
-        });
+        copies.sort_by(|a, b| spatial_order(a.pos_m, b.pos_m, cell));
         spheres.extend(copies);
     }
     for (k, s) in spheres.iter_mut().enumerate() {
