@@ -158,7 +158,7 @@ fn wall_layer_note(layer: &granrheo_sim::spec::WallLayer) -> String {
 
 /// What the wall layer is worth, measured (docs/measurements.md §17): a systematic of every
 /// number the report gives.
-pub const WALL_LAYER_SYSTEMATIC: &str = "Systematic, measured (docs/measurements.md §17: a ≈ 7 d̄ cell, κ = 2e3, μ_p = 1e-3 and 0.4, I = 0.03 and 0.3, two packings each): the denser `dense` layer (1.17× the glued spheres, holes filled down to 0.85 d_min) lowers μ_eff by 2–5 % (1.8–4 σ), raises φ_s by 0.2–1.6 % and Z_c by up to 3 %, and lowers Θ by 2–12 %; in a taller cell it should shrink with the wall's share of the gap (not yet measured).";
+pub const WALL_LAYER_SYSTEMATIC: &str = "Systematic, measured (docs/measurements.md §17; μ_p = 1e-3 and 0.4, I = 0.03 and 0.3): the denser, smoother `dense` layer (1.17× the glued spheres, holes filled down to 0.85 d_min), in the standard 21 d̄ cell (κ = 1e4, one packing), lowers μ_eff at a given nominal I by 2.0–2.8 % (2.9–4.3 σ); the bulk shears 2–17 % slower (slip at the wall) and its own stress ratio drops too. It raises φ_s by ≤ 0.4 % and Z_c by 0.5–2.6 %, and lowers Θ by 5–15 %. In a ≈ 7 d̄ cell (κ = 2e3, two packings): μ_eff −2–5 %, φ_s +0.2–1.6 %, Z_c up to +3 %, Θ −2–12 %.";
 
 fn fidelity(campaign: &Campaign, packs: &[&Entry]) -> Result<Fidelity> {
     let first = &campaign.cases[0];
