@@ -189,6 +189,7 @@ pub fn reference_pack_spec(threads: usize) -> PackSpec {
         wall: WALL,
         ke_per_sphere_tolerance: 1e-5,
         max_steps: 5_000_000,
+        settle: granrheo_sim::SettleDynamics::Inertial,
     }
 }
 

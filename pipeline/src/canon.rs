@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 
 use granrheo_sim::spec::{
     CellSpec, ContactSpec, Dissipation, Material, NormalFloor, Numerics, PackSpec, RecordRequest,
-    SizeDistribution, WallContactMass, WallControl, WallLayer,
+    SettleDynamics, SizeDistribution, WallContactMass, WallControl, WallLayer,
 };
 
 /// Accumulates canonical text. Create with [`CanonWriter::new`], visit values, then
@@ -265,6 +265,10 @@ impl Canonical for PackSpec {
         w.value("wall", &self.wall);
         w.f64("ke_per_sphere_tolerance", self.ke_per_sphere_tolerance);
         w.u64("max_steps", self.max_steps);
+        // Written only when not the default, so that every earlier key is unchanged.
+        if self.settle == SettleDynamics::Fire {
+            w.variant("settle", "fire");
+        }
     }
 }
 

@@ -33,6 +33,7 @@ pub mod neighbor;
 pub mod pack;
 pub mod parallel;
 pub mod record;
+pub mod relax;
 pub mod rng;
 pub mod shear;
 pub mod spec;

@@ -21,14 +21,24 @@
 //!    without contacts keeps its spin forever) and the wall's kinetic energy per mobile
 //!    sphere are both below `ke_per_sphere_tolerance` σ_n d̄³ and |F_z − σ_n L_x L_y| ≤
 //!    [`SETTLE_FORCE_TOLERANCE`] σ_n L_x L_y.
+//! 5. The settling's dynamics (`PackSpec::settle`): plain velocity Verlet
+//!    ([`SettleDynamics::Inertial`], every packing before 18 Dec 2026), or FIRE
+//!    ([`SettleDynamics::Fire`], [`crate::relax`]): the same equations of motion with FIRE's
+//!    steering and halts after every step and its step growing from the manifest's dt up to
+//!    [`FIRE_DT_GROWTH_LIMIT`] × dt (at most [`FIRE_DT_MAX_FRACTION`] t_R). The end criterion is
+//!    the same, and under FIRE it also asks for [`SETTLE_CHECK_EVERY`] steps since the last
+//!    halt (just after one every velocity is zero). A packing's end state is a force balance,
+//!    which does not depend on the step that reached it; measured against the inertial
+//!    settling in docs/measurements.md §25.
 
 use crate::contact::ContactLaw;
 use crate::error::SimError;
 use crate::material::{rayleigh_time_s, resolve_alpha, sphere_mass_kg};
 use crate::neighbor::min_image;
 use crate::record::{Packing, SphereKind, SphereState};
+use crate::relax::Fire;
 use crate::rng::CaseRng;
-use crate::spec::{Material, PackSpec, SizeDistribution};
+use crate::spec::{Material, PackSpec, SettleDynamics, SizeDistribution};
 use crate::system::{System, SystemConfig};
 use crate::validate::validate_pack;
 use crate::wall::{layer, Disk, TopWallMode};
@@ -47,6 +57,12 @@ pub const APPROACH_OVERLAP_FRACTION: f64 = 0.005;
 pub const SETTLE_CHECK_EVERY: u64 = 100;
 /// Relative tolerance on the wall force at the settling check.
 pub const SETTLE_FORCE_TOLERANCE: f64 = 0.05;
+/// FIRE's step grows to at most this multiple of the manifest's dt ...
+pub const FIRE_DT_GROWTH_LIMIT: f64 = 2.0;
+/// ... and at most this fraction of the Rayleigh time of a d_min sphere: frictionless cells
+/// shear stably up to 0.5 t_R at κ = 1e4 (docs/measurements.md §9), and manifest validation
+/// allows dt up to 0.45 t_R at μ_p ≤ 1.
+pub const FIRE_DT_MAX_FRACTION: f64 = 0.45;
 
 /// Mean sphere volume of a uniform diameter distribution, π/6 ⟨d³⟩, m³.
 pub fn mean_sphere_volume_m3(sizes: &SizeDistribution) -> f64 {
@@ -446,6 +462,9 @@ pub fn pack_observed(
     let state = sys.spheres(false);
     let mut sys = System::new(cfg, &state)?;
     let ke_scale = spec.sigma_n_pa * d_mean * d_mean * d_mean;
+    let dt_max = (FIRE_DT_GROWTH_LIMIT * dt)
+        .min(FIRE_DT_MAX_FRACTION * rayleigh_time_s(&material, sizes.d_min_m));
+    let mut fire = Fire::new(dt, dt_max);
     loop {
         let chunk = SETTLE_CHECK_EVERY.min(spec.max_steps.saturating_sub(steps));
         if chunk == 0 {
@@ -453,7 +472,17 @@ pub fn pack_observed(
                 &sys, steps, "settling", n, wall_mass, spec, d_mean,
             ));
         }
-        sys.advance(chunk)?;
+        match spec.settle {
+            SettleDynamics::Inertial => sys.advance(chunk)?,
+            SettleDynamics::Fire => {
+                let mut left = chunk;
+                sys.advance_each(|sys| {
+                    fire.after_step(sys);
+                    left -= 1;
+                    Ok(left > 0)
+                })?;
+            }
+        }
         steps += chunk;
         let ke_per = sys.kinetic_energy_j().0 / n as f64 / ke_scale;
         let wall_ke_per = 0.5 * wall_mass * sys.top_wall_vz_m_s().powi(2) / n as f64 / ke_scale;
@@ -464,7 +493,11 @@ pub fn pack_observed(
             tolerance: spec.ke_per_sphere_tolerance,
             force_error: (fz - load).abs() / load,
         });
-        if ke_per < spec.ke_per_sphere_tolerance
+        // Right after a FIRE halt every velocity is zero: still only when free for a check.
+        let free = spec.settle == SettleDynamics::Inertial
+            || fire.steps_since_halt() >= SETTLE_CHECK_EVERY;
+        if free
+            && ke_per < spec.ke_per_sphere_tolerance
             && wall_ke_per < spec.ke_per_sphere_tolerance
             && (fz - load).abs() <= SETTLE_FORCE_TOLERANCE * load
         {

@@ -166,6 +166,20 @@ pub struct PackSpec {
     pub ke_per_sphere_tolerance: f64,
     /// Hard limit on compression steps (a typed error when reached).
     pub max_steps: u64,
+    /// The dynamics of the pressure-controlled settling.
+    pub settle: SettleDynamics,
+}
+
+/// How the pack stage settles under pressure control (after the approach).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SettleDynamics {
+    /// Plain velocity Verlet with the contacts' and the wall's damping (every packing before
+    /// FIRE was settled this way).
+    #[default]
+    Inertial,
+    /// Velocity Verlet with FIRE's steering and halts ([`crate::relax`]); settled only when the
+    /// kinetic-energy test also holds a full check interval after the last halt.
+    Fire,
 }
 
 /// What the run loop records; nothing else is computed.

@@ -113,6 +113,7 @@ pub fn stability_cell_packing(kappa: f64) -> Result<crate::record::Packing, crat
         wall: CELL_WALL,
         ke_per_sphere_tolerance: 1e-6,
         max_steps: 5_000_000,
+        settle: crate::spec::SettleDynamics::Inertial,
     })
 }
 
@@ -195,6 +196,7 @@ pub fn map_packing(cell: &MapCell) -> Result<crate::record::Packing, crate::SimE
         wall: CELL_WALL,
         ke_per_sphere_tolerance: 1e-6,
         max_steps: 20_000_000,
+        settle: crate::spec::SettleDynamics::Inertial,
     })
 }
 

@@ -678,6 +678,62 @@ impl System {
         (et, er)
     }
 
+    /// The descent measures of FIRE over the mobile spheres and the pressure-controlled top
+    /// wall, summed in tag order: (power P = Σ F·v + (F_z − σ_n L_x L_y) ż in W, |v| in m/s
+    /// and |F| in N over the mobile spheres' translational components).
+    pub(crate) fn descent_power(&self) -> (f64, f64, f64) {
+        let (mut p, mut v2, mut f2) = (0.0, 0.0, 0.0);
+        for i in 0..self.kin.len() {
+            if self.mobile[i] {
+                let (v, f) = (self.kin[i].vel, &self.ft[i]);
+                p += f[0] * v[0] + f[1] * v[1] + f[2] * v[2];
+                v2 += norm2(v);
+                f2 += f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+            }
+        }
+        if let TopWallMode::Pressure { sigma_n_pa, .. } = self.cfg.top_wall {
+            p += (self.top_fz - sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m) * self.vz_top;
+        }
+        (p, v2.sqrt(), f2.sqrt())
+    }
+
+    /// FIRE's steering: v ← (1 − a) v + a |v| F̂ for every mobile sphere, with the global norms
+    /// `v_norm_m_s` and `f_norm_n` of [`System::descent_power`].
+    pub(crate) fn steer_velocities(&mut self, a: f64, v_norm_m_s: f64, f_norm_n: f64) {
+        if f_norm_n <= 0.0 {
+            return;
+        }
+        let g = a * v_norm_m_s / f_norm_n;
+        for i in 0..self.kin.len() {
+            if self.mobile[i] {
+                let (k, f) = (&mut self.kin[i], &self.ft[i]);
+                for (v, fc) in k.vel.iter_mut().zip(f) {
+                    *v = (1.0 - a) * *v + g * fc;
+                }
+            }
+        }
+    }
+
+    /// Changes the time step from the next step on (FIRE's adaptive step). `time_s` stays
+    /// step × dt, so it is not a physical time after a change: only the pack stage uses this.
+    pub(crate) fn set_dt_s(&mut self, dt_s: f64) {
+        self.cfg.dt_s = dt_s;
+    }
+
+    /// Stops every mobile sphere (velocity and spin) and the top wall: FIRE's answer to an
+    /// uphill step.
+    pub(crate) fn halt(&mut self) {
+        for i in 0..self.kin.len() {
+            if self.mobile[i] {
+                self.kin[i].vel = [0.0; 3];
+                self.kin[i].omega = [0.0; 3];
+            }
+        }
+        if self.cfg.top_wall != TopWallMode::Fixed {
+            self.vz_top = 0.0;
+        }
+    }
+
     /// Total linear momentum of the mobile spheres, kg m/s, summed in tag order.
     pub fn momentum_kg_m_s(&self) -> Vec3 {
         let mut p = [0.0; 3];

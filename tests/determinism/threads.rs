@@ -158,6 +158,21 @@ fn packing_and_advance_each_are_the_one_thread_bytes() {
     assert_eq!(a.spheres(false), b.spheres(false));
 }
 
+/// A FIRE-settled packing (global sums, halts and step changes between steps) is the same at
+/// 1 and 2 threads.
+#[test]
+fn fire_packing_is_the_one_thread_bytes() {
+    let spec = |threads| {
+        let mut s = small_pack_spec(1200, 30e-3, 28e-3, 0.0, 6, threads);
+        s.settle = granrheo_sim::SettleDynamics::Fire;
+        s
+    };
+    let one = pack(&spec(1)).expect("pack");
+    let two = pack(&spec(2)).expect("pack");
+    assert_eq!(one.spheres, two.spheres);
+    assert_eq!((one.steps, one.z_top_m), (two.steps, two.z_top_m));
+}
+
 /// Small runs get fewer engine threads than asked for (never a result change): one per
 /// `MIN_SPHERES_PER_THREAD` spheres, at least one.
 #[test]

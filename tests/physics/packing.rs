@@ -3,6 +3,17 @@
 use granrheo_sim::{pack, SphereKind};
 use granrheo_tests::{small_pack_spec, SIGMA_N_PA};
 
+/// Solid fraction of the mobile spheres between the two wall planes.
+fn phi_between_planes(p: &granrheo_sim::Packing) -> f64 {
+    let v_solid: f64 = p
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius_m.powi(3))
+        .sum();
+    v_solid / (p.lx_m * p.ly_m * (p.z_top_m - p.z_bottom_m))
+}
+
 #[test]
 fn packing_is_compressed_at_sigma_n_and_well_formed() {
     let spec = small_pack_spec(150, 12e-3, 11e-3, 0.4, 5, 1);
@@ -26,13 +37,7 @@ fn packing_is_compressed_at_sigma_n_and_well_formed() {
     assert!(kinds[first_top..].iter().all(|k| *k == SphereKind::TopWall));
     assert_eq!(first_top - first_mobile, 150);
     let h = p.z_top_m - p.z_bottom_m;
-    let v_solid: f64 = p
-        .spheres
-        .iter()
-        .filter(|s| s.kind == SphereKind::Mobile)
-        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius_m.powi(3))
-        .sum();
-    let phi = v_solid / (p.lx_m * p.ly_m * h);
+    let phi = phi_between_planes(&p);
     eprintln!(
         "packing: H = {:.3} mm, φ between wall planes = {phi:.3}, {} steps",
         h * 1e3,
@@ -153,4 +158,65 @@ fn a_tiled_packing_repeats_the_small_one_exactly() {
             nx * ny
         );
     }
+}
+
+/// rms net contact force on the mobile spheres of `p`, in units of σ_n d̄², from the contact
+/// list of a freshly built system (forces at the packing's state).
+fn rms_net_force(p: &granrheo_sim::Packing) -> f64 {
+    let spec =
+        granrheo_tests::small_shear_spec(0.0, 1e-9, 0.1, 1, granrheo_sim::RecordRequest::default());
+    let (sys, _) = granrheo_sim::shear_system(p, &spec).unwrap();
+    let mut net = vec![[0.0f64; 3]; p.spheres.len()];
+    for c in sys.contacts() {
+        let b = c.branch_m;
+        let r = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+        for k in 0..3 {
+            let f = c.f_n_n * b[k] / r + c.f_t_n[k];
+            net[c.tag_i as usize][k] += f;
+            net[c.tag_j as usize][k] -= f;
+        }
+    }
+    let mobile: Vec<_> = p
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .map(|s| net[s.tag as usize])
+        .collect();
+    let d = 2.25e-3;
+    let sum2: f64 = mobile
+        .iter()
+        .map(|f| f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+        .sum();
+    (sum2 / mobile.len() as f64).sqrt() / (SIGMA_N_PA * d * d)
+}
+
+/// FIRE settling (`pack_settle = "fire"`) ends in the same kind of state as the inertial
+/// settling, in fewer steps: a force balance at σ_n at least as good (measured: rms net force
+/// 4.1e-3 against 1.2e-2 σ_n d̄², 64 457 against 101 657 steps) and the solid fraction between
+/// the wall planes within 1 % (0.5533 against 0.5555; docs/measurements.md §25 has three seeds
+/// of a 2 000-sphere cell).
+#[test]
+fn fire_settling_reaches_the_same_force_balance_in_fewer_steps() {
+    use granrheo_sim::SettleDynamics;
+    let mut spec = small_pack_spec(400, 18e-3, 16e-3, 0.0, 4, 1);
+    spec.ke_per_sphere_tolerance = 1e-6;
+    let inertial = pack(&spec).unwrap();
+    spec.settle = SettleDynamics::Fire;
+    let fire = pack(&spec).unwrap();
+    let phi = phi_between_planes;
+    let (fi, ff) = (rms_net_force(&inertial), rms_net_force(&fire));
+    eprintln!(
+        "inertial: {} steps, φ {:.4}, rms net force {fi:.3e} σ_n d̄²; fire: {} steps, φ {:.4}, rms net force {ff:.3e}",
+        inertial.steps,
+        phi(&inertial),
+        fire.steps,
+        phi(&fire)
+    );
+    assert!(fire.steps < inertial.steps);
+    assert!((phi(&fire) / phi(&inertial) - 1.0).abs() < 0.01);
+    assert!(fi < 0.02, "inertial packing balanced: {fi}");
+    assert!(
+        ff <= fi,
+        "FIRE's balance at least as good: {ff} against {fi}"
+    );
 }

@@ -582,6 +582,10 @@ fn every_pack_input_enters_the_pack_key() {
         ),
         ("pack_ke_tolerance = 1.0e-6", "pack_ke_tolerance = 1.0e-7"),
         ("pack_max_steps = 1000000", "pack_max_steps = 1000001"),
+        (
+            "pack_max_steps = 1000000",
+            "pack_max_steps = 1000000\npack_settle = \"fire\"",
+        ),
     ];
     for (old, new) in edits {
         let (_, k) = keys_of(&edit(&base, old, new));
@@ -933,4 +937,19 @@ fn the_wall_layer_is_a_pack_input_and_its_default_changes_nothing() {
     let (c4, k4) = keys_of(&named("{ sizes = \"mean\", rsa_attempts_per_disk = 80.0 }"));
     assert!(c4.cases[0].pack.wall.layer.monodisperse);
     assert_ne!(k4.cases[0].pack, k3.cases[0].pack);
+}
+
+#[test]
+fn the_settling_dynamics_default_named_changes_nothing() {
+    let (_, k0) = keys_of(&minimal());
+    let (c1, k1) = keys_of(&edit(
+        &minimal(),
+        "pack_max_steps = 1000000",
+        "pack_max_steps = 1000000\npack_settle = \"inertial\"",
+    ));
+    assert_eq!(k0, k1, "inertial named is no change");
+    assert_eq!(
+        c1.cases[0].pack.settle,
+        granrheo_sim::SettleDynamics::Inertial
+    );
 }

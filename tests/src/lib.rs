@@ -86,6 +86,7 @@ pub fn small_pack_spec(
         wall: wall_control(),
         ke_per_sphere_tolerance: 1e-5,
         max_steps: 2_000_000,
+        settle: granrheo_sim::SettleDynamics::Inertial,
     }
 }
 

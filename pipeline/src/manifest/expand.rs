@@ -7,11 +7,11 @@
 use std::path::Path;
 
 use granrheo_sim::spec::{
-    CellSpec, ContactSpec, Material, Numerics, PackSpec, SizeDistribution, WallContactMass,
-    WallControl,
+    CellSpec, ContactSpec, Material, Numerics, PackSpec, SettleDynamics, SizeDistribution,
+    WallContactMass, WallControl,
 };
 
-use super::raw::{RawChainOrder, RawWallContactMass};
+use super::raw::{RawChainOrder, RawSettle, RawWallContactMass};
 
 use super::validate::{fmt_num, kappa_from_youngs, youngs_from_kappa, Checked, Stiffness};
 use super::{AnalysisSettings, Campaign, Case, CaseStart, FitSettings, ShearProtocol, ShearTarget};
@@ -201,6 +201,10 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
                                 wall,
                                 ke_per_sphere_tolerance: raw.protocol.pack_ke_tolerance,
                                 max_steps: raw.protocol.pack_max_steps,
+                                settle: match raw.protocol.pack_settle {
+                                    None | Some(RawSettle::Inertial) => SettleDynamics::Inertial,
+                                    Some(RawSettle::Fire) => SettleDynamics::Fire,
+                                },
                             },
                             protocol,
                             start: CaseStart::Packing,

@@ -218,6 +218,10 @@ pub struct RawProtocol {
     pub pack_ke_tolerance: f64,
     /// Hard limit on compression steps.
     pub pack_max_steps: u64,
+    /// Dynamics of the settling under pressure control: `"inertial"` (default: plain velocity
+    /// Verlet) or `"fire"` (FIRE's steering and halts, `granrheo_sim::relax`).
+    #[serde(default)]
+    pub pack_settle: Option<RawSettle>,
     /// Strain discarded as transient.
     pub strain_discard: f64,
     /// Strain sampled after the discarded part: one value for every state point, or one per
@@ -276,6 +280,16 @@ pub enum RawStart {
     Packing,
     /// Each μ_p's state points as a chain.
     Chain,
+}
+
+/// `protocol.pack_settle`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RawSettle {
+    /// Plain velocity Verlet.
+    Inertial,
+    /// FIRE.
+    Fire,
 }
 
 /// `protocol.chain_order`.

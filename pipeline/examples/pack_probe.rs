@@ -1,0 +1,135 @@
+//! What a pack protocol costs and what packing it makes.
+//!
+//! Packs one case of a manifest with its own settling, or with the settling dynamics and
+//! kinetic-energy tolerance given on the command line, and prints the approach and settle steps, their wall time, and the packing's
+//! solid fraction in the central half of the gap and its mean contact number (mobile spheres,
+//! contacts with wall spheres included; rattlers, below two contacts, left out of Z_nr).
+//!
+//! `cargo run --release --example pack_probe -- MANIFEST CASE_ID [inertial|fire [KE_TOLERANCE]]`
+
+use std::path::Path;
+use std::time::Instant;
+
+use granrheo_pipeline::manifest::load_campaign;
+use granrheo_sim::{pack_observed, PackProgress, Packing, SettleDynamics, SphereKind};
+
+/// Volume of the sphere (centre `zc`, radius `r`) between the planes `z1` < `z2`.
+fn slab_volume(zc: f64, r: f64, z1: f64, z2: f64) -> f64 {
+    let (a, b) = ((zc - r).max(z1), (zc + r).min(z2));
+    if b <= a {
+        return 0.0;
+    }
+    let f = |z: f64| r * r * (z - zc) - (z - zc).powi(3) / 3.0;
+    std::f64::consts::PI * (f(b) - f(a))
+}
+
+/// (φ of the central half of the gap, Z of mobile spheres, Z of those with ≥ 2 contacts,
+/// rattler fraction).
+fn structure(p: &Packing) -> (f64, f64, f64, f64) {
+    let gap = p.z_top_m - p.z_bottom_m;
+    let (z1, z2) = (p.z_bottom_m + 0.25 * gap, p.z_bottom_m + 0.75 * gap);
+    let mobile: Vec<_> = p
+        .spheres
+        .iter()
+        .filter(|s| s.kind == SphereKind::Mobile)
+        .collect();
+    let solid: f64 = mobile
+        .iter()
+        .map(|s| slab_volume(s.pos_m[2], s.radius_m, z1, z2))
+        .sum();
+    let phi = solid / (p.lx_m * p.ly_m * (z2 - z1));
+    let min_image = |d: f64, l: f64| d - l * (d / l).round();
+    let counts: Vec<usize> = mobile
+        .iter()
+        .map(|a| {
+            p.spheres
+                .iter()
+                .filter(|b| {
+                    if std::ptr::eq(*a, *b) {
+                        return false;
+                    }
+                    let dx = min_image(a.pos_m[0] - b.pos_m[0], p.lx_m);
+                    let dy = min_image(a.pos_m[1] - b.pos_m[1], p.ly_m);
+                    let dz = a.pos_m[2] - b.pos_m[2];
+                    let r = a.radius_m + b.radius_m;
+                    dx * dx + dy * dy + dz * dz < r * r
+                })
+                .count()
+        })
+        .collect();
+    let n = counts.len() as f64;
+    let z = counts.iter().sum::<usize>() as f64 / n;
+    let carrying: Vec<usize> = counts.iter().copied().filter(|&c| c >= 2).collect();
+    let z_nr = carrying.iter().sum::<usize>() as f64 / carrying.len().max(1) as f64;
+    (phi, z, z_nr, 1.0 - carrying.len() as f64 / n)
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let (manifest, case_id) = match &a[..] {
+        [_, m, c] | [_, m, c, _] | [_, m, c, _, _] => (m, c),
+        _ => {
+            eprintln!("usage: pack_probe MANIFEST CASE_ID [inertial|fire [KE_TOLERANCE]]");
+            std::process::exit(2);
+        }
+    };
+    let campaign = load_campaign(Path::new(manifest)).expect("manifest");
+    let case = campaign
+        .cases
+        .iter()
+        .find(|c| &c.id == case_id)
+        .expect("case id");
+    let mut spec = case.pack;
+    if let Some(settle) = a.get(3) {
+        spec.settle = match settle.as_str() {
+            "inertial" => SettleDynamics::Inertial,
+            "fire" => SettleDynamics::Fire,
+            other => panic!("settle {other}: inertial or fire"),
+        };
+    }
+    if let Some(tol) = a.get(4) {
+        spec.ke_per_sphere_tolerance = tol.parse().expect("KE_TOLERANCE");
+    }
+    // PACK_TRACE=k prints the settling measures every k checks.
+    let trace: u64 = std::env::var("PACK_TRACE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    let t0 = Instant::now();
+    let mut approach: Option<(u64, f64)> = None;
+    let mut last_steps = 0;
+    let packing = pack_observed(&spec, &mut |p| match p {
+        PackProgress::Approach { steps, .. } => last_steps = steps,
+        PackProgress::Settle {
+            steps,
+            ke_per_sphere,
+            force_error,
+            ..
+        } => {
+            approach.get_or_insert((last_steps, t0.elapsed().as_secs_f64()));
+            if trace > 0 && (steps / 100) % trace == 0 {
+                println!("  settle step {steps}: ke/sphere {ke_per_sphere:.3e}, force error {force_error:.3e}");
+            }
+        }
+    })
+    .expect("pack");
+    let total_s = t0.elapsed().as_secs_f64();
+    let (approach_steps, approach_s) = approach.unwrap_or((packing.steps, total_s));
+    let (phi, z, z_nr, rattlers) = structure(&packing);
+    println!(
+        "pack {case_id} settle {:?} ke_tol {:e}: approach {} steps {:.1} s, settle {} steps {:.1} s, total {} steps {:.1} s; H {:.3} mm, phi_mid {:.4}, Z {:.3}, Z_nr {:.3}, rattlers {:.3}",
+        spec.settle,
+        spec.ke_per_sphere_tolerance,
+        approach_steps,
+        approach_s,
+        packing.steps - approach_steps,
+        total_s - approach_s,
+        packing.steps,
+        total_s,
+        (packing.z_top_m - packing.z_bottom_m) * 1e3,
+        phi,
+        z,
+        z_nr,
+        rattlers
+    );
+}
