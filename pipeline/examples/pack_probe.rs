@@ -5,7 +5,8 @@
 //! solid fraction in the central half of the gap and its mean contact number (mobile spheres,
 //! contacts with wall spheres included; rattlers, below two contacts, left out of Z_nr).
 //!
-//! `cargo run --release --example pack_probe -- MANIFEST CASE_ID [inertial|fire [KE_TOLERANCE]]`
+//! `cargo run --release --example pack_probe -- MANIFEST CASE_ID [inertial|fire [KE_TOLERANCE
+//! [APPROACH_OVERLAP]]]` (the last two default to the manifest's)
 
 use std::path::Path;
 use std::time::Instant;
@@ -67,9 +68,11 @@ fn structure(p: &Packing) -> (f64, f64, f64, f64) {
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let (manifest, case_id) = match &a[..] {
-        [_, m, c] | [_, m, c, _] | [_, m, c, _, _] => (m, c),
+        [_, m, c] | [_, m, c, _] | [_, m, c, _, _] | [_, m, c, _, _, _] => (m, c),
         _ => {
-            eprintln!("usage: pack_probe MANIFEST CASE_ID [inertial|fire [KE_TOLERANCE]]");
+            eprintln!(
+                "usage: pack_probe MANIFEST CASE_ID [inertial|fire [KE_TOLERANCE [APPROACH_OVERLAP]]]"
+            );
             std::process::exit(2);
         }
     };
@@ -89,6 +92,9 @@ fn main() {
     }
     if let Some(tol) = a.get(4) {
         spec.ke_per_sphere_tolerance = tol.parse().expect("KE_TOLERANCE");
+    }
+    if let Some(overlap) = a.get(5) {
+        spec.approach_overlap_fraction = overlap.parse().expect("APPROACH_OVERLAP");
     }
     // PACK_TRACE=k prints the settling measures every k checks.
     let trace: u64 = std::env::var("PACK_TRACE")
@@ -117,9 +123,10 @@ fn main() {
     let (approach_steps, approach_s) = approach.unwrap_or((packing.steps, total_s));
     let (phi, z, z_nr, rattlers) = structure(&packing);
     println!(
-        "pack {case_id} settle {:?} ke_tol {:e}: approach {} steps {:.1} s, settle {} steps {:.1} s, total {} steps {:.1} s; H {:.3} mm, phi_mid {:.4}, Z {:.3}, Z_nr {:.3}, rattlers {:.3}",
+        "pack {case_id} settle {:?} ke_tol {:e} approach_overlap {}: approach {} steps {:.1} s, settle {} steps {:.1} s, total {} steps {:.1} s; H {:.3} mm, phi_mid {:.4}, Z {:.3}, Z_nr {:.3}, rattlers {:.3}",
         spec.settle,
         spec.ke_per_sphere_tolerance,
+        spec.approach_overlap_fraction,
         approach_steps,
         approach_s,
         packing.steps - approach_steps,

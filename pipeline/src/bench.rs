@@ -190,6 +190,7 @@ pub fn reference_pack_spec(threads: usize) -> PackSpec {
         ke_per_sphere_tolerance: 1e-5,
         max_steps: 5_000_000,
         settle: granrheo_sim::SettleDynamics::Inertial,
+        approach_overlap_fraction: granrheo_sim::pack::APPROACH_OVERLAP_FRACTION,
     }
 }
 

@@ -266,8 +266,12 @@ impl Canonical for PackSpec {
         w.f64("ke_per_sphere_tolerance", self.ke_per_sphere_tolerance);
         w.u64("max_steps", self.max_steps);
         // Written only when not the default, so that every earlier key is unchanged.
-        if self.settle == SettleDynamics::Fire {
-            w.variant("settle", "fire");
+        match self.settle {
+            SettleDynamics::Inertial => {}
+            SettleDynamics::Fire => w.variant("settle", "fire"),
+        }
+        if self.approach_overlap_fraction != granrheo_sim::pack::APPROACH_OVERLAP_FRACTION {
+            w.f64("approach_overlap_fraction", self.approach_overlap_fraction);
         }
     }
 }

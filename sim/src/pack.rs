@@ -11,7 +11,8 @@
 //!    spatially (z slab, y row, x) for cache locality.
 //! 3. Approach: the top wall is driven kinematically: it moves down at the speed
 //!    [`approach_speed_m_s`] (the impact speed giving a Hertz overlap of
-//!    [`APPROACH_OVERLAP_FRACTION`] d̄ for two mean spheres) while its contact force is below
+//!    `PackSpec::approach_overlap_fraction` d̄ for two mean spheres, by default
+//!    [`APPROACH_OVERLAP_FRACTION`]) while its contact force is below
 //!    σ_n L_x L_y and stands still while it is above, until the force has stayed ≥ σ_n L_x L_y
 //!    for two binary contact times (Hertz, two mean spheres at the approach speed) in a row,
 //!    longer than any single impact lasts.
@@ -25,11 +26,11 @@
 //!    ([`SettleDynamics::Inertial`], every packing before 18 Dec 2026), or FIRE
 //!    ([`SettleDynamics::Fire`], [`crate::relax`]): the same equations of motion with FIRE's
 //!    steering and halts after every step and its step growing from the manifest's dt up to
-//!    [`FIRE_DT_GROWTH_LIMIT`] × dt (at most [`FIRE_DT_MAX_FRACTION`] t_R). The end criterion is
-//!    the same, and under FIRE it also asks for [`SETTLE_CHECK_EVERY`] steps since the last
-//!    halt (just after one every velocity is zero). A packing's end state is a force balance,
-//!    which does not depend on the step that reached it; measured against the inertial
-//!    settling in docs/measurements.md §25.
+//!    [`fire_dt_max_fraction`]. The end criterion is the same, and under FIRE it also asks for
+//!    [`SETTLE_CHECK_EVERY`] steps since the last halt: just after one every velocity is zero,
+//!    and a kinetic energy below tolerance after that many free steps bounds the residual
+//!    forces. A packing's end state is a force balance, which does not depend on the step that
+//!    reached it; measured against the inertial settling in docs/measurements.md §25.
 
 use crate::contact::ContactLaw;
 use crate::error::SimError;
@@ -40,7 +41,7 @@ use crate::relax::Fire;
 use crate::rng::CaseRng;
 use crate::spec::{Material, PackSpec, SettleDynamics, SizeDistribution};
 use crate::system::{System, SystemConfig};
-use crate::validate::validate_pack;
+use crate::validate::{max_stable_dt_fraction, max_stable_dt_fraction_friction, validate_pack};
 use crate::wall::{layer, Disk, TopWallMode};
 
 /// Solid fraction of the dilute insertion column.
@@ -51,18 +52,34 @@ pub const INSERT_SOLID_FRACTION: f64 = 0.30;
 pub const INSERT_COLUMN_GROWTH_LIMIT: f64 = 5.0;
 /// Placement attempts per sphere before insertion fails.
 pub const INSERT_ATTEMPTS: usize = 100_000;
-/// Overlap (fraction of d̄) of a binary impact at the approach speed.
+/// Overlap (fraction of d̄) of a binary impact at the approach speed: the default of
+/// `PackSpec::approach_overlap_fraction` (`protocol.pack_approach_overlap`).
 pub const APPROACH_OVERLAP_FRACTION: f64 = 0.005;
 /// Steps between settling checks.
 pub const SETTLE_CHECK_EVERY: u64 = 100;
 /// Relative tolerance on the wall force at the settling check.
 pub const SETTLE_FORCE_TOLERANCE: f64 = 0.05;
-/// FIRE's step grows to at most this multiple of the manifest's dt ...
+/// FIRE's step grows to at most this multiple of the manifest's dt, and never above the
+/// largest dt manifest validation would accept for this contact law ([`fire_dt_max_fraction`]).
 pub const FIRE_DT_GROWTH_LIMIT: f64 = 2.0;
-/// ... and at most this fraction of the Rayleigh time of a d_min sphere: frictionless cells
-/// shear stably up to 0.5 t_R at κ = 1e4 (docs/measurements.md §9), and manifest validation
-/// allows dt up to 0.45 t_R at μ_p ≤ 1.
-pub const FIRE_DT_MAX_FRACTION: f64 = 0.45;
+
+/// The largest dt fraction (of the Rayleigh time of a d_min sphere) a FIRE settling may grow
+/// to: [`FIRE_DT_GROWTH_LIMIT`] × the spec's, capped by the measured stability bounds that
+/// manifest validation enforces on `numerics.dt_fraction` (the tangential mode at this α and
+/// overlap guard, and the sheared-cell bound above μ_p = 1), so that FIRE never steps where a
+/// user could not. At α = 0.9: 0.40 t_R with the guard at 0.05 (standard), 0.336 at 0.1.
+pub fn fire_dt_max_fraction(spec: &PackSpec) -> f64 {
+    let c = &spec.contact;
+    let alpha = resolve_alpha(c.dissipation, c.normal_floor).unwrap_or(f64::NAN);
+    let kappa = crate::material::kappa_from_youngs(&c.material, spec.sigma_n_pa);
+    (FIRE_DT_GROWTH_LIMIT * spec.numerics.dt_fraction)
+        .min(max_stable_dt_fraction(
+            alpha,
+            spec.numerics.max_overlap_fraction,
+        ))
+        .min(max_stable_dt_fraction_friction(c.mu_p, kappa))
+        .max(spec.numerics.dt_fraction)
+}
 
 /// Mean sphere volume of a uniform diameter distribution, π/6 ⟨d³⟩, m³.
 pub fn mean_sphere_volume_m3(sizes: &SizeDistribution) -> f64 {
@@ -80,13 +97,19 @@ pub fn mean_diameter_m(sizes: &SizeDistribution) -> f64 {
     0.5 * (sizes.d_min_m + sizes.d_max_m)
 }
 
-/// Impact speed at which two mean spheres reach a Hertz overlap δ = f d̄:
+/// Impact speed at which two mean spheres reach a Hertz overlap δ = f d̄ (f =
+/// `overlap_fraction`):
 /// v = √(16 E_eff √R_eff δ^{5/2} / (15 m_eff)), m/s.
-pub fn approach_speed_m_s(law: &ContactLaw, material: &Material, sizes: &SizeDistribution) -> f64 {
+pub fn approach_speed_m_s(
+    law: &ContactLaw,
+    material: &Material,
+    sizes: &SizeDistribution,
+    overlap_fraction: f64,
+) -> f64 {
     let d = mean_diameter_m(sizes);
     let r_eff = 0.25 * d;
     let m_eff = 0.5 * sphere_mass_kg(material, 0.5 * d);
-    let delta = APPROACH_OVERLAP_FRACTION * d;
+    let delta = overlap_fraction * d;
     (16.0 * law.e_eff_pa * r_eff.sqrt() * delta * delta * delta.sqrt() / (15.0 * m_eff)).sqrt()
 }
 
@@ -299,7 +322,7 @@ pub fn estimated_steps(spec: &PackSpec) -> Option<u64> {
     let gap_start = h_solid / INSERT_SOLID_FRACTION + 2.0 * sizes.d_max_m;
     let gap_end = h_solid / 0.6 + d_mean;
     let dt = spec.numerics.dt_fraction * rayleigh_time_s(&material, sizes.d_min_m);
-    let v_app = approach_speed_m_s(&law, &material, &sizes);
+    let v_app = approach_speed_m_s(&law, &material, &sizes, spec.approach_overlap_fraction);
     let t_c =
         crate::collision::hertz_contact_time_s(&law, &material, 0.5 * d_mean, 0.5 * d_mean, v_app);
     let approach = ((gap_start - gap_end).max(0.0) / (v_app * dt)).ceil();
@@ -394,7 +417,7 @@ pub fn pack_observed(
     );
     let wall_mass = pressure.mass_kg();
     let dt = spec.numerics.dt_fraction * rayleigh_time_s(&material, sizes.d_min_m);
-    let v_app = approach_speed_m_s(&law, &material, &sizes);
+    let v_app = approach_speed_m_s(&law, &material, &sizes, spec.approach_overlap_fraction);
     let load = spec.sigma_n_pa * area;
     let ke_limit = 10.0 * load * h_col + n as f64 * mean_mass * v_app * v_app;
     let mut cfg = SystemConfig {
@@ -462,8 +485,7 @@ pub fn pack_observed(
     let state = sys.spheres(false);
     let mut sys = System::new(cfg, &state)?;
     let ke_scale = spec.sigma_n_pa * d_mean * d_mean * d_mean;
-    let dt_max = (FIRE_DT_GROWTH_LIMIT * dt)
-        .min(FIRE_DT_MAX_FRACTION * rayleigh_time_s(&material, sizes.d_min_m));
+    let dt_max = fire_dt_max_fraction(spec) * rayleigh_time_s(&material, sizes.d_min_m);
     let mut fire = Fire::new(dt, dt_max);
     loop {
         let chunk = SETTLE_CHECK_EVERY.min(spec.max_steps.saturating_sub(steps));
@@ -487,15 +509,18 @@ pub fn pack_observed(
         let ke_per = sys.kinetic_energy_j().0 / n as f64 / ke_scale;
         let wall_ke_per = 0.5 * wall_mass * sys.top_wall_vz_m_s().powi(2) / n as f64 / ke_scale;
         let fz = sys.wall_force_n(SphereKind::TopWall)[2];
-        observe(PackProgress::Settle {
-            steps,
-            ke_per_sphere: ke_per,
-            tolerance: spec.ke_per_sphere_tolerance,
-            force_error: (fz - load).abs() / load,
-        });
-        // Right after a FIRE halt every velocity is zero: still only when free for a check.
+        // Right after a FIRE halt every velocity is zero: a kinetic energy means something (to
+        // the end test and to a progress bar) only a check interval after the last halt.
         let free = spec.settle == SettleDynamics::Inertial
             || fire.steps_since_halt() >= SETTLE_CHECK_EVERY;
+        if free {
+            observe(PackProgress::Settle {
+                steps,
+                ke_per_sphere: ke_per,
+                tolerance: spec.ke_per_sphere_tolerance,
+                force_error: (fz - load).abs() / load,
+            });
+        }
         if free
             && ke_per < spec.ke_per_sphere_tolerance
             && wall_ke_per < spec.ke_per_sphere_tolerance

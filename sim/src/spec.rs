@@ -168,6 +168,10 @@ pub struct PackSpec {
     pub max_steps: u64,
     /// The dynamics of the pressure-controlled settling.
     pub settle: SettleDynamics,
+    /// The approach speed of the top wall, as the Hertz impact overlap it gives two mean spheres
+    /// in fractions of d̄ (`pack::APPROACH_OVERLAP_FRACTION`, 0.005, in every packing before
+    /// 18 Dec 2026).
+    pub approach_overlap_fraction: f64,
 }
 
 /// How the pack stage settles under pressure control (after the approach).

@@ -114,6 +114,7 @@ pub fn stability_cell_packing(kappa: f64) -> Result<crate::record::Packing, crat
         ke_per_sphere_tolerance: 1e-6,
         max_steps: 5_000_000,
         settle: crate::spec::SettleDynamics::Inertial,
+        approach_overlap_fraction: crate::pack::APPROACH_OVERLAP_FRACTION,
     })
 }
 
@@ -197,6 +198,7 @@ pub fn map_packing(cell: &MapCell) -> Result<crate::record::Packing, crate::SimE
         ke_per_sphere_tolerance: 1e-6,
         max_steps: 20_000_000,
         settle: crate::spec::SettleDynamics::Inertial,
+        approach_overlap_fraction: crate::pack::APPROACH_OVERLAP_FRACTION,
     })
 }
 

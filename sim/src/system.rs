@@ -115,6 +115,18 @@ pub struct System {
     max_disp2: f64,
 }
 
+/// FIRE's measures of a synchronised state ([`System::descent_power`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Descent {
+    /// P = Σ (F·v + T·ω) over the mobile spheres + (F_z − σ_n L_x L_y − c_w ż) ż of a
+    /// pressure-controlled top wall, W.
+    pub power_w: f64,
+    /// |v| over the mobile spheres' translational components, m/s.
+    pub speed_m_s: f64,
+    /// |F| over the same components, N.
+    pub force_n: f64,
+}
+
 impl System {
     /// Builds a system from spheres sorted by unique tag; computes the initial forces.
     /// Wall spheres get the wall velocities; top-wall spheres keep their z offset from the
@@ -678,27 +690,37 @@ impl System {
         (et, er)
     }
 
-    /// The descent measures of FIRE over the mobile spheres and the pressure-controlled top
-    /// wall, summed in tag order: (power P = Σ F·v + (F_z − σ_n L_x L_y) ż in W, |v| in m/s
-    /// and |F| in N over the mobile spheres' translational components).
-    pub(crate) fn descent_power(&self) -> (f64, f64, f64) {
+    /// FIRE's measures of the synchronised state, summed in tag order (`relax`).
+    pub(crate) fn descent_power(&self) -> Descent {
         let (mut p, mut v2, mut f2) = (0.0, 0.0, 0.0);
         for i in 0..self.kin.len() {
             if self.mobile[i] {
-                let (v, f) = (self.kin[i].vel, &self.ft[i]);
-                p += f[0] * v[0] + f[1] * v[1] + f[2] * v[2];
-                v2 += norm2(v);
+                let (k, f) = (&self.kin[i], &self.ft[i]);
+                p += f[0] * k.vel[0] + f[1] * k.vel[1] + f[2] * k.vel[2];
+                p += f[3] * k.omega[0] + f[4] * k.omega[1] + f[5] * k.omega[2];
+                v2 += norm2(k.vel);
                 f2 += f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
             }
         }
-        if let TopWallMode::Pressure { sigma_n_pa, .. } = self.cfg.top_wall {
-            p += (self.top_fz - sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m) * self.vz_top;
+        if let TopWallMode::Pressure {
+            sigma_n_pa,
+            damping_n_s_m,
+            ..
+        } = self.cfg.top_wall
+        {
+            let load_n = sigma_n_pa * self.cfg.lx_m * self.cfg.ly_m;
+            p += (self.top_fz - load_n - damping_n_s_m * self.vz_top) * self.vz_top;
         }
-        (p, v2.sqrt(), f2.sqrt())
+        Descent {
+            power_w: p,
+            speed_m_s: v2.sqrt(),
+            force_n: f2.sqrt(),
+        }
     }
 
     /// FIRE's steering: v ← (1 − a) v + a |v| F̂ for every mobile sphere, with the global norms
-    /// `v_norm_m_s` and `f_norm_n` of [`System::descent_power`].
+    /// `v_norm_m_s` and `f_norm_n` of [`System::descent_power`] (translation only: spin is
+    /// left to its torques).
     pub(crate) fn steer_velocities(&mut self, a: f64, v_norm_m_s: f64, f_norm_n: f64) {
         if f_norm_n <= 0.0 {
             return;
@@ -731,6 +753,9 @@ impl System {
         }
         if self.cfg.top_wall != TopWallMode::Fixed {
             self.vz_top = 0.0;
+            for &t in &self.top_idx {
+                self.kin[t as usize].vel[2] = 0.0;
+            }
         }
     }
 

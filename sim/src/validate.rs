@@ -254,6 +254,15 @@ pub fn validate_pack(spec: &PackSpec) -> Result<(), SimError> {
         spec.ke_per_sphere_tolerance > 0.0,
         "> 0",
     )?;
+    // A sphere hit by the wall can reach twice its speed, and an overlap grows as v^(4/5):
+    // half the guard keeps the approach's impacts (≤ 1.74× the nominal overlap) below it.
+    let approach_max = 0.5 * spec.numerics.max_overlap_fraction;
+    check(
+        "approach_overlap_fraction",
+        spec.approach_overlap_fraction,
+        spec.approach_overlap_fraction > 0.0 && spec.approach_overlap_fraction <= approach_max,
+        &format!("in (0, {approach_max}] (half of numerics.max_overlap_fraction)"),
+    )?;
     check(
         "max_steps",
         spec.max_steps as f64,

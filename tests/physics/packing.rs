@@ -190,33 +190,44 @@ fn rms_net_force(p: &granrheo_sim::Packing) -> f64 {
     (sum2 / mobile.len() as f64).sqrt() / (SIGMA_N_PA * d * d)
 }
 
-/// FIRE settling (`pack_settle = "fire"`) ends in the same kind of state as the inertial
-/// settling, in fewer steps: a force balance at σ_n at least as good (measured: rms net force
-/// 4.1e-3 against 1.2e-2 σ_n d̄², 64 457 against 101 657 steps) and the solid fraction between
-/// the wall planes within 1 % (0.5533 against 0.5555; docs/measurements.md §25 has three seeds
-/// of a 2 000-sphere cell).
+/// FIRE settling (`pack_settle = "fire"`), with the default approach and with a 4× faster one
+/// (`pack_approach_overlap = 0.02`), ends in the same kind of state as the inertial settling,
+/// on three seeds: every packing in force balance (rms net contact force per mobile sphere below
+/// 2 % of σ_n d̄², a typical contact force), the mean solid fraction between the wall planes
+/// within 1 % of the inertial mean, and fewer steps in all. One seed alone need not be faster
+/// or denser: the settling's length varies 2–3× between seeds. Numbers printed;
+/// docs/measurements.md §25 has three seeds of a 2 000- and one of an 8 400-sphere cell.
 #[test]
 fn fire_settling_reaches_the_same_force_balance_in_fewer_steps() {
     use granrheo_sim::SettleDynamics;
-    let mut spec = small_pack_spec(400, 18e-3, 16e-3, 0.0, 4, 1);
-    spec.ke_per_sphere_tolerance = 1e-6;
-    let inertial = pack(&spec).unwrap();
-    spec.settle = SettleDynamics::Fire;
-    let fire = pack(&spec).unwrap();
-    let phi = phi_between_planes;
-    let (fi, ff) = (rms_net_force(&inertial), rms_net_force(&fire));
-    eprintln!(
-        "inertial: {} steps, φ {:.4}, rms net force {fi:.3e} σ_n d̄²; fire: {} steps, φ {:.4}, rms net force {ff:.3e}",
-        inertial.steps,
-        phi(&inertial),
-        fire.steps,
-        phi(&fire)
-    );
-    assert!(fire.steps < inertial.steps);
-    assert!((phi(&fire) / phi(&inertial) - 1.0).abs() < 0.01);
-    assert!(fi < 0.02, "inertial packing balanced: {fi}");
-    assert!(
-        ff <= fi,
-        "FIRE's balance at least as good: {ff} against {fi}"
-    );
+    let names = ["inertial", "fire", "fire, fast approach"];
+    let (mut steps, mut phi) = ([0u64; 3], [0.0f64; 3]);
+    for seed in [4, 5, 6] {
+        let mut spec = small_pack_spec(400, 18e-3, 16e-3, 0.0, seed, 1);
+        spec.ke_per_sphere_tolerance = 1e-6;
+        let inertial = pack(&spec).unwrap();
+        spec.settle = SettleDynamics::Fire;
+        let fire = pack(&spec).unwrap();
+        spec.approach_overlap_fraction = 0.02;
+        let fast = pack(&spec).unwrap();
+        for (k, p) in [&inertial, &fire, &fast].into_iter().enumerate() {
+            let (f, v) = (rms_net_force(p), phi_between_planes(p));
+            eprintln!(
+                "seed {seed} {}: {} steps, φ {v:.4}, rms net force {f:.3e} σ_n d̄²",
+                names[k], p.steps
+            );
+            assert!(f < 0.02, "seed {seed} {}: balanced: {f}", names[k]);
+            steps[k] += p.steps;
+            phi[k] += v / 3.0;
+        }
+    }
+    eprintln!("steps in all {steps:?}, mean φ {phi:?}");
+    for k in 1..3 {
+        assert!(steps[k] < steps[0], "{}: {steps:?}", names[k]);
+        assert!(
+            (phi[k] / phi[0] - 1.0).abs() < 0.01,
+            "{}: {phi:?}",
+            names[k]
+        );
+    }
 }

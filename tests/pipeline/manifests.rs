@@ -586,6 +586,10 @@ fn every_pack_input_enters_the_pack_key() {
             "pack_max_steps = 1000000",
             "pack_max_steps = 1000000\npack_settle = \"fire\"",
         ),
+        (
+            "pack_max_steps = 1000000",
+            "pack_max_steps = 1000000\npack_approach_overlap = 0.02",
+        ),
     ];
     for (old, new) in edits {
         let (_, k) = keys_of(&edit(&base, old, new));
@@ -940,16 +944,20 @@ fn the_wall_layer_is_a_pack_input_and_its_default_changes_nothing() {
 }
 
 #[test]
-fn the_settling_dynamics_default_named_changes_nothing() {
+fn the_settling_and_approach_defaults_named_change_nothing() {
     let (_, k0) = keys_of(&minimal());
     let (c1, k1) = keys_of(&edit(
         &minimal(),
         "pack_max_steps = 1000000",
-        "pack_max_steps = 1000000\npack_settle = \"inertial\"",
+        "pack_max_steps = 1000000\npack_settle = \"inertial\"\npack_approach_overlap = 0.005",
     ));
-    assert_eq!(k0, k1, "inertial named is no change");
+    assert_eq!(k0, k1, "the defaults named are no change");
     assert_eq!(
         c1.cases[0].pack.settle,
         granrheo_sim::SettleDynamics::Inertial
+    );
+    assert_eq!(
+        c1.cases[0].pack.approach_overlap_fraction,
+        granrheo_sim::pack::APPROACH_OVERLAP_FRACTION
     );
 }

@@ -87,6 +87,7 @@ pub fn small_pack_spec(
         ke_per_sphere_tolerance: 1e-5,
         max_steps: 2_000_000,
         settle: granrheo_sim::SettleDynamics::Inertial,
+        approach_overlap_fraction: granrheo_sim::pack::APPROACH_OVERLAP_FRACTION,
     }
 }
 

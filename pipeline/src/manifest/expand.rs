@@ -205,6 +205,10 @@ pub fn expand(checked: Checked, source: &Path) -> Campaign {
                                     None | Some(RawSettle::Inertial) => SettleDynamics::Inertial,
                                     Some(RawSettle::Fire) => SettleDynamics::Fire,
                                 },
+                                approach_overlap_fraction: raw
+                                    .protocol
+                                    .pack_approach_overlap
+                                    .unwrap_or(granrheo_sim::pack::APPROACH_OVERLAP_FRACTION),
                             },
                             protocol,
                             start: CaseStart::Packing,

@@ -222,6 +222,10 @@ pub struct RawProtocol {
     /// Verlet) or `"fire"` (FIRE's steering and halts, `granrheo_sim::relax`).
     #[serde(default)]
     pub pack_settle: Option<RawSettle>,
+    /// The top wall's approach speed, as the Hertz impact overlap of two mean spheres in
+    /// fractions of d̄ (default 0.005).
+    #[serde(default)]
+    pub pack_approach_overlap: Option<f64>,
     /// Strain discarded as transient.
     pub strain_discard: f64,
     /// Strain sampled after the discarded part: one value for every state point, or one per

@@ -467,6 +467,7 @@ fn manifest_key(
         "cell.n_mobile" => "geometry.n_mobile",
         "sigma_n_pa" => "sweep.sigma_n_pa",
         "ke_per_sphere_tolerance" => "protocol.pack_ke_tolerance",
+        "approach_overlap_fraction" => "protocol.pack_approach_overlap",
         "max_steps" => "protocol.pack_max_steps",
         "wall_speed_m_s" if from_inertial => "sweep.inertial_number",
         "wall_speed_m_s" => "sweep.pairs",
@@ -629,7 +630,7 @@ pub fn validate(raw: &RawManifest) -> Check<Checked> {
 
     // [protocol]
     let p = &raw.protocol;
-    check_pack_protocol(p)?;
+    check_pack_protocol(p, n.max_overlap_fraction)?;
     let strain_sample_min = check_strain_sample(p)?;
     let sample_every = check_sample_every(p, strain_sample_min)?;
     check_int("protocol.snapshots", u64::from(p.snapshots), 1, 1_000_000)?;
@@ -1395,7 +1396,9 @@ fn dt_key(w: &super::raw::RawSweep, i: usize) -> String {
 }
 
 /// `[protocol]`'s pack keys and the discarded strain.
-fn check_pack_protocol(p: &RawProtocol) -> Check<()> {
+/// The pack stage's protocol keys; `max_overlap_fraction` (`numerics.max_overlap_fraction`)
+/// bounds the approach overlap (the engine's `validate_pack` gives the reason).
+fn check_pack_protocol(p: &RawProtocol, max_overlap_fraction: f64) -> Check<()> {
     check_range(
         "protocol.pack_mu_p",
         p.pack_mu_p,
@@ -1406,6 +1409,13 @@ fn check_pack_protocol(p: &RawProtocol) -> Check<()> {
         p.pack_ke_tolerance,
         Interval::open_closed(0.0, 1.0),
     )?;
+    if let Some(overlap) = p.pack_approach_overlap {
+        check_range(
+            "protocol.pack_approach_overlap",
+            overlap,
+            Interval::open_closed(0.0, 0.5 * max_overlap_fraction),
+        )?;
+    }
     check_int(
         "protocol.pack_max_steps",
         p.pack_max_steps,
