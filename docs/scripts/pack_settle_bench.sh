@@ -9,7 +9,8 @@
 # pack_probe's line for each (steps, wall time, φ of the central half, Z, Z_nr) and a last line
 # with the ratios of steps and of wall time. Steps are deterministic; wall time is not.
 set -euo pipefail
-manifest=$1
+unset PACK_TRACE                     # its trace lines would break the parsing below
+manifest=$(realpath "$1")
 case_id=$2
 threads=${3:-}
 rounds=${4:-1}
@@ -19,6 +20,7 @@ cargo build --release --quiet --example pack_probe
 probe=target/release/examples/pack_probe
 m=$manifest
 if [ -n "$threads" ]; then
+    grep -q '^threads = ' "$manifest" || { echo "$manifest has no 'threads = ' line in [numerics]" >&2; exit 2; }
     m=$(mktemp --suffix=.toml)
     trap 'rm -f "$m"' EXIT
     sed "s/^threads = .*/threads = $threads/" "$manifest" > "$m"

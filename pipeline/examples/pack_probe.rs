@@ -1,7 +1,9 @@
 //! What a pack protocol costs and what packing it makes.
 //!
-//! Packs one case of a manifest with its own settling, or with the settling dynamics and
-//! kinetic-energy tolerance given on the command line, and prints the approach and settle steps, their wall time, and the packing's
+//! Packs one case of a manifest with its own settling, or with the settling dynamics,
+//! kinetic-energy tolerance and approach overlap given on the command line, and prints the
+//! approach steps (rounded down to the last of its reports, every 100 steps) and settle steps,
+//! their wall time, and the packing's
 //! solid fraction in the central half of the gap and its mean contact number (mobile spheres,
 //! contacts with wall spheres included; rattlers, below two contacts, left out of Z_nr).
 //!
@@ -102,17 +104,16 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
     let t0 = Instant::now();
-    let mut approach: Option<(u64, f64)> = None;
-    let mut last_steps = 0;
+    // The last approach report (every 100 steps): its step count and elapsed time.
+    let mut approach = (0u64, 0.0f64);
     let packing = pack_observed(&spec, &mut |p| match p {
-        PackProgress::Approach { steps, .. } => last_steps = steps,
+        PackProgress::Approach { steps, .. } => approach = (steps, t0.elapsed().as_secs_f64()),
         PackProgress::Settle {
             steps,
             ke_per_sphere,
             force_error,
             ..
         } => {
-            approach.get_or_insert((last_steps, t0.elapsed().as_secs_f64()));
             if trace > 0 && (steps / 100) % trace == 0 {
                 println!("  settle step {steps}: ke/sphere {ke_per_sphere:.3e}, force error {force_error:.3e}");
             }
@@ -120,7 +121,7 @@ fn main() {
     })
     .expect("pack");
     let total_s = t0.elapsed().as_secs_f64();
-    let (approach_steps, approach_s) = approach.unwrap_or((packing.steps, total_s));
+    let (approach_steps, approach_s) = approach;
     let (phi, z, z_nr, rattlers) = structure(&packing);
     println!(
         "pack {case_id} settle {:?} ke_tol {:e} approach_overlap {}: approach {} steps {:.1} s, settle {} steps {:.1} s, total {} steps {:.1} s; H {:.3} mm, phi_mid {:.4}, Z {:.3}, Z_nr {:.3}, rattlers {:.3}",

@@ -65,9 +65,10 @@ pub const FIRE_DT_GROWTH_LIMIT: f64 = 2.0;
 
 /// The largest dt fraction (of the Rayleigh time of a d_min sphere) a FIRE settling may grow
 /// to: [`FIRE_DT_GROWTH_LIMIT`] × the spec's, capped by the measured stability bounds that
-/// manifest validation enforces on `numerics.dt_fraction` (the tangential mode at this α and
-/// overlap guard, and the sheared-cell bound above μ_p = 1), so that FIRE never steps where a
-/// user could not. At α = 0.9: 0.40 t_R with the guard at 0.05 (standard), 0.336 at 0.1.
+/// manifest validation puts on `numerics.dt_fraction`, taken at the pack's own contact law: the
+/// tangential mode at this α and overlap guard, and the sheared-cell bound at the pack's μ_p
+/// (it binds only above μ_p = 1). At α = 0.9: 0.40 t_R with the guard at 0.05 (standard), 0.336
+/// at 0.1.
 pub fn fire_dt_max_fraction(spec: &PackSpec) -> f64 {
     let c = &spec.contact;
     let alpha = resolve_alpha(c.dissipation, c.normal_floor).unwrap_or(f64::NAN);
@@ -309,7 +310,10 @@ pub fn sphere_count(spec: &PackSpec) -> usize {
 /// A planning estimate of the steps [`pack`] takes: the approach at [`approach_speed_m_s`]
 /// from the insertion column down to the gap at solid fraction 0.6, the two-contact-time hold,
 /// and a settle phase of [`SETTLE_STEPS_PER_APPROACH_STEP`] approaches; capped at
-/// `max_steps`. `None` when the spec has no valid contact law.
+/// `max_steps`. `None` when the spec has no valid contact law. The settle term is calibrated
+/// on the inertial settling with the default approach; it does not know the settling scheme,
+/// so it overestimates a FIRE packing of a tall cell and underestimates an inertial one after a
+/// faster approach (docs/measurements.md §25).
 pub fn estimated_steps(spec: &PackSpec) -> Option<u64> {
     let c = &spec.contact;
     let law = ContactLaw::new(c, resolve_alpha(c.dissipation, c.normal_floor)?);

@@ -2,8 +2,9 @@
 //! Phys. Rev. Lett. 97, 170201, 2006), as the pack stage's settling dynamics.
 //!
 //! After every velocity-Verlet step, with the power P = Σ (F·v + T·ω) of the mobile spheres
-//! plus the top wall's (F_z − σ_n L_x L_y − c_w ż) ż (P = −dH/dt of the enthalpy
-//! H = U + σ_n L_x L_y z_top, damping included as in the forces):
+//! plus the top wall's (F_z − σ_n L_x L_y − c_w ż) ż — the rate of work of every force (the
+//! contacts' elastic and damping forces, the load σ_n L_x L_y and the wall's damping) on every
+//! degree of freedom:
 //! - P > 0 (downhill): the velocities are steered towards the force, v ← (1 − a) v + a |v| F̂;
 //!   after [`DOWNHILL_STEPS_BEFORE_EASING`] downhill steps in a row a shrinks by
 //!   [`MIX_DECAY`] per step (more inertia once the descent is straight);

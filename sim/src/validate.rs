@@ -58,6 +58,15 @@ pub fn max_stable_dt_fraction_friction(mu_p: f64, kappa: f64) -> f64 {
     STABILITY_SAFETY * d * (kappa / 1e4).powf(FRICTION_KAPPA_EXPONENT)
 }
 
+/// The largest approach overlap (`PackSpec::approach_overlap_fraction`, in d̄) for an overlap
+/// guard of `max_overlap_fraction`: half the guard, since a sphere hit by the wall can reach
+/// twice its speed and an overlap grows as v^(4/5) (the impacts stay ≤ 1.74× the nominal
+/// overlap, below the guard). The default `pack::APPROACH_OVERLAP_FRACTION` is always allowed,
+/// as it was before the key existed.
+pub fn max_approach_overlap_fraction(max_overlap_fraction: f64) -> f64 {
+    (0.5 * max_overlap_fraction).max(crate::pack::APPROACH_OVERLAP_FRACTION)
+}
+
 /// Absolute cap on `numerics.dt_fraction`, whatever α and the overlap guard; the bound that
 /// applies is the smaller of this and [`max_stable_dt_fraction`].
 pub const MAX_DT_FRACTION: f64 = 0.5;
@@ -254,14 +263,15 @@ pub fn validate_pack(spec: &PackSpec) -> Result<(), SimError> {
         spec.ke_per_sphere_tolerance > 0.0,
         "> 0",
     )?;
-    // A sphere hit by the wall can reach twice its speed, and an overlap grows as v^(4/5):
-    // half the guard keeps the approach's impacts (≤ 1.74× the nominal overlap) below it.
-    let approach_max = 0.5 * spec.numerics.max_overlap_fraction;
+    let approach_max = max_approach_overlap_fraction(spec.numerics.max_overlap_fraction);
     check(
         "approach_overlap_fraction",
         spec.approach_overlap_fraction,
         spec.approach_overlap_fraction > 0.0 && spec.approach_overlap_fraction <= approach_max,
-        &format!("in (0, {approach_max}] (half of numerics.max_overlap_fraction)"),
+        &format!(
+            "in (0, {approach_max}] (half of numerics.max_overlap_fraction, or the default {})",
+            crate::pack::APPROACH_OVERLAP_FRACTION
+        ),
     )?;
     check(
         "max_steps",

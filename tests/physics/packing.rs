@@ -190,8 +190,8 @@ fn rms_net_force(p: &granrheo_sim::Packing) -> f64 {
     (sum2 / mobile.len() as f64).sqrt() / (SIGMA_N_PA * d * d)
 }
 
-/// FIRE settling (`pack_settle = "fire"`), with the default approach and with a 4× faster one
-/// (`pack_approach_overlap = 0.02`), ends in the same kind of state as the inertial settling,
+/// FIRE settling (`pack_settle = "fire"`), with the default approach and with one at 4× the
+/// impact overlap (`pack_approach_overlap = 0.02`, 5.7× the speed), ends in the same kind of state as the inertial settling,
 /// on three seeds: every packing in force balance (rms net contact force per mobile sphere below
 /// 2 % of σ_n d̄², a typical contact force), the mean solid fraction between the wall planes
 /// within 1 % of the inertial mean, and fewer steps in all. One seed alone need not be faster

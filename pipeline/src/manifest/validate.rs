@@ -1395,9 +1395,9 @@ fn dt_key(w: &super::raw::RawSweep, i: usize) -> String {
     }
 }
 
-/// `[protocol]`'s pack keys and the discarded strain.
-/// The pack stage's protocol keys; `max_overlap_fraction` (`numerics.max_overlap_fraction`)
-/// bounds the approach overlap (the engine's `validate_pack` gives the reason).
+/// `[protocol]`'s pack keys and the discarded strain; `max_overlap_fraction`
+/// (`numerics.max_overlap_fraction`) bounds the approach overlap
+/// (`granrheo_sim::validate::max_approach_overlap_fraction` gives the reason).
 fn check_pack_protocol(p: &RawProtocol, max_overlap_fraction: f64) -> Check<()> {
     check_range(
         "protocol.pack_mu_p",
@@ -1413,7 +1413,10 @@ fn check_pack_protocol(p: &RawProtocol, max_overlap_fraction: f64) -> Check<()> 
         check_range(
             "protocol.pack_approach_overlap",
             overlap,
-            Interval::open_closed(0.0, 0.5 * max_overlap_fraction),
+            Interval::open_closed(
+                0.0,
+                granrheo_sim::validate::max_approach_overlap_fraction(max_overlap_fraction),
+            ),
         )?;
     }
     check_int(
