@@ -13,52 +13,42 @@
 use std::path::Path;
 use std::time::Instant;
 
-use granrheo_pipeline::manifest::load_campaign;
-use granrheo_sim::{pack_observed, PackProgress, Packing, SettleDynamics, SphereKind};
-
-/// Volume of the sphere (centre `zc`, radius `r`) between the planes `z1` < `z2`.
-fn slab_volume(zc: f64, r: f64, z1: f64, z2: f64) -> f64 {
-    let (a, b) = ((zc - r).max(z1), (zc + r).min(z2));
-    if b <= a {
-        return 0.0;
-    }
-    let f = |z: f64| r * r * (z - zc) - (z - zc).powi(3) / 3.0;
-    std::f64::consts::PI * (f(b) - f(a))
-}
+use granrheo_analysis::slab::{sphere_slab_volume, Slab};
+use granrheo_pipeline::manifest::{load_campaign, Case};
+use granrheo_sim::{
+    pack_observed, shear_system, PackProgress, Packing, SettleDynamics, SphereKind,
+};
 
 /// (φ of the central half of the gap, Z of mobile spheres, Z of those with ≥ 2 contacts,
-/// rattler fraction).
-fn structure(p: &Packing) -> (f64, f64, f64, f64) {
+/// rattler fraction). Slab volumes are the observe stage's (`slab::sphere_slab_volume`), and the
+/// contacts the engine's own (`System::touching_pairs` of the case's shear system).
+fn structure(p: &Packing, case: &Case) -> (f64, f64, f64, f64) {
+    assert!(
+        p.spheres.iter().enumerate().all(|(k, s)| s.tag == k as u32),
+        "a packing's tags are 0.. in order"
+    );
     let gap = p.z_top_m - p.z_bottom_m;
-    let (z1, z2) = (p.z_bottom_m + 0.25 * gap, p.z_bottom_m + 0.75 * gap);
-    let mobile: Vec<_> = p
+    let slab = Slab {
+        z_low_m: p.z_bottom_m + 0.25 * gap,
+        z_high_m: p.z_bottom_m + 0.75 * gap,
+    };
+    let mobile = |tag: u32| p.spheres[tag as usize].kind == SphereKind::Mobile;
+    let solid: f64 = p
         .spheres
         .iter()
         .filter(|s| s.kind == SphereKind::Mobile)
-        .collect();
-    let solid: f64 = mobile
-        .iter()
-        .map(|s| slab_volume(s.pos_m[2], s.radius_m, z1, z2))
+        .map(|s| sphere_slab_volume(s.pos_m[2], s.radius_m, slab))
         .sum();
-    let phi = solid / (p.lx_m * p.ly_m * (z2 - z1));
-    let min_image = |d: f64, l: f64| d - l * (d / l).round();
-    let counts: Vec<usize> = mobile
-        .iter()
-        .map(|a| {
-            p.spheres
-                .iter()
-                .filter(|b| {
-                    if std::ptr::eq(*a, *b) {
-                        return false;
-                    }
-                    let dx = min_image(a.pos_m[0] - b.pos_m[0], p.lx_m);
-                    let dy = min_image(a.pos_m[1] - b.pos_m[1], p.ly_m);
-                    let dz = a.pos_m[2] - b.pos_m[2];
-                    let r = a.radius_m + b.radius_m;
-                    dx * dx + dy * dy + dz * dz < r * r
-                })
-                .count()
-        })
+    let phi = solid / (p.lx_m * p.ly_m * slab.thickness_m());
+    let (sys, _) = shear_system(p, &case.shear_spec(p)).expect("shear system");
+    let mut per_tag = vec![0usize; p.spheres.len()];
+    for (i, j) in sys.touching_pairs() {
+        per_tag[i as usize] += 1;
+        per_tag[j as usize] += 1;
+    }
+    let counts: Vec<usize> = (0..p.spheres.len() as u32)
+        .filter(|&t| mobile(t))
+        .map(|t| per_tag[t as usize])
         .collect();
     let n = counts.len() as f64;
     let z = counts.iter().sum::<usize>() as f64 / n;
@@ -79,11 +69,7 @@ fn main() {
         }
     };
     let campaign = load_campaign(Path::new(manifest)).expect("manifest");
-    let case = campaign
-        .cases
-        .iter()
-        .find(|c| &c.id == case_id)
-        .expect("case id");
+    let case = campaign.case(case_id).expect("case id");
     let mut spec = case.pack;
     if let Some(settle) = a.get(3) {
         spec.settle = match settle.as_str() {
@@ -122,7 +108,7 @@ fn main() {
     .expect("pack");
     let total_s = t0.elapsed().as_secs_f64();
     let (approach_steps, approach_s) = approach;
-    let (phi, z, z_nr, rattlers) = structure(&packing);
+    let (phi, z, z_nr, rattlers) = structure(&packing, case);
     println!(
         "pack {case_id} settle {:?} ke_tol {:e} approach_overlap {}: approach {} steps {:.1} s, settle {} steps {:.1} s, total {} steps {:.1} s; H {:.3} mm, phi_mid {:.4}, Z {:.3}, Z_nr {:.3}, rattlers {:.3}",
         spec.settle,

@@ -30,11 +30,7 @@ fn main() {
         std::process::exit(2);
     };
     let campaign = load_campaign(Path::new(manifest)).expect("manifest");
-    let case = campaign
-        .cases
-        .iter()
-        .find(|c| &c.id == case_id)
-        .expect("case id");
+    let case = campaign.case(case_id).expect("case id");
     let packing = packing_from_table(&read_table(Path::new(packing_file)).expect("packing"))
         .expect("packing table");
     let spec = case.shear_spec(&packing);

@@ -489,8 +489,14 @@ pub fn pack_observed(
     let state = sys.spheres(false);
     let mut sys = System::new(cfg, &state)?;
     let ke_scale = spec.sigma_n_pa * d_mean * d_mean * d_mean;
-    let dt_max = fire_dt_max_fraction(spec) * rayleigh_time_s(&material, sizes.d_min_m);
-    let mut fire = Fire::new(dt, dt_max);
+    // The settling's dynamics: FIRE's state, or none for plain velocity Verlet.
+    let mut fire = match spec.settle {
+        SettleDynamics::Inertial => None,
+        SettleDynamics::Fire => Some(Fire::new(
+            dt,
+            fire_dt_max_fraction(spec) * rayleigh_time_s(&material, sizes.d_min_m),
+        )),
+    };
     loop {
         let chunk = SETTLE_CHECK_EVERY.min(spec.max_steps.saturating_sub(steps));
         if chunk == 0 {
@@ -498,9 +504,9 @@ pub fn pack_observed(
                 &sys, steps, "settling", n, wall_mass, spec, d_mean,
             ));
         }
-        match spec.settle {
-            SettleDynamics::Inertial => sys.advance(chunk)?,
-            SettleDynamics::Fire => {
+        match &mut fire {
+            None => sys.advance(chunk)?,
+            Some(fire) => {
                 let mut left = chunk;
                 sys.advance_each(|sys| {
                     fire.after_step(sys);
@@ -515,8 +521,9 @@ pub fn pack_observed(
         let fz = sys.wall_force_n(SphereKind::TopWall)[2];
         // Right after a FIRE halt every velocity is zero: a kinetic energy means something (to
         // the end test and to a progress bar) only a check interval after the last halt.
-        let free = spec.settle == SettleDynamics::Inertial
-            || fire.steps_since_halt() >= SETTLE_CHECK_EVERY;
+        let free = fire
+            .as_ref()
+            .is_none_or(|f| f.steps_since_halt() >= SETTLE_CHECK_EVERY);
         if free {
             observe(PackProgress::Settle {
                 steps,

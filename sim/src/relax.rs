@@ -37,7 +37,7 @@ pub const DT_CUT: f64 = 0.5;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fire {
     mix: f64,
-    dt_s: f64,
+    /// The step's bounds, s; the step itself is the system's (`System::dt_s`).
     dt_min_s: f64,
     dt_max_s: f64,
     /// Downhill steps in a row: the steps since the last halt (or since the start).
@@ -45,12 +45,11 @@ pub struct Fire {
 }
 
 impl Fire {
-    /// A descent that has not taken a step, at the step `dt_s` (s), which may grow up to
-    /// `dt_max_s` (s; at most what the contact law is stable at).
+    /// A descent that has not taken a step, from the system's step `dt_s` (s), which may grow
+    /// up to `dt_max_s` (s; at most what the contact law is stable at).
     pub fn new(dt_s: f64, dt_max_s: f64) -> Fire {
         Fire {
             mix: MIX_START,
-            dt_s,
             dt_min_s: dt_s,
             dt_max_s: dt_max_s.max(dt_s),
             downhill_steps: 0,
@@ -67,18 +66,16 @@ impl Fire {
     pub fn after_step(&mut self, sys: &mut System) {
         let d = sys.descent_power();
         if d.power_w > 0.0 {
-            sys.steer_velocities(self.mix, d.speed_m_s, d.force_n);
+            sys.steer_velocities(self.mix, &d);
             self.downhill_steps += 1;
             if self.downhill_steps > DOWNHILL_STEPS_BEFORE_EASING {
                 self.mix *= MIX_DECAY;
-                self.dt_s = (self.dt_s * DT_GROWTH).min(self.dt_max_s);
-                sys.set_dt_s(self.dt_s);
+                sys.set_dt_s((sys.dt_s() * DT_GROWTH).min(self.dt_max_s));
             }
         } else {
             sys.halt();
             self.mix = MIX_START;
-            self.dt_s = (self.dt_s * DT_CUT).max(self.dt_min_s);
-            sys.set_dt_s(self.dt_s);
+            sys.set_dt_s((sys.dt_s() * DT_CUT).max(self.dt_min_s));
             self.downhill_steps = 0;
         }
     }

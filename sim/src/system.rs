@@ -719,13 +719,13 @@ impl System {
     }
 
     /// FIRE's steering: v ← (1 − a) v + a |v| F̂ for every mobile sphere, with the global norms
-    /// `v_norm_m_s` and `f_norm_n` of [`System::descent_power`] (translation only: spin is
-    /// left to its torques).
-    pub(crate) fn steer_velocities(&mut self, a: f64, v_norm_m_s: f64, f_norm_n: f64) {
-        if f_norm_n <= 0.0 {
+    /// of `d` ([`System::descent_power`] of this state; translation only: spin is left to its
+    /// torques).
+    pub(crate) fn steer_velocities(&mut self, a: f64, d: &Descent) {
+        if d.force_n <= 0.0 {
             return;
         }
-        let g = a * v_norm_m_s / f_norm_n;
+        let g = a * d.speed_m_s / d.force_n;
         for i in 0..self.kin.len() {
             if self.mobile[i] {
                 let (k, f) = (&mut self.kin[i], &self.ft[i]);

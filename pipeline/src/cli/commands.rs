@@ -38,7 +38,7 @@ fn resolve_force(campaign: &Campaign, values: &[String]) -> Result<Force> {
             force.stages.extend(Stage::ALL);
         } else if let Some(stage) = Stage::from_name(v) {
             force.stages.push(stage);
-        } else if campaign.cases.iter().any(|c| &c.id == v) {
+        } else if campaign.case(v).is_some() {
             force.labels.push(v.clone());
         } else {
             let ids: Vec<&str> = campaign

@@ -44,6 +44,13 @@ pub struct Campaign {
     pub threads: usize,
 }
 
+impl Campaign {
+    /// The case whose id is `id`.
+    pub fn case(&self, id: &str) -> Option<&Case> {
+        self.cases.iter().find(|c| c.id == id)
+    }
+}
+
 /// How a case's wall speed is set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ShearTarget {
