@@ -12,22 +12,28 @@
 //! cost; domain m holds the pairs whose i lies in it. A pair whose j lies in a later domain is a
 //! *cross* pair. For a sphere x of domain m, the cross pairs ending in x ((k, x) with k in an
 //! earlier domain) come first of all its pairs, and its own cross pairs ((x, j) with j in a
-//! later domain) come last. Domain m's job, one region per step:
-//! 1. evaluate the cross pairs ending in m (the spring and output of each such pair are
-//!    written only here), then publish them (`ready[m]`);
-//! 2. add their j side to its spheres (reading the outputs, now shared with step 5 of the
-//!    domain of their i);
-//! 3. evaluate and add its own non-cross pairs in pair order;
-//! 4. wait until every later domain has published (running any that no thread has claimed
-//!    yet, so one thread alone, or a thread whose partner is late, never deadlocks);
-//! 5. add the i side of its own cross pairs in pair order;
-//! 6. integrate its spheres.
+//! later domain) come last. Each cross pair is evaluated twice, by the domain of its i (in its
+//! sweep, as any other pair) and by the domain of its j (as a *ghost*, from a copy of its
+//! spring), from the same kinematics with the same operations, so both get the same bits and
+//! no domain ever reads what another wrote in the pass. Domain m's job, one region per step:
+//! 1. evaluate its ghosts (reading spheres of earlier domains) and add their j side, first of
+//!    all the additions to its spheres;
+//! 2. sweep its own pairs in pair order, adding both sides, except the j side of a cross pair
+//!    (reading spheres of later domains); for each sphere these additions come in pair order
+//!    after step 1's, as in the one-thread pass;
+//! 3. publish that it reads no other domain's spheres any more (`read_done[m]`; right after
+//!    step 1 when it has no cross pairs of its own), and wait until every other domain has
+//!    (running any that no thread has claimed yet, so one thread alone, or a thread whose
+//!    partner is late, never deadlocks);
+//! 4. integrate its spheres.
 //!
-//! Step 1 of domain m reads spheres of earlier domains; those are integrated (step 6) only
-//! after their domain has seen `ready[m]`, so no sphere is written while another thread reads
-//! it. The cross pairs' springs and outputs live, during the pass, in arrays of their own
-//! (gathered before it, scattered back after it), so that each domain's own pairs are a plain
-//! slice of the per-pair arrays that no other domain touches.
+//! A ghost's spring copy stays equal to the pair's own spring because both receive the same
+//! update every pass; it is copied from the per-pair springs again only when those changed
+//! outside a pass (a new layout, `Layout::per_pair_changed`). The per-pair springs and outputs
+//! are written only by the domain of each pair's i, so checkpoints hold the one-thread bytes.
+//! (docs/measurements.md §26: this replaced a scheme in which the domain of j alone evaluated
+//! a cross pair and the domain of i read its output, which cost a serial gather and scatter
+//! per step and a checked access per pair.)
 //!
 //! Evaluation. A run of pairs is taken [`BLOCK`] pairs at a time in three sweeps: the distance
 //! test (which lists the touching pairs), the contact law for the listed pairs four at a time
@@ -81,44 +87,49 @@ pub(crate) fn outranks(w: (f64, usize), b: (f64, usize)) -> bool {
 /// outputs (≤ 14 KiB) stay in the L1 cache between the law and the additions.
 const BLOCK: usize = 256;
 
-/// Spins a domain waits for a later one (which needs only a few µs for its step 1) before it
-/// yields its core to the thread it waits for.
+/// Which sides of its pairs [`Batch::add_pairs`] adds: both (one domain), both except the j
+/// side of a pair whose j lies past `ft` (a domain's sweep), or only the j side (its ghosts).
+const BOTH_SIDES: u8 = 0;
+const OWN_SIDES: u8 = 1;
+const J_SIDE: u8 = 2;
+
+/// Spins a domain waits for the others to finish reading its spheres before it yields its
+/// core to the thread it waits for.
 const SPINS_BEFORE_YIELD: u32 = 20_000;
 
 /// Estimated cost of integrating a sphere, relative to one pair evaluation (from a profile of
 /// `granrheo bench engine`).
 const SPHERE_COST: f64 = 0.4;
-/// Estimated cost of adding one side of an already evaluated cross pair.
-const ADD_COST: f64 = 0.1;
 
-/// The domains of the current Verlet list and their cross pairs (module docs).
+/// One flag per cache line: a domain spinning on another's flag does not bounce the line that
+/// holds its own.
+#[derive(Debug, Default)]
+#[repr(align(128))]
+struct Flag(AtomicU64);
+
+/// The domains of the current Verlet list and their ghosts (module docs).
 #[derive(Debug, Default)]
 pub(crate) struct Layout {
     /// Domain m: spheres `sphere_bounds[m]..[m + 1]`, pairs `pair_bounds[m]..[m + 1]`.
     pub sphere_bounds: Vec<usize>,
     pub pair_bounds: Vec<usize>,
-    /// Cross pairs (pair indices, increasing); domain m's own are
-    /// `cross_bounds[m]..[m + 1]` (their i in m).
-    pub cross_rows: Vec<u32>,
-    pub cross_bounds: Vec<usize>,
-    /// Per domain, the cross pairs ending in it (indices into `cross_rows`, increasing):
-    /// domain m's are `cross_in[cross_in_bounds[m]..[m + 1]]`.
-    pub cross_in: Vec<u32>,
-    pub cross_in_bounds: Vec<usize>,
-    /// Scratch of the pass: the touching pairs among each domain's incoming cross pairs,
-    /// within its range of `cross_in`.
-    incoming_touching: Vec<u32>,
-    /// The cross pairs' springs and outputs during a pass, by cross index (position in
-    /// `cross_rows`): gathered from the per-pair arrays before it, scattered back after it,
-    /// so that each domain's own range of those arrays is a plain slice no other domain
-    /// touches.
-    cross_xi: Vec<Vec3>,
-    cross_out: Vec<PairOutput>,
-    /// Cross index of each pair (`u32::MAX` for a non-cross pair).
-    cross_index: Vec<u32>,
-    /// Per domain, the pass that last claimed it and the pass that last published step 1.
-    claim: Vec<AtomicU64>,
-    ready: Vec<AtomicU64>,
+    /// Per domain, the cross pairs ending in it (pair indices, increasing): domain m's are
+    /// `ghost_rows[ghost_bounds[m]..[m + 1]]`.
+    ghost_rows: Vec<u32>,
+    ghost_bounds: Vec<usize>,
+    /// Copies of those pairs, so that a domain sweeps its ghosts as a plain run.
+    ghost_pairs: Vec<Pair>,
+    /// Their springs (empty when not frictional) and outputs, by position in `ghost_rows`.
+    ghost_xi: Vec<Vec3>,
+    ghost_out: Vec<PairOutput>,
+    /// Whether `ghost_xi` holds the per-pair springs of the ghosts' pairs.
+    synced: bool,
+    /// Per domain, whether it has cross pairs of its own (reads later domains' spheres).
+    has_cross: Vec<bool>,
+    /// Per domain, the pass that last claimed it and the pass in which it last stopped reading
+    /// other domains' spheres.
+    claim: Vec<Flag>,
+    read_done: Vec<Flag>,
     /// Number of the current multi-domain pass (never 0).
     epoch: u64,
 }
@@ -128,6 +139,7 @@ impl Layout {
     /// cost. Which pairs are cross depends on the split, so it is made twice, the second time
     /// costing the cross pairs of the first.
     pub fn build(&mut self, pairs: &[Pair], n: usize, d: usize) {
+        self.synced = false;
         let d = d.clamp(1, n.max(1));
         if d == 1 {
             // One domain: no cross pairs, nothing to allocate.
@@ -138,43 +150,34 @@ impl Layout {
             return;
         }
         self.split(pairs, n, d, None);
-        if d > 1 {
-            let cross = self.cross_flags(pairs);
-            self.split(pairs, n, d, Some(&cross));
-        }
+        let cross = self.cross_flags(pairs);
+        self.split(pairs, n, d, Some(&cross));
         let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
-        self.cross_rows.clear();
-        self.cross_bounds.clear();
-        self.cross_bounds.push(0);
         let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
+        self.has_cross = vec![false; d];
         for m in 0..d {
             for (k, p) in pairs.iter().enumerate().take(pb[m + 1]).skip(pb[m]) {
                 let j = p.j as usize;
                 if j >= sb[m + 1] {
                     // The last domain whose start is ≤ j holds j (empty domains are skipped).
                     let dj = sb.partition_point(|&b| b <= j) - 1;
-                    incoming[dj].push(self.cross_rows.len() as u32);
-                    self.cross_rows.push(k as u32);
+                    incoming[dj].push(k as u32);
+                    self.has_cross[m] = true;
                 }
             }
-            self.cross_bounds.push(self.cross_rows.len());
         }
-        self.cross_in.clear();
-        self.cross_in_bounds.clear();
-        self.cross_in_bounds.push(0);
+        self.ghost_rows.clear();
+        self.ghost_bounds.clear();
+        self.ghost_bounds.push(0);
         for list in incoming {
-            self.cross_in.extend(list);
-            self.cross_in_bounds.push(self.cross_in.len());
+            self.ghost_rows.extend(list);
+            self.ghost_bounds.push(self.ghost_rows.len());
         }
-        self.incoming_touching = vec![0; self.cross_in.len()];
-        self.cross_xi = vec![[0.0; 3]; self.cross_rows.len()];
-        self.cross_out = vec![PairOutput::default(); self.cross_rows.len()];
-        self.cross_index = vec![u32::MAX; pairs.len()];
-        for (c, &k) in self.cross_rows.iter().enumerate() {
-            self.cross_index[k as usize] = c as u32;
-        }
-        self.claim = (0..d).map(|_| AtomicU64::new(0)).collect();
-        self.ready = (0..d).map(|_| AtomicU64::new(0)).collect();
+        self.ghost_pairs = self.ghost_rows.iter().map(|&k| pairs[k as usize]).collect();
+        self.ghost_xi = Vec::new();
+        self.ghost_out = vec![PairOutput::default(); self.ghost_rows.len()];
+        self.claim = (0..d).map(|_| Flag::default()).collect();
+        self.read_done = (0..d).map(|_| Flag::default()).collect();
     }
 
     /// Number of domains.
@@ -182,21 +185,25 @@ impl Layout {
         self.sphere_bounds.len().saturating_sub(1)
     }
 
+    /// To be called after the per-pair springs were changed outside a pass: the next pass
+    /// copies the ghosts' springs again.
+    pub fn per_pair_changed(&mut self) {
+        self.synced = false;
+    }
+
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         use crate::capacity_bytes as cap;
         cap(&self.sphere_bounds)
             + cap(&self.pair_bounds)
-            + cap(&self.cross_rows)
-            + cap(&self.cross_bounds)
-            + cap(&self.cross_in)
-            + cap(&self.cross_in_bounds)
-            + cap(&self.incoming_touching)
-            + cap(&self.cross_xi)
-            + cap(&self.cross_out)
-            + cap(&self.cross_index)
+            + cap(&self.ghost_rows)
+            + cap(&self.ghost_bounds)
+            + cap(&self.ghost_pairs)
+            + cap(&self.ghost_xi)
+            + cap(&self.ghost_out)
+            + cap(&self.has_cross)
             + cap(&self.claim)
-            + cap(&self.ready)
+            + cap(&self.read_done)
     }
 
     /// Whether each pair is a cross pair under the current split.
@@ -212,17 +219,14 @@ impl Layout {
         flags
     }
 
-    /// Splits into `d` runs of equal estimated cost: [`SPHERE_COST`] per sphere, 1 per
-    /// non-cross pair (to its i), and for a pair flagged in `cross` 1 + [`ADD_COST`] to its j
-    /// (evaluated and added there) and [`ADD_COST`] to its i.
+    /// Splits into `d` runs of equal estimated cost: [`SPHERE_COST`] per sphere, 1 per pair
+    /// to its i, and for a pair flagged in `cross` 1 more to its j (its ghost).
     fn split(&mut self, pairs: &[Pair], n: usize, d: usize, cross: Option<&[bool]>) {
         let mut cost = vec![SPHERE_COST; n];
         for (k, p) in pairs.iter().enumerate() {
+            cost[p.i as usize] += 1.0;
             if cross.is_some_and(|f| f[k]) {
-                cost[p.j as usize] += 1.0 + ADD_COST;
-                cost[p.i as usize] += ADD_COST;
-            } else {
-                cost[p.i as usize] += 1.0;
+                cost[p.j as usize] += 1.0;
             }
         }
         let mut cost_before = Vec::with_capacity(n + 1);
@@ -340,7 +344,7 @@ pub(crate) fn force_pass(
             base: 0,
         };
         let mut worst = None;
-        batch.add_pairs(0..state.pairs.len(), &[], &mut slots, state.ft, &mut worst);
+        batch.add_pairs::<BOTH_SIDES>(0..state.pairs.len(), &mut slots, state.ft, 0, &mut worst);
         let (first_non_finite, max_disp2) = motion.second_half(0, state.ft, state.kin);
         return vec![DomainReport {
             worst_overlap: worst,
@@ -349,15 +353,15 @@ pub(crate) fn force_pass(
         }];
     }
     layout.epoch += 1;
-    let frictional = law.frictional;
-    // Gathered as they are, outputs included: a pair that does not touch keeps its last force
-    // fields (only its flag is cleared), in the per-pair array as before, so checkpoints hold
-    // the same bytes at any thread count, after a restore too.
-    for (c, &k) in layout.cross_rows.iter().enumerate() {
-        if frictional {
-            layout.cross_xi[c] = state.xi[k as usize];
+    if !layout.synced {
+        layout.ghost_xi.clear();
+        if law.frictional {
+            let xi = &*state.xi;
+            layout
+                .ghost_xi
+                .extend(layout.ghost_rows.iter().map(|&k| xi[k as usize]));
         }
-        layout.cross_out[c] = state.out[k as usize];
+        layout.synced = true;
     }
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {
@@ -366,31 +370,21 @@ pub(crate) fn force_pass(
         pairs: state.pairs,
         sphere_bounds: &layout.sphere_bounds,
         pair_bounds: &layout.pair_bounds,
-        cross_rows: &layout.cross_rows,
-        cross_bounds: &layout.cross_bounds,
-        cross_in: &layout.cross_in,
-        cross_in_bounds: &layout.cross_in_bounds,
+        ghost_bounds: &layout.ghost_bounds,
+        ghost_pairs: &layout.ghost_pairs,
+        has_cross: &layout.has_cross,
         claim: &layout.claim,
-        ready: &layout.ready,
+        read_done: &layout.read_done,
         kin: Disjoint::new(state.kin),
         ft: Disjoint::new(state.ft),
         xi: Disjoint::new(&mut *state.xi),
         out: Disjoint::new(&mut *state.out),
-        cross_xi: Disjoint::new(&mut layout.cross_xi),
-        cross_out: Disjoint::new(&mut layout.cross_out),
-        cross_index: &layout.cross_index,
-        incoming_touching: Disjoint::new(&mut layout.incoming_touching),
+        ghost_xi: Disjoint::new(&mut layout.ghost_xi),
+        ghost_out: Disjoint::new(&mut layout.ghost_out),
         reports: Disjoint::new(&mut reports),
         motion,
     };
     pool.for_each(domains, |m| shared.try_run(m));
-    // `shared`'s borrows of `state` end here (its last use).
-    for (c, &k) in layout.cross_rows.iter().enumerate() {
-        if frictional {
-            state.xi[k as usize] = layout.cross_xi[c];
-        }
-        state.out[k as usize] = layout.cross_out[c];
-    }
     reports
 }
 
@@ -447,64 +441,48 @@ struct Batch<'a> {
 }
 
 impl Batch<'_> {
-    /// Evaluates the pairs `ks` (pair indices, increasing) in three sweeps: the distance test
-    /// (a pair that does not touch has its spring reset and its output marked), then the law
-    /// for the touching ones, four at a time where the CPU can (the same bits as one at a
-    /// time: `lanes`). Writes the touching pairs into `touching` (at least as long as `ks`)
-    /// and returns their number; `worst` goes on from the pairs evaluated before (the worst
-    /// overlap above the limit, as `note_overlap` keeps it).
-    fn evaluate_pairs(
-        &self,
-        ks: impl Iterator<Item = usize>,
-        touching: &mut [u32],
-        slots: &mut impl PairSlots,
-        worst: &mut Option<(f64, usize)>,
-    ) -> usize {
-        let count = self.sift(ks, touching, slots);
-        evaluate(self, &touching[..count], slots, worst);
-        count
-    }
-
-    /// Evaluates the pairs `range` except those listed in `skip` (increasing) and adds each
-    /// touching one onto both its spheres (`ft[s - base]`), [`BLOCK`] pairs at a time, so
+    /// Evaluates the pairs `range` and adds each touching one onto its spheres
+    /// (`ft[s - ft_base]`: both sides, or only those `SIDES` names), [`BLOCK`] pairs at a
+    /// time in three sweeps: the distance test (a pair that does not touch has its spring
+    /// reset and its output marked), the law for the touching ones, four at a time where the
+    /// CPU can (the same bits as one at a time: `lanes`), and the additions in pair order, so
     /// that the touching list and the outputs just written are still in the L1 cache when
-    /// they are added. Each sphere's sum keeps the order of one sweep in pair order.
-    /// Inlined into each caller: compiled on its own it ran 1.2–1.36× slower
-    /// (docs/measurements.md §23).
+    /// they are added. Each sphere's sum keeps the order of one sweep in pair order. `worst`
+    /// goes on from the pairs evaluated before (the worst overlap above the limit, as
+    /// `note_overlap` keeps it). Inlined into each caller: compiled on its own it ran
+    /// 1.2–1.36× slower (docs/measurements.md §23).
     #[inline(always)]
-    fn add_pairs(
+    fn add_pairs<const SIDES: u8>(
         &self,
         range: std::ops::Range<usize>,
-        skip: &[u32],
         slots: &mut impl PairSlots,
         ft: &mut [[f64; 6]],
+        ft_base: usize,
         worst: &mut Option<(f64, usize)>,
     ) {
         let mut touching = [0u32; BLOCK];
-        let mut next_skip = 0usize;
         for lo in range.clone().step_by(BLOCK) {
             let block = lo..(lo + BLOCK).min(range.end);
-            let ks = block.filter(|&k| {
-                let skipped = next_skip < skip.len() && skip[next_skip] as usize == k;
-                next_skip += usize::from(skipped);
-                !skipped
-            });
-            let count = self.sift(ks, &mut touching, slots);
+            let count = self.sift(block, &mut touching, slots);
             evaluate(self, &touching[..count], slots, worst);
-            self.add_both_sides(&touching[..count], slots, ft);
-        }
-    }
-
-    /// Adds the evaluated pairs `touching` onto both their spheres (`ft[s - base]`), in the
-    /// order given: pair order gives each sphere's sum the order one sweep in pair order
-    /// would.
-    fn add_both_sides(&self, touching: &[u32], slots: &mut impl PairSlots, ft: &mut [[f64; 6]]) {
-        for &k in touching {
-            let k = k as usize;
-            let p = &self.pairs[k];
-            let o = *slots.output(k);
-            add_i_side(&mut ft[p.i as usize - self.base], &o);
-            add_j_side(&mut ft[p.j as usize - self.base], &o);
+            for &k in &touching[..count] {
+                let k = k as usize;
+                let p = &self.pairs[k];
+                let o = &*slots.output(k);
+                let (i, j) = (p.i as usize, p.j as usize);
+                if SIDES != J_SIDE {
+                    add_i_side(&mut ft[i - ft_base], o);
+                }
+                match SIDES {
+                    // The j side of a cross pair belongs to the domain of j (its ghost).
+                    OWN_SIDES => {
+                        if let Some(f) = ft.get_mut(j - ft_base) {
+                            add_j_side(f, o);
+                        }
+                    }
+                    _ => add_j_side(&mut ft[j - ft_base], o),
+                }
+            }
         }
     }
 
@@ -646,28 +624,6 @@ fn evaluate(
     batch.evaluate_one_by_one(touching, slots, worst);
 }
 
-/// The cross pairs' springs and outputs (by cross index), for writing by the job of the
-/// domain of their j in step 1 only. Reads of a cross pair's output after step 1 (steps 2
-/// and 5, two domains at once) go through `Disjoint::get_ref`, never through these.
-struct CrossSlots<'s, 'a> {
-    xi: &'s Disjoint<'a, Vec3>,
-    out: &'s Disjoint<'a, PairOutput>,
-    index: &'a [u32],
-}
-
-impl PairSlots for CrossSlots<'_, '_> {
-    #[inline(always)]
-    fn spring(&mut self, k: usize) -> &mut Vec3 {
-        // SAFETY: only for the cross pairs ending in this job's domain (type docs).
-        unsafe { self.xi.get(self.index[k] as usize) }
-    }
-    #[inline(always)]
-    fn output(&mut self, k: usize) -> &mut PairOutput {
-        // SAFETY: as for `spring`.
-        unsafe { self.out.get(self.index[k] as usize) }
-    }
-}
-
 /// δ / min(d_i, d_j), what the guard limits.
 #[inline(always)]
 fn overlap_ratio(delta: f64, a: &Kin, b: &Kin) -> f64 {
@@ -767,34 +723,32 @@ struct Shared<'a> {
     pairs: &'a [Pair],
     sphere_bounds: &'a [usize],
     pair_bounds: &'a [usize],
-    cross_rows: &'a [u32],
-    cross_bounds: &'a [usize],
-    cross_in: &'a [u32],
-    cross_in_bounds: &'a [usize],
-    claim: &'a [AtomicU64],
-    ready: &'a [AtomicU64],
+    ghost_bounds: &'a [usize],
+    ghost_pairs: &'a [Pair],
+    has_cross: &'a [bool],
+    claim: &'a [Flag],
+    read_done: &'a [Flag],
     kin: Disjoint<'a, Kin>,
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
     out: Disjoint<'a, PairOutput>,
-    cross_xi: Disjoint<'a, Vec3>,
-    cross_out: Disjoint<'a, PairOutput>,
-    cross_index: &'a [u32],
-    incoming_touching: Disjoint<'a, u32>,
+    ghost_xi: Disjoint<'a, Vec3>,
+    ghost_out: Disjoint<'a, PairOutput>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
 }
 
-// SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element by
-// one thread at a time, ordered by `ready`); the rest is shared read-only or atomic.
+// SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element
+// written by one thread only, and a sphere read by another domain only before its own domain
+// has seen that domain's `read_done`); the rest is shared read-only or atomic.
 unsafe impl Sync for Shared<'_> {}
 
 impl Shared<'_> {
     /// Runs domain m unless some thread has already claimed it in this pass.
     fn try_run(&self, m: usize) {
-        // The plain load first: a domain waiting in step 4 calls this in its spin loop, and
+        // The plain load first: a domain waiting in step 3 calls this in its spin loop, and
         // must not keep writing the claim word.
-        let claim = &self.claim[m];
+        let claim = &self.claim[m].0;
         if claim.load(Ordering::Relaxed) != self.epoch
             && claim.swap(self.epoch, Ordering::AcqRel) != self.epoch
         {
@@ -804,79 +758,77 @@ impl Shared<'_> {
 
     fn run(&self, m: usize) {
         let law = self.law;
+        let n = self.sphere_bounds[self.sphere_bounds.len() - 1];
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
-        let (in0, in1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
-        let incoming = &self.cross_in[in0..in1];
-        let mut cross_slots = CrossSlots {
-            xi: &self.cross_xi,
-            out: &self.cross_out,
-            index: self.cross_index,
-        };
-        // 1. The cross pairs ending in this domain (their i spheres were last written by
-        // another core).
-        let mut worst: Option<(f64, usize)> = None;
-        let incoming_touching = {
-            let batch = Batch {
-                law: &law,
-                pairs: self.pairs,
-                // SAFETY: the spheres of earlier domains are not written before they have seen
-                // `ready[m]`, and this domain's only in its step 6; this borrow ends before
-                // `ready[m]` is published.
-                kin: unsafe { self.kin.range_ref(0, s1) },
-                base: 0,
-            };
-            // SAFETY: each domain's scratch is its own range of `cross_in`.
-            let touching = unsafe { self.incoming_touching.range(in0, in1) };
-            let ks = incoming
-                .iter()
-                .map(|&c| self.cross_rows[c as usize] as usize);
-            let count = batch.evaluate_pairs(ks, touching, &mut cross_slots, &mut worst);
-            &touching[..count]
-        };
-        self.ready[m].store(self.epoch, Ordering::Release);
-        // 2. Their j side, first of all the additions to this domain's spheres.
         // SAFETY: this domain's forces are touched by this job only.
         let ft = unsafe { self.ft.range(s0, s1) };
         for f in ft.iter_mut() {
             *f = [0.0; 6];
         }
-        for &k in incoming_touching {
-            let k = k as usize;
-            // SAFETY: written in step 1 of this job; from now on only read (here and by step 5
-            // of the domain of its i).
-            let o = unsafe { *self.cross_out.get_ref(self.cross_index[k] as usize) };
-            add_j_side(&mut ft[self.pairs[k].j as usize - s0], &o);
+        // 1. The ghosts: the cross pairs ending in this domain, their j side first of all the
+        // additions to its spheres. Their overlaps are reported by the domain of their i,
+        // which evaluates the same pairs with the same bits.
+        {
+            let (g0, g1) = (self.ghost_bounds[m], self.ghost_bounds[m + 1]);
+            let batch = Batch {
+                law: &law,
+                pairs: &self.ghost_pairs[g0..g1],
+                // SAFETY: no sphere of this domain or an earlier one is written before every
+                // domain has published `read_done` in this pass.
+                kin: unsafe { self.kin.range_ref(0, s1) },
+                base: 0,
+            };
+            // SAFETY: each domain's ghosts are its own range of the ghost arrays.
+            let mut slots = unsafe {
+                OwnSlices {
+                    xi: if law.frictional {
+                        self.ghost_xi.range(g0, g1)
+                    } else {
+                        self.ghost_xi.range(0, 0)
+                    },
+                    out: self.ghost_out.range(g0, g1),
+                    base: 0,
+                }
+            };
+            batch.add_pairs::<J_SIDE>(0..g1 - g0, &mut slots, ft, s0, &mut None);
         }
-        // 3. Own pairs, in order, skipping the cross ones.
+        if !self.has_cross[m] {
+            self.read_done[m].0.store(self.epoch, Ordering::Release);
+        }
+        // 2. Own pairs, in order.
         let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
-        let (c0, c1) = (self.cross_bounds[m], self.cross_bounds[m + 1]);
-        let batch = Batch {
-            law: &law,
-            pairs: self.pairs,
-            // SAFETY: this domain's spheres are only read during this pass until step 6.
-            kin: unsafe { self.kin.range_ref(s0, s1) },
-            base: s0,
-        };
-        let own_cross = &self.cross_rows[c0..c1];
-        // SAFETY: pairs p0..p1 are this domain's; the other domains write only the cross
-        // arrays, never these entries.
-        let mut slots = unsafe {
-            OwnSlices {
-                xi: if law.frictional {
-                    self.xi.range(p0, p1)
-                } else {
-                    self.xi.range(0, 0)
-                },
-                out: self.out.range(p0, p1),
-                base: p0,
-            }
-        };
-        batch.add_pairs(p0..p1, own_cross, &mut slots, ft, &mut worst);
-        // 4. Every later domain has evaluated its incoming cross pairs.
-        for later in m + 1..self.ready.len() {
+        let mut worst: Option<(f64, usize)> = None;
+        {
+            let batch = Batch {
+                law: &law,
+                pairs: self.pairs,
+                // SAFETY: as in step 1; this domain's cross pairs read spheres of later
+                // domains, which are not written before this domain's `read_done` either.
+                kin: unsafe { self.kin.range_ref(s0, n) },
+                base: s0,
+            };
+            // SAFETY: pairs p0..p1 are this domain's, and only this job touches their entries.
+            let mut slots = unsafe {
+                OwnSlices {
+                    xi: if law.frictional {
+                        self.xi.range(p0, p1)
+                    } else {
+                        self.xi.range(0, 0)
+                    },
+                    out: self.out.range(p0, p1),
+                    base: p0,
+                }
+            };
+            batch.add_pairs::<OWN_SIDES>(p0..p1, &mut slots, ft, s0, &mut worst);
+        }
+        // 3. No other domain reads this domain's spheres any more.
+        if self.has_cross[m] {
+            self.read_done[m].0.store(self.epoch, Ordering::Release);
+        }
+        for other in (0..self.read_done.len()).filter(|&o| o != m) {
             let mut spins = 0u32;
-            while self.ready[later].load(Ordering::Acquire) != self.epoch {
-                self.try_run(later);
+            while self.read_done[other].0.load(Ordering::Acquire) != self.epoch {
+                self.try_run(other);
                 spins += 1;
                 if spins < SPINS_BEFORE_YIELD {
                     std::hint::spin_loop();
@@ -886,17 +838,8 @@ impl Shared<'_> {
                 }
             }
         }
-        // 5. The i side of this domain's cross pairs, last of the additions to their i (their
-        // outputs were written by another core).
-        for (c, &k) in (c0..c1).zip(own_cross) {
-            // SAFETY: published by the domain of its j (step 4) and only read from then on.
-            let o = unsafe { *self.cross_out.get_ref(c) };
-            if o.is_touching() {
-                add_i_side(&mut ft[self.pairs[k as usize].i as usize - s0], &o);
-            }
-        }
-        // 6. Integrate. SAFETY: every later domain is past step 1, so nobody else reads these
-        // spheres any more in this pass.
+        // 4. Integrate. SAFETY: every domain is past its reads (step 3), so nobody else reads
+        // these spheres any more in this pass.
         let kin = unsafe { self.kin.range(s0, s1) };
         let (first_non_finite, max_disp2) = self.motion.second_half(s0, ft, kin);
         // SAFETY: domain m's report is written by this job only.

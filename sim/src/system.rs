@@ -274,6 +274,7 @@ impl System {
                 self.xi[k] = wanted[o].1;
             }
         }
+        self.layout.per_pair_changed();
     }
 
     /// Steps taken since construction.
