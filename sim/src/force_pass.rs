@@ -12,28 +12,24 @@
 //! cost; domain m holds the pairs whose i lies in it. A pair whose j lies in a later domain is a
 //! *cross* pair. For a sphere x of domain m, the cross pairs ending in x ((k, x) with k in an
 //! earlier domain) come first of all its pairs, and its own cross pairs ((x, j) with j in a
-//! later domain) come last. Each cross pair is evaluated twice, by the domain of its i (in its
-//! sweep, as any other pair) and by the domain of its j (as a *ghost*, from a copy of its
-//! spring), from the same kinematics with the same operations, so both get the same bits and
-//! no domain ever reads what another wrote in the pass. Domain m's job, one region per step:
-//! 1. evaluate its ghosts (reading spheres of earlier domains) and add their j side, first of
-//!    all the additions to its spheres;
-//! 2. sweep its own pairs in pair order, adding both sides, except the j side of a cross pair
-//!    (reading spheres of later domains); for each sphere these additions come in pair order
-//!    after step 1's, as in the one-thread pass;
-//! 3. publish that it reads no other domain's spheres any more (`read_done[m]`; right after
-//!    step 1 when it has no cross pairs of its own), and wait until every other domain has
-//!    (running any that no thread has claimed yet, so one thread alone, or a thread whose
-//!    partner is late, never deadlocks);
+//! later domain) come last. Domain m's job, one region per step, in two phases:
+//! 1. evaluate its pairs (reading spheres of later domains for its cross pairs), listing the
+//!    touching ones; publish that it is done (`evaluated[m]`);
+//! 2. wait until every earlier domain is done with step 1 (running any that no thread has
+//!    claimed yet, so one thread alone, or a thread whose partner is late, never deadlocks);
+//! 3. add the j side of the cross pairs ending in its spheres, in pair order (their outputs
+//!    were written by an earlier domain in step 1), then both sides of its own touching pairs
+//!    in pair order, except the j side of its own cross pairs; for each sphere this is the
+//!    one-thread pass's order;
 //! 4. integrate its spheres.
 //!
-//! A ghost's spring copy stays equal to the pair's own spring because both receive the same
-//! update every pass; it is copied from the per-pair springs again only when those changed
-//! outside a pass (a new layout, `Layout::per_pair_changed`). The per-pair springs and outputs
-//! are written only by the domain of each pair's i, so checkpoints hold the one-thread bytes.
-//! (docs/measurements.md §26: this replaced a scheme in which the domain of j alone evaluated
-//! a cross pair and the domain of i read its output, which cost a serial gather and scatter
-//! per step and a checked access per pair.)
+//! Only an earlier domain reads a domain's spheres (a pair's i is never in a later domain than
+//! its j), and only in step 1, which step 2 waits for; the first domain waits for nobody. Each
+//! pair is evaluated once, and its spring and output are written only by the domain of its
+//! i, so checkpoints hold the one-thread bytes. (docs/measurements.md §26: this replaced a
+//! scheme in which the domain of j evaluated a cross pair and the domain of i read its output,
+//! which cost a serial gather and scatter per step and a skip list in the sweep, and one in
+//! which both domains evaluated every cross pair.)
 //!
 //! Evaluation. A run of pairs is taken [`BLOCK`] pairs at a time in three sweeps: the distance
 //! test (which lists the touching pairs), the contact law for the listed pairs four at a time
@@ -87,19 +83,21 @@ pub(crate) fn outranks(w: (f64, usize), b: (f64, usize)) -> bool {
 /// outputs (≤ 14 KiB) stay in the L1 cache between the law and the additions.
 const BLOCK: usize = 256;
 
-/// Which sides of its pairs [`Batch::add_pairs`] adds: both (one domain), both except the j
-/// side of a pair whose j lies past `ft` (a domain's sweep), or only the j side (its ghosts).
+/// Which sides of its pairs [`add_touching`] adds: both (one domain), or both except the j
+/// side of a pair whose j lies past the forces given (a domain's own pairs).
 const BOTH_SIDES: u8 = 0;
 const OWN_SIDES: u8 = 1;
-const J_SIDE: u8 = 2;
 
-/// Spins a domain waits for the others to finish reading its spheres before it yields its
-/// core to the thread it waits for.
+/// Spins a domain waits for an earlier one before it yields its core to the thread it waits
+/// for.
 const SPINS_BEFORE_YIELD: u32 = 20_000;
 
 /// Estimated cost of integrating a sphere, relative to one pair evaluation (from a profile of
 /// `granrheo bench engine`).
 const SPHERE_COST: f64 = 0.4;
+
+/// Estimated cost of adding the j side of a cross pair, whose output another core wrote.
+const ADD_COST: f64 = 0.1;
 
 /// One flag per cache line: a domain spinning on another's flag does not bounce the line that
 /// holds its own.
@@ -107,29 +105,22 @@ const SPHERE_COST: f64 = 0.4;
 #[repr(align(128))]
 struct Flag(AtomicU64);
 
-/// The domains of the current Verlet list and their ghosts (module docs).
+/// The domains of the current Verlet list and their cross pairs (module docs).
 #[derive(Debug, Default)]
 pub(crate) struct Layout {
     /// Domain m: spheres `sphere_bounds[m]..[m + 1]`, pairs `pair_bounds[m]..[m + 1]`.
     pub sphere_bounds: Vec<usize>,
     pub pair_bounds: Vec<usize>,
     /// Per domain, the cross pairs ending in it (pair indices, increasing): domain m's are
-    /// `ghost_rows[ghost_bounds[m]..[m + 1]]`.
-    ghost_rows: Vec<u32>,
-    ghost_bounds: Vec<usize>,
-    /// Copies of those pairs, so that a domain sweeps its ghosts as a plain run.
-    ghost_pairs: Vec<Pair>,
-    /// Their springs (empty when not frictional) and outputs, by position in `ghost_rows`.
-    ghost_xi: Vec<Vec3>,
-    ghost_out: Vec<PairOutput>,
-    /// Whether `ghost_xi` holds the per-pair springs of the ghosts' pairs.
-    synced: bool,
-    /// Per domain, whether it has cross pairs of its own (reads later domains' spheres).
-    has_cross: Vec<bool>,
-    /// Per domain, the pass that last claimed it and the pass in which it last stopped reading
-    /// other domains' spheres.
+    /// `cross_in[cross_in_bounds[m]..[m + 1]]`.
+    cross_in: Vec<u32>,
+    cross_in_bounds: Vec<usize>,
+    /// Scratch of the pass: each domain's touching pairs, listed from its first pair's index
+    /// on.
+    touching: Vec<u32>,
+    /// Per domain, the pass that last claimed it and the pass in which it last finished step 1.
     claim: Vec<Flag>,
-    read_done: Vec<Flag>,
+    evaluated: Vec<Flag>,
     /// Number of the current multi-domain pass (never 0).
     epoch: u64,
 }
@@ -139,7 +130,6 @@ impl Layout {
     /// cost. Which pairs are cross depends on the split, so it is made twice, the second time
     /// costing the cross pairs of the first.
     pub fn build(&mut self, pairs: &[Pair], n: usize, d: usize) {
-        self.synced = false;
         let d = d.clamp(1, n.max(1));
         if d == 1 {
             // One domain: no cross pairs, nothing to allocate.
@@ -154,7 +144,6 @@ impl Layout {
         self.split(pairs, n, d, Some(&cross));
         let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
         let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
-        self.has_cross = vec![false; d];
         for m in 0..d {
             for (k, p) in pairs.iter().enumerate().take(pb[m + 1]).skip(pb[m]) {
                 let j = p.j as usize;
@@ -162,22 +151,19 @@ impl Layout {
                     // The last domain whose start is ≤ j holds j (empty domains are skipped).
                     let dj = sb.partition_point(|&b| b <= j) - 1;
                     incoming[dj].push(k as u32);
-                    self.has_cross[m] = true;
                 }
             }
         }
-        self.ghost_rows.clear();
-        self.ghost_bounds.clear();
-        self.ghost_bounds.push(0);
+        self.cross_in.clear();
+        self.cross_in_bounds.clear();
+        self.cross_in_bounds.push(0);
         for list in incoming {
-            self.ghost_rows.extend(list);
-            self.ghost_bounds.push(self.ghost_rows.len());
+            self.cross_in.extend(list);
+            self.cross_in_bounds.push(self.cross_in.len());
         }
-        self.ghost_pairs = self.ghost_rows.iter().map(|&k| pairs[k as usize]).collect();
-        self.ghost_xi = Vec::new();
-        self.ghost_out = vec![PairOutput::default(); self.ghost_rows.len()];
+        self.touching = vec![0; pairs.len()];
         self.claim = (0..d).map(|_| Flag::default()).collect();
-        self.read_done = (0..d).map(|_| Flag::default()).collect();
+        self.evaluated = (0..d).map(|_| Flag::default()).collect();
     }
 
     /// Number of domains.
@@ -185,25 +171,16 @@ impl Layout {
         self.sphere_bounds.len().saturating_sub(1)
     }
 
-    /// To be called after the per-pair springs were changed outside a pass: the next pass
-    /// copies the ghosts' springs again.
-    pub fn per_pair_changed(&mut self) {
-        self.synced = false;
-    }
-
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         use crate::capacity_bytes as cap;
         cap(&self.sphere_bounds)
             + cap(&self.pair_bounds)
-            + cap(&self.ghost_rows)
-            + cap(&self.ghost_bounds)
-            + cap(&self.ghost_pairs)
-            + cap(&self.ghost_xi)
-            + cap(&self.ghost_out)
-            + cap(&self.has_cross)
+            + cap(&self.cross_in)
+            + cap(&self.cross_in_bounds)
+            + cap(&self.touching)
             + cap(&self.claim)
-            + cap(&self.read_done)
+            + cap(&self.evaluated)
     }
 
     /// Whether each pair is a cross pair under the current split.
@@ -220,13 +197,13 @@ impl Layout {
     }
 
     /// Splits into `d` runs of equal estimated cost: [`SPHERE_COST`] per sphere, 1 per pair
-    /// to its i, and for a pair flagged in `cross` 1 more to its j (its ghost).
+    /// to its i, and for a pair flagged in `cross` [`ADD_COST`] to its j.
     fn split(&mut self, pairs: &[Pair], n: usize, d: usize, cross: Option<&[bool]>) {
         let mut cost = vec![SPHERE_COST; n];
         for (k, p) in pairs.iter().enumerate() {
             cost[p.i as usize] += 1.0;
             if cross.is_some_and(|f| f[k]) {
-                cost[p.j as usize] += 1.0;
+                cost[p.j as usize] += ADD_COST;
             }
         }
         let mut cost_before = Vec::with_capacity(n + 1);
@@ -344,7 +321,7 @@ pub(crate) fn force_pass(
             base: 0,
         };
         let mut worst = None;
-        batch.add_pairs::<BOTH_SIDES>(0..state.pairs.len(), &mut slots, state.ft, 0, &mut worst);
+        batch.add_pairs(0..state.pairs.len(), &mut slots, state.ft, &mut worst);
         let (first_non_finite, max_disp2) = motion.second_half(0, state.ft, state.kin);
         return vec![DomainReport {
             worst_overlap: worst,
@@ -353,16 +330,6 @@ pub(crate) fn force_pass(
         }];
     }
     layout.epoch += 1;
-    if !layout.synced {
-        layout.ghost_xi.clear();
-        if law.frictional {
-            let xi = &*state.xi;
-            layout
-                .ghost_xi
-                .extend(layout.ghost_rows.iter().map(|&k| xi[k as usize]));
-        }
-        layout.synced = true;
-    }
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {
         law,
@@ -370,17 +337,15 @@ pub(crate) fn force_pass(
         pairs: state.pairs,
         sphere_bounds: &layout.sphere_bounds,
         pair_bounds: &layout.pair_bounds,
-        ghost_bounds: &layout.ghost_bounds,
-        ghost_pairs: &layout.ghost_pairs,
-        has_cross: &layout.has_cross,
+        cross_in: &layout.cross_in,
+        cross_in_bounds: &layout.cross_in_bounds,
         claim: &layout.claim,
-        read_done: &layout.read_done,
+        evaluated: &layout.evaluated,
         kin: Disjoint::new(state.kin),
         ft: Disjoint::new(state.ft),
         xi: Disjoint::new(&mut *state.xi),
         out: Disjoint::new(&mut *state.out),
-        ghost_xi: Disjoint::new(&mut layout.ghost_xi),
-        ghost_out: Disjoint::new(&mut layout.ghost_out),
+        touching: Disjoint::new(&mut layout.touching),
         reports: Disjoint::new(&mut reports),
         motion,
     };
@@ -441,49 +406,50 @@ struct Batch<'a> {
 }
 
 impl Batch<'_> {
-    /// Evaluates the pairs `range` and adds each touching one onto its spheres
-    /// (`ft[s - ft_base]`: both sides, or only those `SIDES` names), [`BLOCK`] pairs at a
-    /// time in three sweeps: the distance test (a pair that does not touch has its spring
-    /// reset and its output marked), the law for the touching ones, four at a time where the
-    /// CPU can (the same bits as one at a time: `lanes`), and the additions in pair order, so
-    /// that the touching list and the outputs just written are still in the L1 cache when
-    /// they are added. Each sphere's sum keeps the order of one sweep in pair order. `worst`
-    /// goes on from the pairs evaluated before (the worst overlap above the limit, as
-    /// `note_overlap` keeps it). Inlined into each caller: compiled on its own it ran
-    /// 1.2–1.36× slower (docs/measurements.md §23).
+    /// Evaluates the pairs `range` and adds each touching one onto both its spheres, [`BLOCK`]
+    /// pairs at a time, so that the touching list and the outputs just written are still in
+    /// the L1 cache when they are added ([`Self::evaluate_run`], [`add_touching`]). Each
+    /// sphere's sum keeps the order of one sweep in pair order. Inlined into its caller:
+    /// compiled on its own it ran 1.2–1.36× slower (docs/measurements.md §23).
     #[inline(always)]
-    fn add_pairs<const SIDES: u8>(
+    fn add_pairs(
         &self,
         range: std::ops::Range<usize>,
-        slots: &mut impl PairSlots,
+        slots: &mut Slices<'_>,
         ft: &mut [[f64; 6]],
-        ft_base: usize,
         worst: &mut Option<(f64, usize)>,
     ) {
         let mut touching = [0u32; BLOCK];
         for lo in range.clone().step_by(BLOCK) {
             let block = lo..(lo + BLOCK).min(range.end);
-            let count = self.sift(block, &mut touching, slots);
-            evaluate(self, &touching[..count], slots, worst);
-            for &k in &touching[..count] {
-                let k = k as usize;
-                let p = &self.pairs[k];
-                let o = &*slots.output(k);
-                let (i, j) = (p.i as usize, p.j as usize);
-                if SIDES != J_SIDE {
-                    add_i_side(&mut ft[i - ft_base], o);
-                }
-                match SIDES {
-                    // The j side of a cross pair belongs to the domain of j (its ghost).
-                    OWN_SIDES => {
-                        if let Some(f) = ft.get_mut(j - ft_base) {
-                            add_j_side(f, o);
-                        }
-                    }
-                    _ => add_j_side(&mut ft[j - ft_base], o),
-                }
-            }
+            let count = self.evaluate_run(block, &mut touching, slots, worst);
+            add_touching::<BOTH_SIDES>(self.pairs, &touching[..count], (slots.out, 0), ft, 0);
         }
+    }
+
+    /// Evaluates the pairs `range` in sweeps of at most [`BLOCK`] pairs: the distance test (a
+    /// pair that does not touch has its spring reset and its output marked), then the law for
+    /// the touching ones, four at a time where the CPU can (the same bits as one at a time:
+    /// `lanes`). Lists the touching pairs in `touching` (at least as long as `range`) and
+    /// returns their number; `worst` goes on from the pairs evaluated before (the worst
+    /// overlap above the limit, as `note_overlap` keeps it).
+    #[inline(always)]
+    fn evaluate_run(
+        &self,
+        range: std::ops::Range<usize>,
+        touching: &mut [u32],
+        slots: &mut impl PairSlots,
+        worst: &mut Option<(f64, usize)>,
+    ) -> usize {
+        let mut count = 0usize;
+        for lo in range.clone().step_by(BLOCK) {
+            let block = lo..(lo + BLOCK).min(range.end);
+            let listed = &mut touching[count..];
+            let n = self.sift(block, listed, slots);
+            evaluate(self, &listed[..n], slots, worst);
+            count += n;
+        }
+        count
     }
 
     /// The distance test: writes the touching pairs of `ks` into `touching` (at least as
@@ -607,6 +573,34 @@ impl Batch<'_> {
     }
 }
 
+/// Adds the evaluated pairs `touching` (indices into `pairs`; pair k's output is
+/// `out[k - out_base]`) onto their spheres (`ft[s - ft_base]`), in the order given: both sides, or with [`OWN_SIDES`] the j side only
+/// when j is among the spheres of `ft` (else it belongs to a later domain). Pair order gives
+/// each sphere's sum the order one sweep in pair order would.
+#[inline(always)]
+fn add_touching<const SIDES: u8>(
+    pairs: &[Pair],
+    touching: &[u32],
+    (out, out_base): (&[PairOutput], usize),
+    ft: &mut [[f64; 6]],
+    ft_base: usize,
+) {
+    for &k in touching {
+        let k = k as usize;
+        let p = &pairs[k];
+        let o = &out[k - out_base];
+        let (i, j) = (p.i as usize - ft_base, p.j as usize - ft_base);
+        add_i_side(&mut ft[i], o);
+        if SIDES == OWN_SIDES {
+            if let Some(f) = ft.get_mut(j) {
+                add_j_side(f, o);
+            }
+        } else {
+            add_j_side(&mut ft[j], o);
+        }
+    }
+}
+
 /// [`Batch::evaluate_by_four`] in a build for CPUs with AVX (the default: `.cargo/config.toml`),
 /// else [`Batch::evaluate_one_by_one`]; the same bits either way. Kept out of line so that
 /// its loop is compiled on its own (inlined into the pass, the one-pair loop ran 8–25 %
@@ -723,30 +717,29 @@ struct Shared<'a> {
     pairs: &'a [Pair],
     sphere_bounds: &'a [usize],
     pair_bounds: &'a [usize],
-    ghost_bounds: &'a [usize],
-    ghost_pairs: &'a [Pair],
-    has_cross: &'a [bool],
+    cross_in: &'a [u32],
+    cross_in_bounds: &'a [usize],
     claim: &'a [Flag],
-    read_done: &'a [Flag],
+    evaluated: &'a [Flag],
     kin: Disjoint<'a, Kin>,
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
     out: Disjoint<'a, PairOutput>,
-    ghost_xi: Disjoint<'a, Vec3>,
-    ghost_out: Disjoint<'a, PairOutput>,
+    touching: Disjoint<'a, u32>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
 }
 
 // SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element
-// written by one thread only, and a sphere read by another domain only before its own domain
-// has seen that domain's `read_done`); the rest is shared read-only or atomic.
+// written by one domain's job only; a sphere read by an earlier domain only before its own
+// domain has seen that domain's `evaluated`; a cross pair's output read by the domain of its j
+// only after that); the rest is shared read-only or atomic.
 unsafe impl Sync for Shared<'_> {}
 
 impl Shared<'_> {
     /// Runs domain m unless some thread has already claimed it in this pass.
     fn try_run(&self, m: usize) {
-        // The plain load first: a domain waiting in step 3 calls this in its spin loop, and
+        // The plain load first: a domain waiting in step 2 calls this in its spin loop, and
         // must not keep writing the claim word.
         let claim = &self.claim[m].0;
         if claim.load(Ordering::Relaxed) != self.epoch
@@ -760,54 +753,15 @@ impl Shared<'_> {
         let law = self.law;
         let n = self.sphere_bounds[self.sphere_bounds.len() - 1];
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
-        // SAFETY: this domain's forces are touched by this job only.
-        let ft = unsafe { self.ft.range(s0, s1) };
-        for f in ft.iter_mut() {
-            *f = [0.0; 6];
-        }
-        // 1. The ghosts: the cross pairs ending in this domain, their j side first of all the
-        // additions to its spheres. Their overlaps are reported by the domain of their i,
-        // which evaluates the same pairs with the same bits.
-        {
-            let (g0, g1) = (self.ghost_bounds[m], self.ghost_bounds[m + 1]);
-            let batch = Batch {
-                law: &law,
-                pairs: &self.ghost_pairs[g0..g1],
-                // SAFETY: no sphere of this domain or an earlier one is written before every
-                // domain has published `read_done` in this pass.
-                kin: unsafe { self.kin.range_ref(0, s1) },
-                base: 0,
-            };
-            // SAFETY: each domain's ghosts are its own range of the ghost arrays.
-            let mut slots = unsafe {
-                OwnSlices {
-                    xi: if law.frictional {
-                        self.ghost_xi.range(g0, g1)
-                    } else {
-                        self.ghost_xi.range(0, 0)
-                    },
-                    out: self.ghost_out.range(g0, g1),
-                    base: 0,
-                }
-            };
-            batch.add_pairs::<J_SIDE>(0..g1 - g0, &mut slots, ft, s0, &mut None);
-        }
-        if !self.has_cross[m] {
-            self.read_done[m].0.store(self.epoch, Ordering::Release);
-        }
-        // 2. Own pairs, in order.
         let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
+        // SAFETY: each domain's touching list is its own range of the scratch.
+        let touching = unsafe { self.touching.range(p0, p1) };
+        // 1. Evaluate this domain's pairs.
         let mut worst: Option<(f64, usize)> = None;
-        {
-            let batch = Batch {
-                law: &law,
-                pairs: self.pairs,
-                // SAFETY: as in step 1; this domain's cross pairs read spheres of later
-                // domains, which are not written before this domain's `read_done` either.
-                kin: unsafe { self.kin.range_ref(s0, n) },
-                base: s0,
-            };
-            // SAFETY: pairs p0..p1 are this domain's, and only this job touches their entries.
+        let count = {
+            // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries;
+            // the borrow ends with step 1 (the domain of a cross pair's j reads its output
+            // after `evaluated[m]`).
             let mut slots = unsafe {
                 OwnSlices {
                     xi: if law.frictional {
@@ -819,16 +773,23 @@ impl Shared<'_> {
                     base: p0,
                 }
             };
-            batch.add_pairs::<OWN_SIDES>(p0..p1, &mut slots, ft, s0, &mut worst);
-        }
-        // 3. No other domain reads this domain's spheres any more.
-        if self.has_cross[m] {
-            self.read_done[m].0.store(self.epoch, Ordering::Release);
-        }
-        for other in (0..self.read_done.len()).filter(|&o| o != m) {
+            let batch = Batch {
+                law: &law,
+                pairs: self.pairs,
+                // SAFETY: this domain's spheres are written only in its step 4, later ones'
+                // only after they have seen `evaluated[m]`.
+                kin: unsafe { self.kin.range_ref(s0, n) },
+                base: s0,
+            };
+            batch.evaluate_run(p0..p1, touching, &mut slots, &mut worst)
+        };
+        self.evaluated[m].0.store(self.epoch, Ordering::Release);
+        // 2. Every earlier domain has evaluated its pairs (the cross pairs ending here among
+        // them) and reads none of this domain's spheres any more.
+        for earlier in 0..m {
             let mut spins = 0u32;
-            while self.read_done[other].0.load(Ordering::Acquire) != self.epoch {
-                self.try_run(other);
+            while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
+                self.try_run(earlier);
                 spins += 1;
                 if spins < SPINS_BEFORE_YIELD {
                     std::hint::spin_loop();
@@ -838,8 +799,26 @@ impl Shared<'_> {
                 }
             }
         }
-        // 4. Integrate. SAFETY: every domain is past its reads (step 3), so nobody else reads
-        // these spheres any more in this pass.
+        // 3. The additions, in each sphere's pair order: the cross pairs ending here first.
+        // SAFETY: this domain's forces are touched by this job only.
+        let ft = unsafe { self.ft.range(s0, s1) };
+        for f in ft.iter_mut() {
+            *f = [0.0; 6];
+        }
+        let (c0, c1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
+        for &k in &self.cross_in[c0..c1] {
+            let k = k as usize;
+            // SAFETY: written in step 1 of the domain of its i, which step 2 waited for; only
+            // read from then on.
+            let o = unsafe { self.out.get_ref(k) };
+            if o.is_touching() {
+                add_j_side(&mut ft[self.pairs[k].j as usize - s0], o);
+            }
+        }
+        // SAFETY: written in step 1 of this job; only read from then on.
+        let out = unsafe { self.out.range_ref(p0, p1) };
+        add_touching::<OWN_SIDES>(self.pairs, &touching[..count], (out, p0), ft, s0);
+        // 4. Integrate. SAFETY: no other domain reads these spheres any more (step 2).
         let kin = unsafe { self.kin.range(s0, s1) };
         let (first_non_finite, max_disp2) = self.motion.second_half(s0, ft, kin);
         // SAFETY: domain m's report is written by this job only.

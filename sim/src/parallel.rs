@@ -368,6 +368,16 @@ impl<'a, T> Disjoint<'a, T> {
         unsafe { std::slice::from_raw_parts(self.ptr.add(lo), hi - lo) }
     }
 
+    /// Element `k`, shared (panics when out of bounds).
+    ///
+    /// # Safety
+    /// No live mutable borrow from this `Disjoint` may include `k`.
+    pub unsafe fn get_ref(&self, k: usize) -> &'a T {
+        assert!(k < self.len, "Disjoint::get_ref out of bounds");
+        // SAFETY: in bounds (asserted); the caller guarantees no mutable borrow of `k`.
+        unsafe { &*self.ptr.add(k) }
+    }
+
     /// Element `k` (panics when out of bounds).
     ///
     /// # Safety

@@ -274,7 +274,6 @@ impl System {
                 self.xi[k] = wanted[o].1;
             }
         }
-        self.layout.per_pair_changed();
     }
 
     /// Steps taken since construction.
