@@ -12,21 +12,26 @@
 //! cost; domain m holds the pairs whose i lies in it. A pair whose j lies in a later domain is a
 //! *cross* pair. For a sphere x of domain m, the cross pairs ending in x ((k, x) with k in an
 //! earlier domain) come first of all its pairs, and its own cross pairs ((x, j) with j in a
-//! later domain) come last. Domain m's job, one region per step, in two phases:
-//! 1. evaluate its pairs (reading spheres of later domains for its cross pairs), listing the
+//! later domain) come last. The *tail* of a domain is its pairs from its first cross pair on
+//! (with the spheres in spatial order, the pairs of the spheres next to the cut). Domain m's
+//! job, one region per step:
+//! 1. evaluate its tail (the only pairs that read spheres of later domains), listing the
 //!    touching ones; publish that it is done (`evaluated[m]`);
-//! 2. wait until every earlier domain is done with step 1 (running any that no thread has
-//!    claimed yet, so one thread alone, or a thread whose partner is late, never deadlocks);
-//! 3. add the j side of the cross pairs ending in its spheres, in pair order (their outputs
-//!    were written by an earlier domain in step 1), then both sides of its own touching pairs
-//!    in pair order, except the j side of its own cross pairs; for each sphere this is the
-//!    one-thread pass's order;
+//! 2. evaluate the rest of its pairs block by block. A sphere's sum must start with the cross
+//!    pairs ending in it, whose outputs an earlier domain writes in its step 1: once every
+//!    earlier domain has published, add their j side, then each block's touching pairs right
+//!    after the block is evaluated (while its outputs are in the L1 cache); blocks evaluated
+//!    before that wait in the touching list;
+//! 3. wait until every earlier domain has published (running any that no thread has claimed
+//!    yet, so one thread alone, or a thread whose partner is late, never deadlocks), and add
+//!    whatever is left: the cross pairs ending here, waiting blocks, then the tail, without
+//!    the j side of its own cross pairs. For each sphere this is the one-thread pass's order;
 //! 4. integrate its spheres.
 //!
 //! Only an earlier domain reads a domain's spheres (a pair's i is never in a later domain than
-//! its j), and only in step 1, which step 2 waits for; the first domain waits for nobody. Each
-//! pair is evaluated once, and its spring and output are written only by the domain of its
-//! i, so checkpoints hold the one-thread bytes. (docs/measurements.md §26: this replaced a
+//! its j), and only in its step 1, which step 3 waits for; the first domain waits for nobody.
+//! Each pair is evaluated once, and its spring and output are written only by the domain of
+//! its i, so checkpoints hold the one-thread bytes. (docs/measurements.md §26: this replaced a
 //! scheme in which the domain of j evaluated a cross pair and the domain of i read its output,
 //! which cost a serial gather and scatter per step and a skip list in the sweep, and one in
 //! which both domains evaluated every cross pair.)
@@ -111,6 +116,9 @@ pub(crate) struct Layout {
     /// Domain m: spheres `sphere_bounds[m]..[m + 1]`, pairs `pair_bounds[m]..[m + 1]`.
     pub sphere_bounds: Vec<usize>,
     pub pair_bounds: Vec<usize>,
+    /// Per domain, the first pair of its tail (its first cross pair; the end of its pairs
+    /// when it has none).
+    tail_start: Vec<usize>,
     /// Per domain, the cross pairs ending in it (pair indices, increasing): domain m's are
     /// `cross_in[cross_in_bounds[m]..[m + 1]]`.
     cross_in: Vec<u32>,
@@ -144,6 +152,16 @@ impl Layout {
         self.split(pairs, n, d, Some(&cross));
         let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
         let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
+        self.tail_start = (0..d)
+            .map(|m| {
+                let run = &pairs[pb[m]..pb[m + 1]];
+                pb[m]
+                    + run
+                        .iter()
+                        .position(|p| p.j as usize >= sb[m + 1])
+                        .unwrap_or(run.len())
+            })
+            .collect();
         for m in 0..d {
             for (k, p) in pairs.iter().enumerate().take(pb[m + 1]).skip(pb[m]) {
                 let j = p.j as usize;
@@ -176,6 +194,7 @@ impl Layout {
         use crate::capacity_bytes as cap;
         cap(&self.sphere_bounds)
             + cap(&self.pair_bounds)
+            + cap(&self.tail_start)
             + cap(&self.cross_in)
             + cap(&self.cross_in_bounds)
             + cap(&self.touching)
@@ -337,6 +356,7 @@ pub(crate) fn force_pass(
         pairs: state.pairs,
         sphere_bounds: &layout.sphere_bounds,
         pair_bounds: &layout.pair_bounds,
+        tail_start: &layout.tail_start,
         cross_in: &layout.cross_in,
         cross_in_bounds: &layout.cross_in_bounds,
         claim: &layout.claim,
@@ -717,6 +737,7 @@ struct Shared<'a> {
     pairs: &'a [Pair],
     sphere_bounds: &'a [usize],
     pair_bounds: &'a [usize],
+    tail_start: &'a [usize],
     cross_in: &'a [u32],
     cross_in_bounds: &'a [usize],
     claim: &'a [Flag],
@@ -754,38 +775,63 @@ impl Shared<'_> {
         let n = self.sphere_bounds[self.sphere_bounds.len() - 1];
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
         let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
-        // SAFETY: each domain's touching list is its own range of the scratch.
-        let touching = unsafe { self.touching.range(p0, p1) };
-        // 1. Evaluate this domain's pairs.
+        let t0 = self.tail_start[m];
+        let batch = Batch {
+            law: &law,
+            pairs: self.pairs,
+            // SAFETY: this domain's spheres are written only in its step 4, later ones' only
+            // after they have seen `evaluated[m]`, and this job reads those only in step 1.
+            kin: unsafe { self.kin.range_ref(s0, n) },
+            base: s0,
+        };
+        // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries (the
+        // head's and the tail's, as two disjoint ranges); the tail's borrow ends with step 1,
+        // after which the domains of its cross pairs' j read their outputs.
+        let own_slots = |lo: usize, hi: usize| unsafe {
+            OwnSlices {
+                xi: if law.frictional {
+                    self.xi.range(lo, hi)
+                } else {
+                    self.xi.range(0, 0)
+                },
+                out: self.out.range(lo, hi),
+                base: lo,
+            }
+        };
+        // SAFETY: each domain's touching list is its own range of the scratch: the head's
+        // touching pairs from p0 on, the tail's from t0 on.
+        let (head_list, tail_list) =
+            unsafe { (self.touching.range(p0, t0), self.touching.range(t0, p1)) };
         let mut worst: Option<(f64, usize)> = None;
-        let count = {
-            // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries;
-            // the borrow ends with step 1 (the domain of a cross pair's j reads its output
-            // after `evaluated[m]`).
-            let mut slots = unsafe {
-                OwnSlices {
-                    xi: if law.frictional {
-                        self.xi.range(p0, p1)
-                    } else {
-                        self.xi.range(0, 0)
-                    },
-                    out: self.out.range(p0, p1),
-                    base: p0,
-                }
-            };
-            let batch = Batch {
-                law: &law,
-                pairs: self.pairs,
-                // SAFETY: this domain's spheres are written only in its step 4, later ones'
-                // only after they have seen `evaluated[m]`.
-                kin: unsafe { self.kin.range_ref(s0, n) },
-                base: s0,
-            };
-            batch.evaluate_run(p0..p1, touching, &mut slots, &mut worst)
+        // 1. The tail.
+        let tail_count = {
+            let mut slots = own_slots(t0, p1);
+            batch.evaluate_run(t0..p1, tail_list, &mut slots, &mut worst)
         };
         self.evaluated[m].0.store(self.epoch, Ordering::Release);
-        // 2. Every earlier domain has evaluated its pairs (the cross pairs ending here among
-        // them) and reads none of this domain's spheres any more.
+        // SAFETY: this domain's forces are touched by this job only.
+        let ft = unsafe { self.ft.range(s0, s1) };
+        for f in ft.iter_mut() {
+            *f = [0.0; 6];
+        }
+        // 2. The head, added block by block once the cross pairs ending here are in.
+        let mut slots = own_slots(p0, t0);
+        let (mut listed, mut added) = (0usize, 0usize);
+        let mut cross_added = false;
+        for lo in (p0..t0).step_by(BLOCK) {
+            let block = lo..(lo + BLOCK).min(t0);
+            listed += batch.evaluate_run(block, &mut head_list[listed..], &mut slots, &mut worst);
+            if !cross_added && self.earlier_published(m) {
+                self.add_cross_in(m, ft, s0);
+                cross_added = true;
+            }
+            if cross_added {
+                let ready = &head_list[added..listed];
+                add_touching::<OWN_SIDES>(self.pairs, ready, (slots.out, p0), ft, s0);
+                added = listed;
+            }
+        }
+        // 3. Every earlier domain is past its step 1: the rest of the additions.
         for earlier in 0..m {
             let mut spins = 0u32;
             while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
@@ -799,26 +845,20 @@ impl Shared<'_> {
                 }
             }
         }
-        // 3. The additions, in each sphere's pair order: the cross pairs ending here first.
-        // SAFETY: this domain's forces are touched by this job only.
-        let ft = unsafe { self.ft.range(s0, s1) };
-        for f in ft.iter_mut() {
-            *f = [0.0; 6];
+        if !cross_added {
+            self.add_cross_in(m, ft, s0);
         }
-        let (c0, c1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
-        for &k in &self.cross_in[c0..c1] {
-            let k = k as usize;
-            // SAFETY: written in step 1 of the domain of its i, which step 2 waited for; only
-            // read from then on.
-            let o = unsafe { self.out.get_ref(k) };
-            if o.is_touching() {
-                add_j_side(&mut ft[self.pairs[k].j as usize - s0], o);
-            }
-        }
+        add_touching::<OWN_SIDES>(
+            self.pairs,
+            &head_list[added..listed],
+            (slots.out, p0),
+            ft,
+            s0,
+        );
         // SAFETY: written in step 1 of this job; only read from then on.
-        let out = unsafe { self.out.range_ref(p0, p1) };
-        add_touching::<OWN_SIDES>(self.pairs, &touching[..count], (out, p0), ft, s0);
-        // 4. Integrate. SAFETY: no other domain reads these spheres any more (step 2).
+        let tail_out = unsafe { self.out.range_ref(t0, p1) };
+        add_touching::<OWN_SIDES>(self.pairs, &tail_list[..tail_count], (tail_out, t0), ft, s0);
+        // 4. Integrate. SAFETY: no other domain reads these spheres any more (step 3).
         let kin = unsafe { self.kin.range(s0, s1) };
         let (first_non_finite, max_disp2) = self.motion.second_half(s0, ft, kin);
         // SAFETY: domain m's report is written by this job only.
@@ -827,5 +867,27 @@ impl Shared<'_> {
             first_non_finite,
             max_disp2,
         };
+    }
+
+    /// Whether every domain before m has published its step 1 in this pass.
+    fn earlier_published(&self, m: usize) -> bool {
+        self.evaluated[..m]
+            .iter()
+            .all(|e| e.0.load(Ordering::Acquire) == self.epoch)
+    }
+
+    /// Adds the j side of the touching cross pairs ending in domain m (spheres from `s0`),
+    /// in pair order: first of all the additions to them.
+    fn add_cross_in(&self, m: usize, ft: &mut [[f64; 6]], s0: usize) {
+        let (c0, c1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
+        for &k in &self.cross_in[c0..c1] {
+            let k = k as usize;
+            // SAFETY: written in step 1 of the domain of its i, whose `evaluated` this job has
+            // seen; only read from then on.
+            let o = unsafe { self.out.get_ref(k) };
+            if o.is_touching() {
+                add_j_side(&mut ft[self.pairs[k].j as usize - s0], o);
+            }
+        }
     }
 }
