@@ -48,6 +48,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 use crate::checkpoint::PairOutput;
 use crate::contact::{pair_force, ContactLaw, PairKinematics};
@@ -55,6 +56,7 @@ use crate::integrator;
 use crate::neighbor::Pair;
 use crate::parallel::{Disjoint, Pool};
 use crate::vec3::{is_finite, norm2, Vec3};
+use crate::wall::step::{NonFiniteWall, WallMotion, WallState};
 
 /// Kinematic state of one sphere, packed for the pair pass.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -72,6 +74,8 @@ pub(crate) struct DomainReport {
     pub worst_overlap: Option<(f64, usize)>,
     pub first_non_finite: Option<usize>,
     pub max_disp2: f64,
+    /// The walls' new state, from the job that stepped the top wall (see [`Motion::walls`]).
+    pub walls: Option<Result<WallState, NonFiniteWall>>,
 }
 
 /// Whether overlap candidate `w` ranks above `b`: NaN first, then the larger ratio, then the
@@ -131,6 +135,15 @@ pub(crate) struct Layout {
     evaluated: Vec<Flag>,
     /// Number of the current multi-domain pass (never 0).
     epoch: u64,
+    /// Per domain, its share of the estimated cost (summing to 1). Each build adapts the
+    /// shares to the busy times measured since the previous one, so that every domain's work
+    /// takes as long whatever the cost model misses (a wall, a core that reads more of the
+    /// other's memory). Where the cut falls never changes a result.
+    share: Vec<f64>,
+    /// Per domain, its estimated cost under the current split, and the ns its job has been
+    /// busy since (not waiting).
+    split_cost: Vec<f64>,
+    busy_ns: Vec<Flag>,
 }
 
 impl Layout {
@@ -147,6 +160,7 @@ impl Layout {
             self.pair_bounds.extend([0, pairs.len()]);
             return;
         }
+        self.adapt_shares(d);
         self.split(pairs, n, d, None);
         let cross = self.cross_flags(pairs);
         self.split(pairs, n, d, Some(&cross));
@@ -202,6 +216,40 @@ impl Layout {
             + cap(&self.evaluated)
     }
 
+    /// New shares from the busy times since the last build: each domain's speed (estimated
+    /// cost per busy ns), normalised, averaged with the old shares against the noise of a
+    /// shared machine. Equal shares at the first build.
+    fn adapt_shares(&mut self, d: usize) {
+        let busy: Vec<f64> = self
+            .busy_ns
+            .iter()
+            .map(|b| b.0.swap(0, Ordering::Relaxed) as f64)
+            .collect();
+        if self.share.len() != d || busy.len() != d || self.split_cost.len() != d {
+            self.share = vec![1.0 / d as f64; d];
+            self.busy_ns = (0..d).map(|_| Flag::default()).collect();
+            return;
+        }
+        if busy.iter().any(|&b| !(b > 0.0)) || self.split_cost.iter().any(|&c| !(c > 0.0)) {
+            return;
+        }
+        let speed: Vec<f64> = self
+            .split_cost
+            .iter()
+            .zip(&busy)
+            .map(|(c, b)| c / b)
+            .collect();
+        let total: f64 = speed.iter().sum();
+        for (w, v) in self.share.iter_mut().zip(&speed) {
+            // A floor keeps every domain in the measurements.
+            *w = (0.5 * *w + 0.5 * v / total).max(0.1 / d as f64);
+        }
+        let sum: f64 = self.share.iter().sum();
+        for w in &mut self.share {
+            *w /= sum;
+        }
+    }
+
     /// Whether each pair is a cross pair under the current split.
     fn cross_flags(&self, pairs: &[Pair]) -> Vec<bool> {
         let sb = &self.sphere_bounds;
@@ -215,8 +263,9 @@ impl Layout {
         flags
     }
 
-    /// Splits into `d` runs of equal estimated cost: [`SPHERE_COST`] per sphere, 1 per pair
-    /// to its i, and for a pair flagged in `cross` [`ADD_COST`] to its j.
+    /// Splits into `d` runs with the estimated costs in the ratios of `share`: [`SPHERE_COST`]
+    /// per sphere, 1 per pair to its i, and for a pair flagged in `cross` [`ADD_COST`] to its
+    /// j.
     fn split(&mut self, pairs: &[Pair], n: usize, d: usize, cross: Option<&[bool]>) {
         let mut cost = vec![SPHERE_COST; n];
         for (k, p) in pairs.iter().enumerate() {
@@ -236,8 +285,10 @@ impl Layout {
         pb.clear();
         sb.push(0);
         pb.push(0);
+        let mut before = 0.0;
         for m in 1..d {
-            let target = total * m as f64 / d as f64;
+            before += self.share[m - 1];
+            let target = total * before;
             let sphere = cost_before.partition_point(|&c| c < target).min(n);
             let sphere = sphere.max(sb[m - 1]);
             sb.push(sphere);
@@ -245,6 +296,10 @@ impl Layout {
         }
         sb.push(n);
         pb.push(pairs.len());
+        self.split_cost = sb
+            .windows(2)
+            .map(|w| cost_before[w[1]] - cost_before[w[0]])
+            .collect();
     }
 }
 
@@ -268,6 +323,11 @@ pub(crate) struct Motion<'a> {
     pub dt: f64,
     /// Also the next step's first half kick and drift.
     pub fuse_next: bool,
+    /// The walls, with their state before this pass: stepped by the domain jobs when every
+    /// bottom wall sphere lies in the first domain and every top wall sphere in the last (then
+    /// the last domain's report holds their new state), else left to the caller. Their spheres'
+    /// memory then stays with the core that integrates them.
+    pub walls: Option<(WallMotion<'a>, WallState)>,
 }
 
 impl Motion<'_> {
@@ -346,9 +406,15 @@ pub(crate) fn force_pass(
             worst_overlap: worst,
             first_non_finite,
             max_disp2,
+            walls: None,
         }];
     }
     layout.epoch += 1;
+    let sb = &layout.sphere_bounds;
+    let walls = motion.walls.filter(|(w, _)| {
+        w.bottom.last().is_none_or(|&b| (b as usize) < sb[1])
+            && w.top.first().is_none_or(|&t| t as usize >= sb[domains - 1])
+    });
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {
         law,
@@ -361,6 +427,7 @@ pub(crate) fn force_pass(
         cross_in_bounds: &layout.cross_in_bounds,
         claim: &layout.claim,
         evaluated: &layout.evaluated,
+        busy_ns: &layout.busy_ns,
         kin: Disjoint::new(state.kin),
         ft: Disjoint::new(state.ft),
         xi: Disjoint::new(&mut *state.xi),
@@ -368,6 +435,7 @@ pub(crate) fn force_pass(
         touching: Disjoint::new(&mut layout.touching),
         reports: Disjoint::new(&mut reports),
         motion,
+        walls,
     };
     pool.for_each(domains, |m| shared.try_run(m));
     reports
@@ -742,6 +810,7 @@ struct Shared<'a> {
     cross_in_bounds: &'a [usize],
     claim: &'a [Flag],
     evaluated: &'a [Flag],
+    busy_ns: &'a [Flag],
     kin: Disjoint<'a, Kin>,
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
@@ -749,6 +818,8 @@ struct Shared<'a> {
     touching: Disjoint<'a, u32>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
+    /// The walls when the jobs step them (see [`Motion::walls`]).
+    walls: Option<(WallMotion<'a>, WallState)>,
 }
 
 // SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element
@@ -771,6 +842,8 @@ impl Shared<'_> {
     }
 
     fn run(&self, m: usize) {
+        let started = Instant::now();
+        let mut waited = Duration::ZERO;
         let law = self.law;
         let n = self.sphere_bounds[self.sphere_bounds.len() - 1];
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
@@ -832,18 +905,12 @@ impl Shared<'_> {
             }
         }
         // 3. Every earlier domain is past its step 1: the rest of the additions.
-        for earlier in 0..m {
-            let mut spins = 0u32;
-            while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
-                self.try_run(earlier);
-                spins += 1;
-                if spins < SPINS_BEFORE_YIELD {
-                    std::hint::spin_loop();
-                } else {
-                    // The thread that claimed it is not running (more threads than cores).
-                    std::thread::yield_now();
-                }
-            }
+        // (A nested run of an unclaimed domain counts as waiting here, and as its own busy
+        // time.)
+        if !self.earlier_published(m) {
+            let wait_start = Instant::now();
+            self.wait_for_earlier(m);
+            waited = wait_start.elapsed();
         }
         if !cross_added {
             self.add_cross_in(m, ft, s0);
@@ -860,13 +927,52 @@ impl Shared<'_> {
         add_touching::<OWN_SIDES>(self.pairs, &tail_list[..tail_count], (tail_out, t0), ft, s0);
         // 4. Integrate. SAFETY: no other domain reads these spheres any more (step 3).
         let kin = unsafe { self.kin.range(s0, s1) };
-        let (first_non_finite, max_disp2) = self.motion.second_half(s0, ft, kin);
+        let (first_non_finite, mut max_disp2) = self.motion.second_half(s0, ft, kin);
+        let mut walls = None;
+        if let Some((w, state)) = self.walls {
+            let fuse = self.motion.fuse_next;
+            if m == 0 && fuse {
+                max_disp2 = max_disp2.max(w.start_bottom(kin, s0));
+            }
+            if m + 1 == self.sphere_bounds.len() - 1 {
+                let mut st = state;
+                walls = Some(w.finish_top(&mut st, kin, ft, s0).map(|()| {
+                    if fuse {
+                        max_disp2 = max_disp2.max(w.start_top(&mut st, kin, s0));
+                    }
+                    st
+                }));
+            }
+        }
+        let busy = started.elapsed().saturating_sub(waited);
+        self.busy_ns[m]
+            .0
+            .fetch_add(busy.as_nanos() as u64, Ordering::Relaxed);
         // SAFETY: domain m's report is written by this job only.
         *unsafe { self.reports.get(m) } = DomainReport {
             worst_overlap: worst,
             first_non_finite,
             max_disp2,
+            walls,
         };
+    }
+
+    /// Waits until every domain before m has published its step 1, running any that no
+    /// thread has claimed.
+    fn wait_for_earlier(&self, m: usize) {
+        for earlier in 0..m {
+            let mut spins = 0u32;
+            while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
+                self.try_run(earlier);
+                spins += 1;
+                if spins < SPINS_BEFORE_YIELD {
+                    std::hint::spin_loop();
+                } else {
+                    // The thread that claimed it is not running (more threads than cores).
+                    std::thread::yield_now();
+                }
+            }
+        }
     }
 
     /// Whether every domain before m has published its step 1 in this pass.

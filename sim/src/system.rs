@@ -27,6 +27,7 @@ use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState, Spring};
 use crate::spec::{Material, WallContactMass};
 use crate::vec3::{dot, is_finite, norm2, Vec3};
+use crate::wall::step::{NonFiniteWall, WallMotion, WallState};
 use crate::wall::TopWallMode;
 
 /// Everything a [`System`] needs besides its spheres.
@@ -465,27 +466,33 @@ impl System {
 
     /// Top wall: first half kick and drift; wall spheres moved to the new wall positions.
     fn walls_first_half_and_drift(&mut self) {
-        let h = 0.5 * self.cfg.dt_s;
-        let dt = self.cfg.dt_s;
-        self.vz_top = self.top_wall_half_kick(self.top_fz, h);
-        self.z_top += self.vz_top * dt;
-        let half_u = 0.5 * self.cfg.wall_speed_m_s;
-        let mut md2 = self.max_disp2;
-        for &b in &self.bottom_idx {
-            let b = b as usize;
-            let k = &mut self.kin[b];
-            k.pos[0] -= half_u * dt;
-            md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[b]));
+        let walls = wall_motion(
+            &self.cfg,
+            &self.bottom_idx,
+            &self.top_idx,
+            &self.top_dz,
+            &self.pos_at_build,
+        );
+        let mut st = self.wall_state();
+        let md2 = walls
+            .start_top(&mut st, &mut self.kin, 0)
+            .max(walls.start_bottom(&mut self.kin, 0));
+        self.set_wall_state(st);
+        self.max_disp2 = self.max_disp2.max(md2);
+    }
+
+    fn wall_state(&self) -> WallState {
+        WallState {
+            z_top_m: self.z_top,
+            vz_top_m_s: self.vz_top,
+            top_fz_n: self.top_fz,
         }
-        for &t in &self.top_idx {
-            let t = t as usize;
-            let k = &mut self.kin[t];
-            k.pos[0] += half_u * dt;
-            k.pos[2] = self.z_top + self.top_dz[t];
-            k.vel = [half_u, 0.0, self.vz_top];
-            md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[t]));
-        }
-        self.max_disp2 = md2;
+    }
+
+    fn set_wall_state(&mut self, st: WallState) {
+        self.z_top = st.z_top_m;
+        self.vz_top = st.vz_top_m_s;
+        self.top_fz = st.top_fz_n;
     }
 
     /// Rebuilds the Verlet list (wrapping x, y into the box) and carries the history over.
@@ -548,7 +555,6 @@ impl System {
     fn compute_forces(&mut self, fuse_next: bool, pool: &Pool) -> Result<(), SimError> {
         let dt = self.cfg.dt_s;
         let limit = self.cfg.max_overlap_fraction;
-        let h = 0.5 * dt;
         // The worst overlap over all pairs: the largest ratio, the lowest pair index among
         // equals (what one pass in pair order finds), whatever the chunking.
         let mut worst: Option<(f64, usize)> = None;
@@ -582,6 +588,20 @@ impl System {
                 pos_at_build: &self.pos_at_build,
                 dt,
                 fuse_next,
+                walls: Some((
+                    wall_motion(
+                        &self.cfg,
+                        &self.bottom_idx,
+                        &self.top_idx,
+                        &self.top_dz,
+                        &self.pos_at_build,
+                    ),
+                    WallState {
+                        z_top_m: self.z_top,
+                        vz_top_m_s: self.vz_top,
+                        top_fz_n: self.top_fz,
+                    },
+                )),
             },
         );
         for r in &reports {
@@ -611,42 +631,42 @@ impl System {
             md2 = md2.max(r.max_disp2);
         }
         self.max_disp2 = md2;
-        // Walls: force on the top wall, its second half kick, then (fused) the next first half.
-        let mut fz = 0.0;
-        for &t in &self.top_idx {
-            fz += self.ft[t as usize][2];
-        }
-        self.top_fz = fz;
-        if let TopWallMode::Pressure { .. } = self.cfg.top_wall {
-            self.vz_top = self.top_wall_half_kick(fz, h);
-            if !self.vz_top.is_finite() {
-                return Err(SimError::Unstable {
-                    step: self.step + 1,
-                    tags: self
-                        .top_idx
-                        .first()
-                        .map(|&t| vec![self.tag[t as usize]])
-                        .unwrap_or_default(),
-                    quantity: "non-finite state",
-                    value: self.vz_top,
-                    limit: f64::MAX,
-                });
+        // Walls: force on the top wall, its second half kick, then (fused) the next first half
+        // (done by the pass's domain jobs when they could).
+        let stepped = match reports.last().and_then(|r| r.walls) {
+            Some(done) => done.map(|st| self.set_wall_state(st)),
+            None => {
+                let walls = wall_motion(
+                    &self.cfg,
+                    &self.bottom_idx,
+                    &self.top_idx,
+                    &self.top_dz,
+                    &self.pos_at_build,
+                );
+                let mut st = self.wall_state();
+                let done = walls.finish_top(&mut st, &mut self.kin, &self.ft, 0);
+                self.set_wall_state(st);
+                done.map(|()| {
+                    if fuse_next {
+                        self.walls_first_half_and_drift();
+                    }
+                })
             }
-        }
-        let half_u = 0.5 * self.cfg.wall_speed_m_s;
-        for &t in &self.top_idx {
-            self.kin[t as usize].vel = [half_u, 0.0, self.vz_top];
-        }
-        if fuse_next {
-            self.walls_first_half_and_drift();
+        };
+        if let Err(NonFiniteWall(vz)) = stepped {
+            return Err(SimError::Unstable {
+                step: self.step + 1,
+                tags: self
+                    .top_idx
+                    .first()
+                    .map(|&t| vec![self.tag[t as usize]])
+                    .unwrap_or_default(),
+                quantity: "non-finite state",
+                value: vz,
+                limit: f64::MAX,
+            });
         }
         Ok(())
-    }
-
-    /// The top wall's ż after a half kick from the contact force `fz_n`.
-    fn top_wall_half_kick(&self, fz_n: f64, h: f64) -> f64 {
-        let c = &self.cfg;
-        c.top_wall.half_kick(self.vz_top, fz_n, c.lx_m, c.ly_m, h)
     }
 
     fn check_kinetic_energy(&self) -> Result<(), SimError> {
@@ -1097,5 +1117,26 @@ fn verlet_pair(
         shift_y,
         k_n,
         eta_n,
+    }
+}
+
+/// The walls' part of a step for `cfg`'s walls and these spheres.
+fn wall_motion<'a>(
+    cfg: &SystemConfig,
+    bottom: &'a [u32],
+    top: &'a [u32],
+    top_dz_m: &'a [f64],
+    pos_at_build: &'a [Vec3],
+) -> WallMotion<'a> {
+    WallMotion {
+        mode: cfg.top_wall,
+        lx_m: cfg.lx_m,
+        ly_m: cfg.ly_m,
+        dt_s: cfg.dt_s,
+        wall_speed_m_s: cfg.wall_speed_m_s,
+        bottom,
+        top,
+        top_dz_m,
+        pos_at_build,
     }
 }

@@ -5,6 +5,7 @@
 
 pub mod drive;
 pub mod layer;
+pub(crate) mod step;
 
 pub use drive::{contact_mass_kg, TopWallMode};
 pub use layer::*;
