@@ -108,8 +108,11 @@ impl CellList {
             self.cell_items[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
-        let offsets = |m: usize, c: usize, periodic: bool| -> Vec<usize> {
-            let mut v: Vec<usize> = Vec::with_capacity(3);
+        // The distinct neighbour cells of cell c along an axis of m cells (at most 3; no heap
+        // allocation, as this runs three times per sphere and rebuild).
+        let offsets = |m: usize, c: usize, periodic: bool| -> ([usize; 3], usize) {
+            let mut v = [0usize; 3];
+            let mut len = 0usize;
             for d in [-1i64, 0, 1] {
                 let k = c as i64 + d;
                 let k = if periodic {
@@ -119,11 +122,12 @@ impl CellList {
                 } else {
                     k
                 };
-                if !v.contains(&(k as usize)) {
-                    v.push(k as usize);
+                if !v[..len].contains(&(k as usize)) {
+                    v[len] = k as usize;
+                    len += 1;
                 }
             }
-            v
+            (v, len)
         };
         let mut neigh_cells: Vec<u32> = Vec::with_capacity(27);
         for i in 0..n {
@@ -132,9 +136,12 @@ impl CellList {
             let iy = (c / nx) % ny;
             let iz = c / (nx * ny);
             neigh_cells.clear();
-            for kz in offsets(nz, iz, false) {
-                for ky in offsets(ny, iy, true) {
-                    for kx in offsets(nx, ix, true) {
+            let (oz, lz_o) = offsets(nz, iz, false);
+            let (oy, ly_o) = offsets(ny, iy, true);
+            let (ox, lx_o) = offsets(nx, ix, true);
+            for &kz in &oz[..lz_o] {
+                for &ky in &oy[..ly_o] {
+                    for &kx in &ox[..lx_o] {
                         neigh_cells.push(((kz * ny + ky) * nx + kx) as u32);
                     }
                 }
