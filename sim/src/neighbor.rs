@@ -35,6 +35,23 @@ pub fn min_image(d: f64, l: f64) -> f64 {
     }
 }
 
+/// The spheres and the box a pair search looks at.
+#[derive(Clone, Copy, Debug)]
+pub struct Space<'a> {
+    /// Centres, wrapped into [0, L) in x and y, m.
+    pub pos: &'a [[f64; 3]],
+    /// Radii, m.
+    pub radius: &'a [f64],
+    /// False for wall spheres (no wall–wall pairs).
+    pub mobile: &'a [bool],
+    /// Box lengths in x and y (periodic), m.
+    pub lx: f64,
+    /// See `lx`.
+    pub ly: f64,
+    /// Verlet skin: pairs closer than R_i + R_j + skin, m.
+    pub skin_m: f64,
+}
+
 /// Scratch of the cell list, kept between rebuilds to avoid reallocations.
 #[derive(Debug, Default, Clone)]
 pub struct CellList {
@@ -42,6 +59,8 @@ pub struct CellList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     row: Vec<(u32, f64, f64)>,
+    /// Cells along x, y, z of the last binning.
+    dims: [usize; 3],
 }
 
 impl CellList {
@@ -63,10 +82,32 @@ impl CellList {
         lx: f64,
         ly: f64,
         skin_m: f64,
-        mut emit: impl FnMut(u32, u32, f64, f64),
+        emit: impl FnMut(u32, u32, f64, f64),
     ) {
+        self.bin(pos, radius, lx, ly, skin_m);
+        let mut row = std::mem::take(&mut self.row);
+        let space = Space {
+            pos,
+            radius,
+            mobile,
+            lx,
+            ly,
+            skin_m,
+        };
+        self.search(0..pos.len(), &space, &mut row, emit);
+        self.row = row;
+    }
+
+    /// Sorts the spheres into cells no smaller than the largest reach (the first part of
+    /// [`Self::build`]; [`Self::search`] then finds the pairs of any range of spheres).
+    pub fn bin(&mut self, pos: &[[f64; 3]], radius: &[f64], lx: f64, ly: f64, skin_m: f64) {
         let n = pos.len();
         if n == 0 {
+            self.dims = [1, 1, 1];
+            self.cell_start.clear();
+            self.cell_start.extend([0, 0]);
+            self.cell_of.clear();
+            self.cell_items.clear();
             return;
         }
         let r_max = radius.iter().cloned().fold(0.0f64, f64::max);
@@ -108,6 +149,28 @@ impl CellList {
             self.cell_items[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
+        self.dims = [nx, ny, nz];
+    }
+
+    /// The pairs (i, j > i) of the spheres i in `spheres`, as [`Self::build`] emits them, from
+    /// the last [`Self::bin`] of the same positions; `row` is scratch. Takes `&self`, so that
+    /// several threads can search disjoint ranges at once.
+    pub fn search(
+        &self,
+        spheres: std::ops::Range<usize>,
+        space: &Space<'_>,
+        row: &mut Vec<(u32, f64, f64)>,
+        mut emit: impl FnMut(u32, u32, f64, f64),
+    ) {
+        let Space {
+            pos,
+            radius,
+            mobile,
+            lx,
+            ly,
+            skin_m,
+        } = *space;
+        let [nx, ny, nz] = self.dims;
         // The distinct neighbour cells of cell c along an axis of m cells (at most 3; no heap
         // allocation, as this runs three times per sphere and rebuild).
         let offsets = |m: usize, c: usize, periodic: bool| -> ([usize; 3], usize) {
@@ -130,7 +193,7 @@ impl CellList {
             (v, len)
         };
         let mut neigh_cells: Vec<u32> = Vec::with_capacity(27);
-        for i in 0..n {
+        for i in spheres {
             let c = self.cell_of[i] as usize;
             let ix = c % nx;
             let iy = (c / nx) % ny;
@@ -148,7 +211,7 @@ impl CellList {
             }
             let pi = pos[i];
             let ri = radius[i];
-            self.row.clear();
+            row.clear();
             for &nc in &neigh_cells {
                 let (a, b) = (
                     self.cell_start[nc as usize],
@@ -166,12 +229,12 @@ impl CellList {
                     let dz = pi[2] - pj[2];
                     let reach = ri + radius[j as usize] + skin_m;
                     if dx * dx + dy * dy + dz * dz < reach * reach {
-                        self.row.push((j, dx - raw_x, dy - raw_y));
+                        row.push((j, dx - raw_x, dy - raw_y));
                     }
                 }
             }
-            self.row.sort_unstable_by_key(|e| e.0);
-            for &(j, sx, sy) in &self.row {
+            row.sort_unstable_by_key(|e| e.0);
+            for &(j, sx, sy) in row.iter() {
                 emit(i as u32, j, sx, sy);
             }
         }

@@ -287,6 +287,11 @@ impl Pool {
         }
     }
 
+    /// Members, the caller included.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
     /// Ends the worker loops.
     pub fn shutdown(&self) {
         self.quit.store(true, Ordering::Release);

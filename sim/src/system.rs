@@ -22,7 +22,7 @@ use crate::error::SimError;
 use crate::force_pass::{force_pass, outranks, Kin, Layout, Motion, PassLaw, PassState};
 use crate::integrator;
 use crate::material::sphere_mass_kg;
-use crate::neighbor::{CellList, Pair};
+use crate::neighbor::{CellList, Pair, Space};
 use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState, Spring};
 use crate::spec::{Material, WallContactMass};
@@ -252,7 +252,7 @@ impl System {
                 });
             }
         }
-        s.rebuild();
+        s.rebuild(&Pool::new(1));
         s.rebuilds = 0;
         Ok(s)
     }
@@ -429,7 +429,7 @@ impl System {
         self.first_half_and_drift();
         for s in 0..steps {
             if self.max_disp2 > 0.25 * self.cfg.skin_m * self.cfg.skin_m {
-                self.rebuild();
+                self.rebuild(pool);
             }
             let last = s + 1 == steps;
             self.compute_forces(!last, pool)?;
@@ -496,7 +496,7 @@ impl System {
     }
 
     /// Rebuilds the Verlet list (wrapping x, y into the box) and carries the history over.
-    fn rebuild(&mut self) {
+    fn rebuild(&mut self, pool: &Pool) {
         let (lx, ly) = (self.cfg.lx_m, self.cfg.ly_m);
         for k in &mut self.kin {
             if k.pos[0] >= lx {
@@ -518,16 +518,48 @@ impl System {
         self.scratch_pairs = std::mem::replace(&mut self.pairs, Vec::with_capacity(expected));
         self.scratch_xi = std::mem::take(&mut self.xi);
         let law = self.cfg.law;
-        let (radius, mass, pairs) = (&self.radius, &self.contact_mass, &mut self.pairs);
-        self.cells.build(
-            &self.pos_at_build,
-            radius,
-            &self.mobile,
-            lx,
-            ly,
-            self.cfg.skin_m,
-            |i, j, sx, sy| pairs.push(verlet_pair(&law, radius, mass, i, j, sx, sy)),
-        );
+        let (radius, mass) = (&self.radius, &self.contact_mass);
+        let chunks = pool.threads();
+        if chunks <= 1 {
+            let pairs = &mut self.pairs;
+            self.cells.build(
+                &self.pos_at_build,
+                radius,
+                &self.mobile,
+                lx,
+                ly,
+                self.cfg.skin_m,
+                |i, j, sx, sy| pairs.push(verlet_pair(&law, radius, mass, i, j, sx, sy)),
+            );
+        } else {
+            // The search of each run of spheres on its own member (the pairs come out in the
+            // same order: runs in order, each sorted).
+            self.cells
+                .bin(&self.pos_at_build, radius, lx, ly, self.cfg.skin_m);
+            let space = Space {
+                pos: &self.pos_at_build,
+                radius,
+                mobile: &self.mobile,
+                lx,
+                ly,
+                skin_m: self.cfg.skin_m,
+            };
+            let (cells, n) = (&self.cells, self.kin.len());
+            let runs = pool.for_each(chunks, |c| {
+                let mut pairs = Vec::with_capacity(expected / chunks + 16);
+                let mut row = Vec::new();
+                cells.search(
+                    c * n / chunks..(c + 1) * n / chunks,
+                    &space,
+                    &mut row,
+                    |i, j, sx, sy| pairs.push(verlet_pair(&law, radius, mass, i, j, sx, sy)),
+                );
+                pairs
+            });
+            for run in runs {
+                self.pairs.extend_from_slice(&run);
+            }
+        }
         if self.frictional {
             self.xi = vec![[0.0; 3]; self.pairs.len()];
             let old = &self.scratch_pairs;
