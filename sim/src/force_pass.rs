@@ -849,14 +849,6 @@ impl Shared<'_> {
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
         let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
         let t0 = self.tail_start[m];
-        let batch = Batch {
-            law: &law,
-            pairs: self.pairs,
-            // SAFETY: this domain's spheres are written only in its step 4, later ones' only
-            // after they have seen `evaluated[m]`, and this job reads those only in step 1.
-            kin: unsafe { self.kin.range_ref(s0, n) },
-            base: s0,
-        };
         // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries (the
         // head's and the tail's, as two disjoint ranges); the tail's borrow ends with step 1,
         // after which the domains of its cross pairs' j read their outputs.
@@ -878,8 +870,16 @@ impl Shared<'_> {
         let mut worst: Option<(f64, usize)> = None;
         // 1. The tail.
         let tail_count = {
+            let tail = Batch {
+                law: &law,
+                pairs: self.pairs,
+                // SAFETY: this domain's spheres are written only in its step 4, later ones'
+                // only after they have seen `evaluated[m]`; this borrow ends before that.
+                kin: unsafe { self.kin.range_ref(s0, n) },
+                base: s0,
+            };
             let mut slots = own_slots(t0, p1);
-            batch.evaluate_run(t0..p1, tail_list, &mut slots, &mut worst)
+            tail.evaluate_run(t0..p1, tail_list, &mut slots, &mut worst)
         };
         self.evaluated[m].0.store(self.epoch, Ordering::Release);
         // SAFETY: this domain's forces are touched by this job only.
@@ -887,7 +887,16 @@ impl Shared<'_> {
         for f in ft.iter_mut() {
             *f = [0.0; 6];
         }
-        // 2. The head, added block by block once the cross pairs ending here are in.
+        // 2. The head, added block by block once the cross pairs ending here are in. Its pairs
+        // read only this domain's spheres.
+        let batch = Batch {
+            law: &law,
+            pairs: self.pairs,
+            // SAFETY: this domain's spheres are written only in its step 4, after this
+            // borrow's last use.
+            kin: unsafe { self.kin.range_ref(s0, s1) },
+            base: s0,
+        };
         let mut slots = own_slots(p0, t0);
         let (mut listed, mut added) = (0usize, 0usize);
         let mut cross_added = false;
@@ -964,7 +973,7 @@ impl Shared<'_> {
             let mut spins = 0u32;
             while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
                 self.try_run(earlier);
-                spins += 1;
+                spins = spins.saturating_add(1);
                 if spins < SPINS_BEFORE_YIELD {
                     std::hint::spin_loop();
                 } else {
