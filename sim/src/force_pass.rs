@@ -123,6 +123,17 @@ pub(crate) struct Layout {
     /// Per domain, the first pair of its tail (its first cross pair; the end of its pairs
     /// when it has none).
     tail_start: Vec<usize>,
+    /// Per domain, the other domains' spheres its tail reads (increasing): domain m's are
+    /// `ghost_spheres[ghost_bounds[m]..[m + 1]]`, copied into the same range of `ghost_kin` at
+    /// the start of its job, so that its tail reads them as one short run of its own memory
+    /// instead of lines scattered through the other core's.
+    ghost_spheres: Vec<u32>,
+    ghost_bounds: Vec<usize>,
+    ghost_kin: Vec<Kin>,
+    /// Per domain, its tail's pairs with each other domain's sphere j renumbered
+    /// s1 + (its position among the domain's ghosts), from `tail_pair_bounds[m]` on.
+    tail_pairs: Vec<Pair>,
+    tail_pair_bounds: Vec<usize>,
     /// Per domain, the cross pairs ending in it (pair indices, increasing): domain m's are
     /// `cross_in[cross_in_bounds[m]..[m + 1]]`.
     cross_in: Vec<u32>,
@@ -186,6 +197,36 @@ impl Layout {
                 }
             }
         }
+        self.ghost_spheres.clear();
+        self.ghost_bounds.clear();
+        self.ghost_bounds.push(0);
+        self.tail_pairs.clear();
+        self.tail_pair_bounds.clear();
+        for m in 0..d {
+            let (s1, t0, p1) = (sb[m + 1], self.tail_start[m], pb[m + 1]);
+            let g0 = self.ghost_spheres.len();
+            let mut ghosts: Vec<u32> = pairs[t0..p1]
+                .iter()
+                .filter(|p| p.j as usize >= s1)
+                .map(|p| p.j)
+                .collect();
+            ghosts.sort_unstable();
+            ghosts.dedup();
+            self.ghost_spheres.extend(&ghosts);
+            self.ghost_bounds.push(self.ghost_spheres.len());
+            self.tail_pair_bounds.push(self.tail_pairs.len());
+            self.tail_pairs.extend(pairs[t0..p1].iter().map(|p| {
+                let mut q = *p;
+                if q.j as usize >= s1 {
+                    let slot = self.ghost_spheres[g0..]
+                        .binary_search(&q.j)
+                        .expect("listed");
+                    q.j = (s1 + slot) as u32;
+                }
+                q
+            }));
+        }
+        self.ghost_kin = vec![Kin::default(); self.ghost_spheres.len()];
         self.cross_in.clear();
         self.cross_in_bounds.clear();
         self.cross_in_bounds.push(0);
@@ -209,6 +250,11 @@ impl Layout {
         cap(&self.sphere_bounds)
             + cap(&self.pair_bounds)
             + cap(&self.tail_start)
+            + cap(&self.ghost_spheres)
+            + cap(&self.ghost_bounds)
+            + cap(&self.ghost_kin)
+            + cap(&self.tail_pairs)
+            + cap(&self.tail_pair_bounds)
             + cap(&self.cross_in)
             + cap(&self.cross_in_bounds)
             + cap(&self.touching)
@@ -393,11 +439,13 @@ pub(crate) fn force_pass(
             xi: state.xi,
             out: state.out,
         };
-        let batch = Batch {
+        let batch = Batch::<false> {
             law: &law,
             pairs: state.pairs,
             kin: state.kin,
             base: 0,
+            pair_base: 0,
+            ghost: &[],
         };
         let mut worst = None;
         batch.add_pairs(0..state.pairs.len(), &mut slots, state.ft, &mut worst);
@@ -423,6 +471,11 @@ pub(crate) fn force_pass(
         sphere_bounds: &layout.sphere_bounds,
         pair_bounds: &layout.pair_bounds,
         tail_start: &layout.tail_start,
+        ghost_spheres: &layout.ghost_spheres,
+        ghost_bounds: &layout.ghost_bounds,
+        ghost_kin: Disjoint::new(&mut layout.ghost_kin),
+        tail_pairs: &layout.tail_pairs,
+        tail_pair_bounds: &layout.tail_pair_bounds,
         cross_in: &layout.cross_in,
         cross_in_bounds: &layout.cross_in_bounds,
         claim: &layout.claim,
@@ -484,16 +537,38 @@ impl PairSlots for OwnSlices<'_> {
     }
 }
 
-/// A run of pairs and the kinematics of the spheres they touch (`kin[s - base]` for sphere s:
-/// a domain's own spheres, or in step 1 every sphere up to the end of the domain).
-struct Batch<'a> {
+/// A run of pairs and the kinematics of the spheres they touch (`kin[s - base]` for sphere s).
+/// With `G` (a domain's tail), pair k is `pairs[k - pair_base]`, and a sphere past the end of
+/// `kin` is a ghost: `ghost[s - base - kin.len()]`, a copy of another domain's sphere.
+struct Batch<'a, const G: bool> {
     law: &'a PassLaw,
     pairs: &'a [Pair],
     kin: &'a [Kin],
     base: usize,
+    pair_base: usize,
+    ghost: &'a [Kin],
 }
 
-impl Batch<'_> {
+impl<const G: bool> Batch<'_, G> {
+    #[inline(always)]
+    fn pair(&self, k: usize) -> &Pair {
+        if G {
+            &self.pairs[k - self.pair_base]
+        } else {
+            &self.pairs[k]
+        }
+    }
+
+    #[inline(always)]
+    fn sphere(&self, s: u32) -> &Kin {
+        let l = s as usize - self.base;
+        if G && l >= self.kin.len() {
+            &self.ghost[l - self.kin.len()]
+        } else {
+            &self.kin[l]
+        }
+    }
+
     /// Evaluates the pairs `range` and adds each touching one onto both its spheres, [`BLOCK`]
     /// pairs at a time, so that the touching list and the outputs just written are still in
     /// the L1 cache when they are added ([`Self::evaluate_run`], [`add_touching`]). Each
@@ -511,7 +586,7 @@ impl Batch<'_> {
         for lo in range.clone().step_by(BLOCK) {
             let block = lo..(lo + BLOCK).min(range.end);
             let count = self.evaluate_run(block, &mut touching, slots, worst);
-            add_touching::<BOTH_SIDES>(self.pairs, &touching[..count], (slots.out, 0), ft, 0);
+            add_touching::<BOTH_SIDES>((self.pairs, 0), &touching[..count], (slots.out, 0), ft, 0);
         }
     }
 
@@ -552,11 +627,8 @@ impl Batch<'_> {
     ) -> usize {
         let mut count = 0usize;
         for k in ks {
-            let p = &self.pairs[k];
-            let (a, b) = (
-                &self.kin[p.i as usize - self.base],
-                &self.kin[p.j as usize - self.base],
-            );
+            let p = self.pair(k);
+            let (a, b) = (self.sphere(p.i), self.sphere(p.j));
             if touches(p, a, b) {
                 touching[count] = k as u32;
                 count += 1;
@@ -586,11 +658,8 @@ impl Batch<'_> {
         let mut dummy = [0.0; 3];
         for &k in touching {
             let k = k as usize;
-            let p = &self.pairs[k];
-            let (a, b) = (
-                &self.kin[p.i as usize - self.base],
-                &self.kin[p.j as usize - self.base],
-            );
+            let p = self.pair(k);
+            let (a, b) = (self.sphere(p.i), self.sphere(p.j));
             let spring = if law.frictional {
                 slots.spring(k)
             } else {
@@ -620,9 +689,9 @@ impl Batch<'_> {
             // A short last chunk repeats its last pair in the spare lanes, whose results are
             // dropped.
             let idx: [usize; 4] = [0, 1, 2, 3].map(|l| chunk[l.min(chunk.len() - 1)] as usize);
-            let p = idx.map(|k| &self.pairs[k]);
-            let a = p.map(|p| &self.kin[p.i as usize - self.base]);
-            let b = p.map(|p| &self.kin[p.j as usize - self.base]);
+            let p = idx.map(|k| self.pair(k));
+            let a = p.map(|p| self.sphere(p.i));
+            let b = p.map(|p| self.sphere(p.j));
             let branch = [0, 1, 2, 3].map(|l| branch_vector(p[l], a[l], b[l]));
             let lanes = PairLanes {
                 branch: F64x4::gather3(|c, l| branch[l][c]),
@@ -667,7 +736,7 @@ impl Batch<'_> {
 /// each sphere's sum the order one sweep in pair order would.
 #[inline(always)]
 fn add_touching<const SIDES: u8>(
-    pairs: &[Pair],
+    (pairs, pair_base): (&[Pair], usize),
     touching: &[u32],
     (out, out_base): (&[PairOutput], usize),
     ft: &mut [[f64; 6]],
@@ -675,7 +744,7 @@ fn add_touching<const SIDES: u8>(
 ) {
     for &k in touching {
         let k = k as usize;
-        let p = &pairs[k];
+        let p = &pairs[k - pair_base];
         let o = &out[k - out_base];
         let (i, j) = (p.i as usize - ft_base, p.j as usize - ft_base);
         add_i_side(&mut ft[i], o);
@@ -694,8 +763,8 @@ fn add_touching<const SIDES: u8>(
 /// its loop is compiled on its own (inlined into the pass, the one-pair loop ran 8–25 %
 /// slower, `granrheo bench engine --threads 1`).
 #[inline(never)]
-fn evaluate(
-    batch: &Batch<'_>,
+fn evaluate<const G: bool>(
+    batch: &Batch<'_, G>,
     touching: &[u32],
     slots: &mut impl PairSlots,
     worst: &mut Option<(f64, usize)>,
@@ -806,6 +875,11 @@ struct Shared<'a> {
     sphere_bounds: &'a [usize],
     pair_bounds: &'a [usize],
     tail_start: &'a [usize],
+    ghost_spheres: &'a [u32],
+    ghost_bounds: &'a [usize],
+    ghost_kin: Disjoint<'a, Kin>,
+    tail_pairs: &'a [Pair],
+    tail_pair_bounds: &'a [usize],
     cross_in: &'a [u32],
     cross_in_bounds: &'a [usize],
     claim: &'a [Flag],
@@ -845,7 +919,6 @@ impl Shared<'_> {
         let started = Instant::now();
         let mut waited = Duration::ZERO;
         let law = self.law;
-        let n = self.sphere_bounds[self.sphere_bounds.len() - 1];
         let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
         let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
         let t0 = self.tail_start[m];
@@ -868,15 +941,26 @@ impl Shared<'_> {
         let (head_list, tail_list) =
             unsafe { (self.touching.range(p0, t0), self.touching.range(t0, p1)) };
         let mut worst: Option<(f64, usize)> = None;
-        // 1. The tail.
+        // 1. The tail, from copies of the other domains' spheres it reads.
+        let tail_pairs = &self.tail_pairs[self.tail_pair_bounds[m]..][..p1 - t0];
         let tail_count = {
-            let tail = Batch {
+            let (g0, g1) = (self.ghost_bounds[m], self.ghost_bounds[m + 1]);
+            // SAFETY: each domain's ghosts are its own range of the copies.
+            let ghost = unsafe { self.ghost_kin.range(g0, g1) };
+            for (g, &x) in ghost.iter_mut().zip(&self.ghost_spheres[g0..g1]) {
+                // SAFETY: a later domain's sphere, written only after it has seen
+                // `evaluated[m]`.
+                *g = unsafe { *self.kin.get_ref(x as usize) };
+            }
+            let tail = Batch::<true> {
                 law: &law,
-                pairs: self.pairs,
-                // SAFETY: this domain's spheres are written only in its step 4, later ones'
-                // only after they have seen `evaluated[m]`; this borrow ends before that.
-                kin: unsafe { self.kin.range_ref(s0, n) },
+                pairs: tail_pairs,
+                // SAFETY: this domain's spheres are written only in its step 4, after this
+                // borrow's last use.
+                kin: unsafe { self.kin.range_ref(s0, s1) },
                 base: s0,
+                pair_base: t0,
+                ghost,
             };
             let mut slots = own_slots(t0, p1);
             tail.evaluate_run(t0..p1, tail_list, &mut slots, &mut worst)
@@ -889,13 +973,15 @@ impl Shared<'_> {
         }
         // 2. The head, added block by block once the cross pairs ending here are in. Its pairs
         // read only this domain's spheres.
-        let batch = Batch {
+        let batch = Batch::<false> {
             law: &law,
             pairs: self.pairs,
             // SAFETY: this domain's spheres are written only in its step 4, after this
             // borrow's last use.
             kin: unsafe { self.kin.range_ref(s0, s1) },
             base: s0,
+            pair_base: 0,
+            ghost: &[],
         };
         let mut slots = own_slots(p0, t0);
         let (mut listed, mut added) = (0usize, 0usize);
@@ -909,7 +995,7 @@ impl Shared<'_> {
             }
             if cross_added {
                 let ready = &head_list[added..listed];
-                add_touching::<OWN_SIDES>(self.pairs, ready, (slots.out, p0), ft, s0);
+                add_touching::<OWN_SIDES>((self.pairs, 0), ready, (slots.out, p0), ft, s0);
                 added = listed;
             }
         }
@@ -925,7 +1011,7 @@ impl Shared<'_> {
             self.add_cross_in(m, ft, s0);
         }
         add_touching::<OWN_SIDES>(
-            self.pairs,
+            (self.pairs, 0),
             &head_list[added..listed],
             (slots.out, p0),
             ft,
@@ -933,7 +1019,10 @@ impl Shared<'_> {
         );
         // SAFETY: written in step 1 of this job; only read from then on.
         let tail_out = unsafe { self.out.range_ref(t0, p1) };
-        add_touching::<OWN_SIDES>(self.pairs, &tail_list[..tail_count], (tail_out, t0), ft, s0);
+        // The tail's renumbered pairs: a ghost j lies past this domain's spheres, so its side
+        // is skipped as the j side of any cross pair is.
+        let tail = &tail_list[..tail_count];
+        add_touching::<OWN_SIDES>((tail_pairs, t0), tail, (tail_out, t0), ft, s0);
         // 4. Integrate. SAFETY: no other domain reads these spheres any more (step 3).
         let kin = unsafe { self.kin.range(s0, s1) };
         let (first_non_finite, mut max_disp2) = self.motion.second_half(s0, ft, kin);
