@@ -1095,3 +1095,63 @@ impl Shared<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout_with(share: Vec<f64>, split_cost: Vec<f64>, busy_ns: &[u64]) -> Layout {
+        Layout {
+            share,
+            split_cost,
+            busy_ns: busy_ns.iter().map(|&b| Flag(AtomicU64::new(b))).collect(),
+            ..Layout::default()
+        }
+    }
+
+    #[test]
+    fn shares_move_halfway_towards_equal_busy_times() {
+        // Equal shares and costs, but domain 1 took three times as long: its speed is a third,
+        // so the equal-time shares are 0.75 / 0.25, and halfway there is 0.625 / 0.375.
+        let mut l = layout_with(vec![0.5, 0.5], vec![100.0, 100.0], &[1_000, 3_000]);
+        l.adapt_shares(2);
+        assert!((l.share[0] - 0.625).abs() < 1e-12, "{:?}", l.share);
+        assert!((l.share[1] - 0.375).abs() < 1e-12, "{:?}", l.share);
+        // The busy times are consumed.
+        assert!(l.busy_ns.iter().all(|b| b.0.load(Ordering::Relaxed) == 0));
+        // Balanced domains keep their shares.
+        let mut l = layout_with(vec![0.3, 0.7], vec![30.0, 70.0], &[500, 500]);
+        l.adapt_shares(2);
+        assert!((l.share[0] - 0.3).abs() < 1e-12 && (l.share[1] - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shares_stay_put_without_measurements_and_start_equal() {
+        // No busy time (no pass since the last build) or an empty domain: unchanged.
+        let mut l = layout_with(vec![0.4, 0.6], vec![40.0, 60.0], &[0, 700]);
+        l.adapt_shares(2);
+        assert_eq!(l.share, vec![0.4, 0.6]);
+        let mut l = layout_with(vec![0.4, 0.6], vec![0.0, 60.0], &[300, 700]);
+        l.adapt_shares(2);
+        assert_eq!(l.share, vec![0.4, 0.6]);
+        // A first build (or another domain count): equal shares.
+        let mut l = Layout::default();
+        l.adapt_shares(3);
+        assert_eq!(l.share, vec![1.0 / 3.0; 3]);
+        assert_eq!(l.busy_ns.len(), 3);
+    }
+
+    #[test]
+    fn a_far_slower_domain_keeps_a_floor_and_the_shares_sum_to_one() {
+        let mut l = layout_with(vec![0.5, 0.5], vec![100.0, 100.0], &[1, 1_000_000_000]);
+        for _ in 0..20 {
+            l.busy_ns[0].0.store(1, Ordering::Relaxed);
+            l.busy_ns[1].0.store(1_000_000_000, Ordering::Relaxed);
+            l.adapt_shares(2);
+        }
+        // The floor 0.1 / d before the normalisation: at least 0.05 / 1.05 after it.
+        assert!(l.share[1] >= 0.05 / 1.05 - 1e-12, "{:?}", l.share);
+        assert!(l.share[1] < 0.06, "{:?}", l.share);
+        assert!((l.share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+}
