@@ -15,10 +15,12 @@ fn brute(sys: &System, extra: f64) -> Vec<(u32, u32)> {
 
 #[test]
 fn verlet_and_contact_sets_match_brute_force() {
-    for (seed, l, n, h) in [
-        (1u64, 15e-3, 120usize, 8e-3),
-        (2, 9e-3, 60, 10e-3),
-        (3, 30e-3, 300, 4e-3),
+    // At 2 threads the rebuild's pair search runs on both members, one run of spheres each.
+    for (seed, l, n, h, threads) in [
+        (1u64, 15e-3, 120usize, 8e-3, 1usize),
+        (2, 9e-3, 60, 10e-3, 1),
+        (3, 30e-3, 300, 4e-3, 1),
+        (4, 30e-3, 300, 4e-3, 2),
     ] {
         let c = contact(1e4, 0.9, NormalFloor::Unclamped, 0.4);
         let mut spheres = random_gas(seed, n, l, h, 0.3, 0.3, 100.0);
@@ -30,7 +32,7 @@ fn verlet_and_contact_sets_match_brute_force() {
                 s.kind = SphereKind::BottomWall;
             }
         }
-        let mut cfg = gas_config(&c, l, 0.2, 1);
+        let mut cfg = gas_config(&c, l, 0.2, threads);
         cfg.skin_m = 0.3e-3;
         let mut sys = System::new(cfg, &spheres).unwrap();
         assert_eq!(
