@@ -460,8 +460,14 @@ pub(crate) fn force_pass(
     layout.epoch += 1;
     let sb = &layout.sphere_bounds;
     let walls = motion.walls.filter(|(w, _)| {
-        w.bottom.last().is_none_or(|&b| (b as usize) < sb[1])
-            && w.top.first().is_none_or(|&t| t as usize >= sb[domains - 1])
+        w.spheres
+            .bottom
+            .last()
+            .is_none_or(|&b| (b as usize) < sb[1])
+            && w.spheres
+                .top
+                .first()
+                .is_none_or(|&t| t as usize >= sb[domains - 1])
     });
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {

@@ -73,34 +73,18 @@ impl CellList {
     /// Builds the (i < j) pair list of spheres closer than R_i + R_j + `skin_m`.
     /// Positions must be wrapped into [0, L) in x and y. `mobile[i]` false marks wall spheres.
     /// Calls `emit(i, j, shift_x, shift_y)` in sorted (i, j) order.
-    #[allow(clippy::too_many_arguments)]
-    pub fn build(
-        &mut self,
-        pos: &[[f64; 3]],
-        radius: &[f64],
-        mobile: &[bool],
-        lx: f64,
-        ly: f64,
-        skin_m: f64,
-        emit: impl FnMut(u32, u32, f64, f64),
-    ) {
-        self.bin(pos, radius, lx, ly, skin_m);
+    pub fn build(&mut self, space: &Space<'_>, emit: impl FnMut(u32, u32, f64, f64)) {
+        self.bin(space);
         let mut row = std::mem::take(&mut self.row);
-        let space = Space {
-            pos,
-            radius,
-            mobile,
-            lx,
-            ly,
-            skin_m,
-        };
-        self.search(0..pos.len(), &space, &mut row, emit);
+        self.search(0..space.pos.len(), space, &mut row, emit);
         self.row = row;
     }
 
     /// Sorts the spheres into cells no smaller than the largest reach (the first part of
     /// [`Self::build`]; [`Self::search`] then finds the pairs of any range of spheres).
-    pub fn bin(&mut self, pos: &[[f64; 3]], radius: &[f64], lx: f64, ly: f64, skin_m: f64) {
+    pub fn bin(&mut self, space: &Space<'_>) {
+        let (pos, radius, lx, ly, skin_m) =
+            (space.pos, space.radius, space.lx, space.ly, space.skin_m);
         let n = pos.len();
         if n == 0 {
             self.dims = [1, 1, 1];

@@ -27,7 +27,7 @@ use crate::parallel::Pool;
 use crate::record::{ContactState, SphereKind, SphereState, Spring};
 use crate::spec::{Material, WallContactMass};
 use crate::vec3::{dot, is_finite, norm2, Vec3};
-use crate::wall::step::{NonFiniteWall, WallMotion, WallState};
+use crate::wall::step::{NonFiniteWall, WallMotion, WallSpheres, WallState};
 use crate::wall::TopWallMode;
 
 /// Everything a [`System`] needs besides its spheres.
@@ -87,14 +87,12 @@ pub struct System {
     contact_mass: Vec<f64>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
-    top_dz: Vec<f64>,
     kin: Vec<Kin>,
     /// Force (0..3) and torque (3..6) on every sphere from the last force evaluation.
     ft: Vec<[f64; 6]>,
     pos_at_build: Vec<Vec3>,
     radius: Vec<f64>,
-    top_idx: Vec<u32>,
-    bottom_idx: Vec<u32>,
+    walls: WallSpheres,
     // Verlet list
     cells: CellList,
     pairs: Vec<Pair>,
@@ -186,13 +184,11 @@ impl System {
             contact_mass: Vec::with_capacity(n),
             inv_mass: Vec::with_capacity(n),
             inv_inertia: Vec::with_capacity(n),
-            top_dz: Vec::with_capacity(n),
             kin: Vec::with_capacity(n),
             ft: vec![[0.0; 6]; n],
             pos_at_build: Vec::with_capacity(n),
             radius: Vec::with_capacity(n),
-            top_idx: Vec::new(),
-            bottom_idx: Vec::new(),
+            walls: WallSpheres::default(),
             cells: CellList::default(),
             pairs: Vec::new(),
             xi: Vec::new(),
@@ -227,15 +223,15 @@ impl System {
             let (vel, omega) = match sp.kind {
                 SphereKind::Mobile => (sp.vel_m_s, sp.omega_rad_s),
                 SphereKind::BottomWall => {
-                    s.bottom_idx.push(idx as u32);
+                    s.walls.bottom.push(idx as u32);
                     ([-half_u, 0.0, 0.0], [0.0; 3])
                 }
                 SphereKind::TopWall => {
-                    s.top_idx.push(idx as u32);
+                    s.walls.top.push(idx as u32);
                     ([half_u, 0.0, s.vz_top], [0.0; 3])
                 }
             };
-            s.top_dz.push(if sp.kind == SphereKind::TopWall {
+            s.walls.top_dz_m.push(if sp.kind == SphereKind::TopWall {
                 sp.pos_m[2] - cfg.z_top_m
             } else {
                 0.0
@@ -322,13 +318,13 @@ impl System {
             + cap(&self.contact_mass)
             + cap(&self.inv_mass)
             + cap(&self.inv_inertia)
-            + cap(&self.top_dz)
+            + cap(&self.walls.top_dz_m)
             + cap(&self.kin)
             + cap(&self.ft)
             + cap(&self.pos_at_build)
             + cap(&self.radius)
-            + cap(&self.top_idx)
-            + cap(&self.bottom_idx)
+            + cap(&self.walls.top)
+            + cap(&self.walls.bottom)
             + cap(&self.pairs)
             + cap(&self.xi)
             + cap(&self.pair_out)
@@ -466,17 +462,9 @@ impl System {
 
     /// Top wall: first half kick and drift; wall spheres moved to the new wall positions.
     fn walls_first_half_and_drift(&mut self) {
-        let walls = wall_motion(
-            &self.cfg,
-            &self.bottom_idx,
-            &self.top_idx,
-            &self.top_dz,
-            &self.pos_at_build,
-        );
+        let walls = wall_motion(&self.cfg, &self.walls, &self.pos_at_build);
         let mut st = self.wall_state();
-        let md2 = walls
-            .start_top(&mut st, &mut self.kin, 0)
-            .max(walls.start_bottom(&mut self.kin, 0));
+        let md2 = walls.start(&mut st, &mut self.kin, 0);
         self.set_wall_state(st);
         self.max_disp2 = self.max_disp2.max(md2);
     }
@@ -519,31 +507,24 @@ impl System {
         self.scratch_xi = std::mem::take(&mut self.xi);
         let law = self.cfg.law;
         let (radius, mass) = (&self.radius, &self.contact_mass);
+        let space = Space {
+            pos: &self.pos_at_build,
+            radius,
+            mobile: &self.mobile,
+            lx,
+            ly,
+            skin_m: self.cfg.skin_m,
+        };
         let chunks = pool.threads();
         if chunks <= 1 {
             let pairs = &mut self.pairs;
-            self.cells.build(
-                &self.pos_at_build,
-                radius,
-                &self.mobile,
-                lx,
-                ly,
-                self.cfg.skin_m,
-                |i, j, sx, sy| pairs.push(verlet_pair(&law, radius, mass, i, j, sx, sy)),
-            );
+            self.cells.build(&space, |i, j, sx, sy| {
+                pairs.push(verlet_pair(&law, radius, mass, i, j, sx, sy))
+            });
         } else {
             // The search of each run of spheres on its own member (the pairs come out in the
             // same order: runs in order, each sorted).
-            self.cells
-                .bin(&self.pos_at_build, radius, lx, ly, self.cfg.skin_m);
-            let space = Space {
-                pos: &self.pos_at_build,
-                radius,
-                mobile: &self.mobile,
-                lx,
-                ly,
-                skin_m: self.cfg.skin_m,
-            };
+            self.cells.bin(&space);
             let (cells, n) = (&self.cells, self.kin.len());
             let runs = pool.for_each(chunks, |c| {
                 let mut pairs = Vec::with_capacity(expected / chunks + 16);
@@ -597,6 +578,10 @@ impl System {
                 }
             }
         };
+        let (walls, wall_state) = (
+            wall_motion(&self.cfg, &self.walls, &self.pos_at_build),
+            self.wall_state(),
+        );
         let reports = force_pass(
             &mut self.layout,
             pool,
@@ -620,20 +605,7 @@ impl System {
                 pos_at_build: &self.pos_at_build,
                 dt,
                 fuse_next,
-                walls: Some((
-                    wall_motion(
-                        &self.cfg,
-                        &self.bottom_idx,
-                        &self.top_idx,
-                        &self.top_dz,
-                        &self.pos_at_build,
-                    ),
-                    WallState {
-                        z_top_m: self.z_top,
-                        vz_top_m_s: self.vz_top,
-                        top_fz_n: self.top_fz,
-                    },
-                )),
+                walls: Some((walls, wall_state)),
             },
         );
         for r in &reports {
@@ -668,28 +640,23 @@ impl System {
         let stepped = match reports.last().and_then(|r| r.walls) {
             Some(done) => done.map(|st| self.set_wall_state(st)),
             None => {
-                let walls = wall_motion(
-                    &self.cfg,
-                    &self.bottom_idx,
-                    &self.top_idx,
-                    &self.top_dz,
-                    &self.pos_at_build,
-                );
-                let mut st = self.wall_state();
+                let mut st = wall_state;
                 let done = walls.finish_top(&mut st, &mut self.kin, &self.ft, 0);
+                let md2 = match done {
+                    Ok(()) if fuse_next => walls.start(&mut st, &mut self.kin, 0),
+                    _ => 0.0,
+                };
                 self.set_wall_state(st);
-                done.map(|()| {
-                    if fuse_next {
-                        self.walls_first_half_and_drift();
-                    }
-                })
+                self.max_disp2 = self.max_disp2.max(md2);
+                done
             }
         };
         if let Err(NonFiniteWall(vz)) = stepped {
             return Err(SimError::Unstable {
                 step: self.step + 1,
                 tags: self
-                    .top_idx
+                    .walls
+                    .top
                     .first()
                     .map(|&t| vec![self.tag[t as usize]])
                     .unwrap_or_default(),
@@ -805,7 +772,7 @@ impl System {
         }
         if self.cfg.top_wall != TopWallMode::Fixed {
             self.vz_top = 0.0;
-            for &t in &self.top_idx {
+            for &t in &self.walls.top {
                 self.kin[t as usize].vel[2] = 0.0;
             }
         }
@@ -842,8 +809,8 @@ impl System {
     /// Sum of the contact forces on the spheres of one wall body (in tag order), N.
     pub fn wall_force_n(&self, kind: SphereKind) -> Vec3 {
         let idx = match kind {
-            SphereKind::TopWall => &self.top_idx,
-            SphereKind::BottomWall => &self.bottom_idx,
+            SphereKind::TopWall => &self.walls.top,
+            SphereKind::BottomWall => &self.walls.bottom,
             SphereKind::Mobile => return [0.0; 3],
         };
         let mut f = [0.0; 3];
@@ -1155,9 +1122,7 @@ fn verlet_pair(
 /// The walls' part of a step for `cfg`'s walls and these spheres.
 fn wall_motion<'a>(
     cfg: &SystemConfig,
-    bottom: &'a [u32],
-    top: &'a [u32],
-    top_dz_m: &'a [f64],
+    spheres: &'a WallSpheres,
     pos_at_build: &'a [Vec3],
 ) -> WallMotion<'a> {
     WallMotion {
@@ -1166,9 +1131,7 @@ fn wall_motion<'a>(
         ly_m: cfg.ly_m,
         dt_s: cfg.dt_s,
         wall_speed_m_s: cfg.wall_speed_m_s,
-        bottom,
-        top,
-        top_dz_m,
+        spheres,
         pos_at_build,
     }
 }

@@ -19,6 +19,17 @@ pub(crate) struct WallState {
     pub top_fz_n: f64,
 }
 
+/// Which spheres are glued into the walls.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct WallSpheres {
+    /// Sphere indices of the bottom and top walls, increasing.
+    pub bottom: Vec<u32>,
+    pub top: Vec<u32>,
+    /// Per sphere (all of them), its height above the top wall's reference plane (top wall
+    /// spheres; 0 for the others), m.
+    pub top_dz_m: Vec<f64>,
+}
+
 /// What the walls' part of a step needs besides the spheres.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct WallMotion<'a> {
@@ -28,12 +39,7 @@ pub(crate) struct WallMotion<'a> {
     pub dt_s: f64,
     /// Wall speed U (the walls move at ±U/2 in x), m/s.
     pub wall_speed_m_s: f64,
-    /// Sphere indices of the bottom and top walls, increasing.
-    pub bottom: &'a [u32],
-    pub top: &'a [u32],
-    /// Per sphere (all of them), its height above the top wall's reference plane (top wall
-    /// spheres), m.
-    pub top_dz_m: &'a [f64],
+    pub spheres: &'a WallSpheres,
     pub pos_at_build: &'a [Vec3],
 }
 
@@ -52,7 +58,7 @@ impl WallMotion<'_> {
         base: usize,
     ) -> Result<(), NonFiniteWall> {
         let mut fz = 0.0;
-        for &t in self.top {
+        for &t in &self.spheres.top {
             fz += ft[t as usize - base][2];
         }
         st.top_fz_n = fz;
@@ -63,7 +69,7 @@ impl WallMotion<'_> {
             }
         }
         let half_u = 0.5 * self.wall_speed_m_s;
-        for &t in self.top {
+        for &t in &self.spheres.top {
             kin[t as usize - base].vel = [half_u, 0.0, st.vz_top_m_s];
         }
         Ok(())
@@ -77,15 +83,22 @@ impl WallMotion<'_> {
         st.z_top_m += st.vz_top_m_s * dt;
         let half_u = 0.5 * self.wall_speed_m_s;
         let mut md2 = 0.0f64;
-        for &t in self.top {
+        for &t in &self.spheres.top {
             let t = t as usize;
             let k = &mut kin[t - base];
             k.pos[0] += half_u * dt;
-            k.pos[2] = st.z_top_m + self.top_dz_m[t];
+            k.pos[2] = st.z_top_m + self.spheres.top_dz_m[t];
             k.vel = [half_u, 0.0, st.vz_top_m_s];
             md2 = md2.max(integrator::displacement2(&k.pos, &self.pos_at_build[t]));
         }
         md2
+    }
+
+    /// Both walls' part of the next step's first half ([`Self::start_top`],
+    /// [`Self::start_bottom`]); returns their spheres' largest squared displacement.
+    pub fn start(&self, st: &mut WallState, kin: &mut [Kin], base: usize) -> f64 {
+        self.start_top(st, kin, base)
+            .max(self.start_bottom(kin, base))
     }
 
     /// The bottom wall's spheres moved by one step; returns their largest squared displacement
@@ -93,7 +106,7 @@ impl WallMotion<'_> {
     pub fn start_bottom(&self, kin: &mut [Kin], base: usize) -> f64 {
         let half_u = 0.5 * self.wall_speed_m_s;
         let mut md2 = 0.0f64;
-        for &b in self.bottom {
+        for &b in &self.spheres.bottom {
             let b = b as usize;
             let k = &mut kin[b - base];
             k.pos[0] -= half_u * self.dt_s;
