@@ -9,8 +9,7 @@
 
 use std::time::Instant;
 
-use granrheo_pipeline::bench::{reference_cell, reference_shear_spec};
-use granrheo_sim::shear_system;
+use granrheo_pipeline::bench::{reference_cell, reference_rate};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -18,13 +17,7 @@ fn main() {
     let rounds: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(3);
     let (cell, _) = reference_cell(1).expect("cell");
     let n = cell.spheres.len() as f64;
-    let one = |threads: usize| {
-        let spec = reference_shear_spec(threads, 0.4, 1e3);
-        let (mut sys, _) = shear_system(&cell, &spec).expect("system");
-        let t0 = Instant::now();
-        sys.advance(steps).expect("steps");
-        n * steps as f64 / t0.elapsed().as_secs_f64()
-    };
+    let one = |threads: usize| reference_rate(&cell, threads, steps).expect("steps");
     for r in 0..rounds {
         let r1 = one(1);
         let t0 = Instant::now();

@@ -16,12 +16,16 @@
 //! (with the spheres in spatial order, the pairs of the spheres next to the cut). Domain m's
 //! job, one region per step:
 //! 1. evaluate its tail (the only pairs that read spheres of later domains), listing the
-//!    touching ones; publish that it is done (`evaluated[m]`);
+//!    touching ones, and sum the j sides of its touching cross pairs per later sphere, in pair
+//!    order from zero (the *pre-sum*, one 48-byte record per sphere); publish that it is done
+//!    (`evaluated[m]`);
 //! 2. evaluate the rest of its pairs block by block. A sphere's sum must start with the cross
-//!    pairs ending in it, whose outputs an earlier domain writes in its step 1: once every
-//!    earlier domain has published, add their j side, then each block's touching pairs right
-//!    after the block is evaluated (while its outputs are in the L1 cache); blocks evaluated
-//!    before that wait in the touching list;
+//!    pairs ending in it, which earlier domains evaluate in their step 1: once every earlier
+//!    domain has published, start each such sphere's sum as a copy of its pre-sum (exactly the
+//!    additions the one-thread pass makes first; with three or more domains, the cross pairs
+//!    of a domain after the sphere's first one are then added one by one), then add each
+//!    block's touching pairs right after the block is evaluated (while its outputs are in the
+//!    L1 cache); blocks evaluated before that wait in the touching list;
 //! 3. wait until every earlier domain has published (running any that no thread has claimed
 //!    yet, so one thread alone, or a thread whose partner is late, never deadlocks), and add
 //!    whatever is left: the cross pairs ending here, waiting blocks, then the tail, without
@@ -31,7 +35,11 @@
 //! Only an earlier domain reads a domain's spheres (a pair's i is never in a later domain than
 //! its j), and only in its step 1, which step 3 waits for; the first domain waits for nobody.
 //! Each pair is evaluated once, and its spring and output are written only by the domain of
-//! its i, so checkpoints hold the one-thread bytes. (docs/measurements.md §26: this replaced a
+//! its i, so checkpoints hold the one-thread bytes. What crosses between the cores each step is
+//! then the later domains' spheres that a tail reads and the pre-sums: with two domains of the
+//! reference cell, ≈ 565 + 296 cache lines, where reading each cross pair's output had cost
+//! 1 100 lines instead of the 296 (docs/measurements.md §27: when the two cores share no cache,
+//! each such line costs a transfer of ≈ 250 ns, and the pre-sum gave 1.28× at two threads). (docs/measurements.md §26: this replaced a
 //! scheme in which the domain of j evaluated a cross pair and the domain of i read its output,
 //! which cost a serial gather and scatter per step and a skip list in the sweep, and one in
 //! which both domains evaluated every cross pair.)
@@ -134,8 +142,19 @@ pub(crate) struct Layout {
     /// s1 + (its position among the domain's ghosts), from `tail_pair_bounds[m]` on.
     tail_pairs: Vec<Pair>,
     tail_pair_bounds: Vec<usize>,
-    /// Per domain, the cross pairs ending in it (pair indices, increasing): domain m's are
-    /// `cross_in[cross_in_bounds[m]..[m + 1]]`.
+    /// Per ghost, its sum of the j sides of the domain's touching cross pairs ending in it,
+    /// in pair order from zero, when that domain is the first whose pairs end in it
+    /// (`presum[g]`): the start of the sphere's sum, which the sphere's own domain copies
+    /// instead of reading every cross pair's output from the other core's cache.
+    ghost_ft: Vec<[f64; 6]>,
+    presum: Vec<bool>,
+    /// Per domain, its spheres whose sums start with a ghost's pre-sum, as (sphere, ghost):
+    /// domain m's are `presum_in[presum_in_bounds[m]..[m + 1]]`.
+    presum_in: Vec<(u32, u32)>,
+    presum_in_bounds: Vec<usize>,
+    /// Per domain, the cross pairs ending in it that no pre-sum holds (their i lies in a
+    /// later domain than the sphere's first; only with three or more domains), pair indices,
+    /// increasing: domain m's are `cross_in[cross_in_bounds[m]..[m + 1]]`.
     cross_in: Vec<u32>,
     cross_in_bounds: Vec<usize>,
     /// Scratch of the pass: each domain's touching pairs, listed from its first pair's index
@@ -177,6 +196,10 @@ impl Layout {
         self.split(pairs, n, d, Some(&cross));
         let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
         let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
+        let mut presum_in: Vec<Vec<(u32, u32)>> = vec![Vec::new(); d];
+        // The domain of each sphere's first cross pair ending in it (pairs come in domain
+        // order), whose pre-sum starts the sphere's sum.
+        let mut first_source = vec![u32::MAX; n];
         self.tail_start = (0..d)
             .map(|m| {
                 let run = &pairs[pb[m]..pb[m + 1]];
@@ -191,13 +214,16 @@ impl Layout {
             for (k, p) in pairs.iter().enumerate().take(pb[m + 1]).skip(pb[m]) {
                 let j = p.j as usize;
                 if j >= sb[m + 1] {
-                    // The last domain whose start is ≤ j holds j (empty domains are skipped).
-                    let dj = sb.partition_point(|&b| b <= j) - 1;
-                    incoming[dj].push(k as u32);
+                    if first_source[j] == u32::MAX {
+                        first_source[j] = m as u32;
+                    } else if first_source[j] != m as u32 {
+                        incoming[domain_of(sb, j)].push(k as u32);
+                    }
                 }
             }
         }
         self.ghost_spheres.clear();
+        self.presum.clear();
         self.ghost_bounds.clear();
         self.ghost_bounds.push(0);
         self.tail_pairs.clear();
@@ -212,6 +238,13 @@ impl Layout {
                 .collect();
             ghosts.sort_unstable();
             ghosts.dedup();
+            for (slot, &x) in ghosts.iter().enumerate() {
+                let here = first_source[x as usize] == m as u32;
+                if here {
+                    presum_in[domain_of(sb, x as usize)].push((x, (g0 + slot) as u32));
+                }
+                self.presum.push(here);
+            }
             self.ghost_spheres.extend(&ghosts);
             self.ghost_bounds.push(self.ghost_spheres.len());
             self.tail_pair_bounds.push(self.tail_pairs.len());
@@ -227,13 +260,9 @@ impl Layout {
             }));
         }
         self.ghost_kin = vec![Kin::default(); self.ghost_spheres.len()];
-        self.cross_in.clear();
-        self.cross_in_bounds.clear();
-        self.cross_in_bounds.push(0);
-        for list in incoming {
-            self.cross_in.extend(list);
-            self.cross_in_bounds.push(self.cross_in.len());
-        }
+        self.ghost_ft = vec![[0.0; 6]; self.ghost_spheres.len()];
+        concatenate(presum_in, &mut self.presum_in, &mut self.presum_in_bounds);
+        concatenate(incoming, &mut self.cross_in, &mut self.cross_in_bounds);
         self.touching = vec![0; pairs.len()];
         self.claim = (0..d).map(|_| Flag::default()).collect();
         self.evaluated = (0..d).map(|_| Flag::default()).collect();
@@ -255,6 +284,10 @@ impl Layout {
             + cap(&self.ghost_kin)
             + cap(&self.tail_pairs)
             + cap(&self.tail_pair_bounds)
+            + cap(&self.ghost_ft)
+            + cap(&self.presum)
+            + cap(&self.presum_in)
+            + cap(&self.presum_in_bounds)
             + cap(&self.cross_in)
             + cap(&self.cross_in_bounds)
             + cap(&self.touching)
@@ -347,6 +380,23 @@ impl Layout {
             .map(|w| cost_before[w[1]] - cost_before[w[0]])
             .collect();
     }
+}
+
+/// Per-domain lists as one vector and its bounds (list m is `all[bounds[m]..bounds[m + 1]]`).
+fn concatenate<T>(lists: Vec<Vec<T>>, all: &mut Vec<T>, bounds: &mut Vec<usize>) {
+    all.clear();
+    bounds.clear();
+    bounds.push(0);
+    for list in lists {
+        all.extend(list);
+        bounds.push(all.len());
+    }
+}
+
+/// The domain of sphere `s` under the bounds `sb`: the last whose start is ≤ s (empty
+/// domains are skipped).
+fn domain_of(sb: &[usize], s: usize) -> usize {
+    sb.partition_point(|&b| b <= s) - 1
 }
 
 /// Per-pass constants of the contact law and the guard.
@@ -480,6 +530,10 @@ pub(crate) fn force_pass(
         ghost_spheres: &layout.ghost_spheres,
         ghost_bounds: &layout.ghost_bounds,
         ghost_kin: Disjoint::new(&mut layout.ghost_kin),
+        ghost_ft: Disjoint::new(&mut layout.ghost_ft),
+        presum: &layout.presum,
+        presum_in: &layout.presum_in,
+        presum_in_bounds: &layout.presum_in_bounds,
         tail_pairs: &layout.tail_pairs,
         tail_pair_bounds: &layout.tail_pair_bounds,
         cross_in: &layout.cross_in,
@@ -884,6 +938,10 @@ struct Shared<'a> {
     ghost_spheres: &'a [u32],
     ghost_bounds: &'a [usize],
     ghost_kin: Disjoint<'a, Kin>,
+    ghost_ft: Disjoint<'a, [f64; 6]>,
+    presum: &'a [bool],
+    presum_in: &'a [(u32, u32)],
+    presum_in_bounds: &'a [usize],
     tail_pairs: &'a [Pair],
     tail_pair_bounds: &'a [usize],
     cross_in: &'a [u32],
@@ -969,7 +1027,28 @@ impl Shared<'_> {
                 ghost,
             };
             let mut slots = own_slots(t0, p1);
-            tail.evaluate_run(t0..p1, tail_list, &mut slots, &mut worst)
+            // SAFETY: each domain's ghosts are its own range of the pre-sums, read by later
+            // domains only after they have seen `evaluated[m]`.
+            let sums = unsafe { self.ghost_ft.range(g0, g1) };
+            sums.fill([0.0; 6]);
+            let presum = &self.presum[g0..g1];
+            // Block by block, so that the pre-sums read outputs still in the L1 cache.
+            let mut count = 0usize;
+            for lo in (t0..p1).step_by(BLOCK) {
+                let block = lo..(lo + BLOCK).min(p1);
+                let listed = &mut tail_list[count..];
+                let n = tail.evaluate_run(block, listed, &mut slots, &mut worst);
+                for &k in &listed[..n] {
+                    let k = k as usize;
+                    if let Some(slot) = (tail_pairs[k - t0].j as usize).checked_sub(s1) {
+                        if presum[slot] {
+                            add_j_side(&mut sums[slot], &slots.out[k - t0]);
+                        }
+                    }
+                }
+                count += n;
+            }
+            count
         };
         self.evaluated[m].0.store(self.epoch, Ordering::Release);
         // SAFETY: this domain's forces are touched by this job only.
@@ -1087,8 +1166,16 @@ impl Shared<'_> {
     }
 
     /// Adds the j side of the touching cross pairs ending in domain m (spheres from `s0`),
-    /// in pair order: first of all the additions to them.
+    /// in pair order: first of all the additions to them. A sphere's sum starts as a copy of
+    /// its pre-sum (the same operations from the same zero, made by the first domain whose
+    /// pairs end in it); the cross pairs of later domains follow one by one.
     fn add_cross_in(&self, m: usize, ft: &mut [[f64; 6]], s0: usize) {
+        let (q0, q1) = (self.presum_in_bounds[m], self.presum_in_bounds[m + 1]);
+        for &(x, g) in &self.presum_in[q0..q1] {
+            // SAFETY: written in step 1 of an earlier domain, whose `evaluated` this job has
+            // seen; only read from then on.
+            ft[x as usize - s0] = *unsafe { self.ghost_ft.get_ref(g as usize) };
+        }
         let (c0, c1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
         for &k in &self.cross_in[c0..c1] {
             let k = k as usize;
@@ -1159,5 +1246,94 @@ mod tests {
         assert!(l.share[1] >= 0.05 / 1.05 - 1e-12, "{:?}", l.share);
         assert!(l.share[1] < 0.06, "{:?}", l.share);
         assert!((l.share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    /// A cluster in which every sphere touches every other, so that with three domains the
+    /// last domain's spheres have cross pairs from both earlier ones: their sums start from
+    /// the first domain's pre-sums and go on with the second domain's pairs one by one. The
+    /// forces, springs and outputs are the one-domain pass's, bit for bit.
+    #[test]
+    fn pre_sums_and_later_cross_pairs_give_the_one_domain_bits() {
+        use crate::rng::CaseRng;
+        let n = 12usize;
+        let mut rng = CaseRng::new(7);
+        let mut u = |lo: f64, hi: f64| rng.uniform_in(lo, hi);
+        let kin: Vec<Kin> = (0..n)
+            .map(|_| Kin {
+                pos: [u(0.0, 4e-4), u(0.0, 4e-4), u(0.0, 4e-4)],
+                vel: [u(-0.1, 0.1), u(-0.1, 0.1), u(-0.1, 0.1)],
+                omega: [u(-50.0, 50.0), u(-50.0, 50.0), u(-50.0, 50.0)],
+                radius: u(0.9e-3, 1.1e-3),
+            })
+            .collect();
+        let pairs: Vec<Pair> = (0..n as u32)
+            .flat_map(|i| (i + 1..n as u32).map(move |j| (i, j)))
+            .map(|(i, j)| Pair {
+                i,
+                j,
+                shift_x: 0.0,
+                shift_y: 0.0,
+                k_n: 1.0e6,
+                eta_n: 2.0,
+            })
+            .collect();
+        let law = PassLaw {
+            law: ContactLaw {
+                e_eff_pa: 3.0e7,
+                g_eff_pa: 1.2e7,
+                alpha: 0.6,
+                mu_p: 0.4,
+                clamped: true,
+                kt_over_kn: 2.4,
+                etat_over_etan: 2.4f64.sqrt(),
+            },
+            dt: 1e-6,
+            frictional: true,
+            // Every pair overlaps deeply: no guard here.
+            limit: f64::INFINITY,
+        };
+        let (mobile, inv) = (vec![false; n], vec![0.0; n]);
+        let pos_at_build: Vec<Vec3> = kin.iter().map(|k| k.pos).collect();
+        let motion = Motion {
+            mobile: &mobile,
+            inv_mass: &inv,
+            inv_inertia: &inv,
+            pos_at_build: &pos_at_build,
+            dt: 1e-6,
+            fuse_next: false,
+            walls: None,
+        };
+        let run = |d: usize| {
+            let mut layout = Layout::default();
+            layout.build(&pairs, n, d);
+            let (mut kin, mut ft) = (kin.clone(), vec![[0.0; 6]; n]);
+            let mut xi: Vec<Vec3> = (0..pairs.len())
+                .map(|k| [1e-7 * k as f64, -2e-7, 3e-7])
+                .collect();
+            let mut out = vec![PairOutput::default(); pairs.len()];
+            for _ in 0..2 {
+                let state = PassState {
+                    pairs: &pairs,
+                    kin: &mut kin,
+                    ft: &mut ft,
+                    xi: &mut xi,
+                    out: &mut out,
+                };
+                force_pass(&mut layout, &Pool::new(1), law, state, &motion);
+            }
+            (layout, ft, xi, out)
+        };
+        let (_, ft1, xi1, out1) = run(1);
+        let (l3, ft3, xi3, out3) = run(3);
+        // The case this test is for: a sphere of the last domain with cross pairs from both.
+        assert_eq!(l3.domains(), 3);
+        assert!(!l3.cross_in[l3.cross_in_bounds[2]..].is_empty());
+        assert!(l3.presum_in_bounds[3] > l3.presum_in_bounds[2]);
+        let bits = |v: &[[f64; 6]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&ft1), bits(&ft3));
+        assert!(ft1.iter().flatten().all(|&f| f != 0.0));
+        let xb = |v: &[Vec3]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(xb(&xi1), xb(&xi3));
+        assert_eq!(out1, out3);
     }
 }
