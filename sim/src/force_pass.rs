@@ -32,6 +32,10 @@
 //!    the j side of its own cross pairs. For each sphere this is the one-thread pass's order;
 //! 4. integrate its spheres.
 //!
+//! A job that unwinds (a bug: the pool catches the panic and re-raises it on the caller once
+//! every job is done) marks the pass abandoned, and a domain waiting for its `evaluated`
+//! unwinds too instead of spinning for ever.
+//!
 //! Only an earlier domain reads a domain's spheres (a pair's i is never in a later domain than
 //! its j), and only in its step 1, which step 3 waits for; the first domain waits for nobody.
 //! Each pair is evaluated once, and its spring and output are written only by the domain of
@@ -55,7 +59,7 @@
 // `!(x <= limit)` is deliberate: it is true for NaN as well as for values above the limit.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::checkpoint::PairOutput;
@@ -549,6 +553,7 @@ pub(crate) fn force_pass(
         reports: Disjoint::new(&mut reports),
         motion,
         walls,
+        abandoned: AtomicBool::new(false),
     };
     pool.for_each(domains, |m| shared.try_run(m));
     reports
@@ -958,6 +963,21 @@ struct Shared<'a> {
     motion: &'a Motion<'a>,
     /// The walls when the jobs step them (see [`Motion::walls`]).
     walls: Option<(WallMotion<'a>, WallState)>,
+    /// Set when a domain's job unwinds (a panic, which the pool catches and re-raises once
+    /// every job is done): a later domain waiting for its `evaluated` then unwinds too
+    /// instead of spinning for ever.
+    abandoned: AtomicBool,
+}
+
+/// Marks the pass abandoned when the job holding it unwinds.
+struct AbandonOnUnwind<'a>(&'a AtomicBool);
+
+impl Drop for AbandonOnUnwind<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.store(true, Ordering::Release);
+        }
+    }
 }
 
 // SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element
@@ -980,6 +1000,11 @@ impl Shared<'_> {
     }
 
     fn run(&self, m: usize) {
+        let _abandon = AbandonOnUnwind(&self.abandoned);
+        #[cfg(test)]
+        if self.law.dt == tests::PANIC_IN_FIRST_DOMAIN_DT && m == 0 {
+            panic!("test: the first domain's job panics before it publishes");
+        }
         let started = Instant::now();
         let mut waited = Duration::ZERO;
         let law = self.law;
@@ -1146,6 +1171,9 @@ impl Shared<'_> {
         for earlier in 0..m {
             let mut spins = 0u32;
             while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
+                if self.abandoned.load(Ordering::Acquire) {
+                    panic!("domain {earlier} of the force pass unwound before it published");
+                }
                 self.try_run(earlier);
                 spins = spins.saturating_add(1);
                 if spins < SPINS_BEFORE_YIELD {
@@ -1192,6 +1220,9 @@ impl Shared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A pass with this dt panics in its first domain's job (`Shared::run`).
+    pub(super) const PANIC_IN_FIRST_DOMAIN_DT: f64 = 1.2345e-9;
 
     fn layout_with(share: Vec<f64>, split_cost: Vec<f64>, busy_ns: &[u64]) -> Layout {
         Layout {
@@ -1248,14 +1279,9 @@ mod tests {
         assert!((l.share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
 
-    /// A cluster in which every sphere touches every other, so that with three domains the
-    /// last domain's spheres have cross pairs from both earlier ones: their sums start from
-    /// the first domain's pre-sums and go on with the second domain's pairs one by one. The
-    /// forces, springs and outputs are the one-domain pass's, bit for bit.
-    #[test]
-    fn pre_sums_and_later_cross_pairs_give_the_one_domain_bits() {
+    /// `n` spheres in a cluster in which every sphere touches every other, and all their pairs.
+    fn cluster(n: usize) -> (Vec<Kin>, Vec<Pair>) {
         use crate::rng::CaseRng;
-        let n = 12usize;
         let mut rng = CaseRng::new(7);
         let mut u = |lo: f64, hi: f64| rng.uniform_in(lo, hi);
         let kin: Vec<Kin> = (0..n)
@@ -1277,7 +1303,11 @@ mod tests {
                 eta_n: 2.0,
             })
             .collect();
-        let law = PassLaw {
+        (kin, pairs)
+    }
+
+    fn cluster_law(dt: f64) -> PassLaw {
+        PassLaw {
             law: ContactLaw {
                 e_eff_pa: 3.0e7,
                 g_eff_pa: 1.2e7,
@@ -1287,11 +1317,23 @@ mod tests {
                 kt_over_kn: 2.4,
                 etat_over_etan: 2.4f64.sqrt(),
             },
-            dt: 1e-6,
+            dt,
             frictional: true,
             // Every pair overlaps deeply: no guard here.
             limit: f64::INFINITY,
-        };
+        }
+    }
+
+    /// Runs `passes` force passes over the cluster in `d` domains on `pool` (no sphere moves):
+    /// the layout, forces, springs and outputs.
+    fn cluster_passes(
+        (kin, pairs): &(Vec<Kin>, Vec<Pair>),
+        d: usize,
+        passes: usize,
+        law: PassLaw,
+        pool: &Pool,
+    ) -> (Layout, Vec<[f64; 6]>, Vec<Vec3>, Vec<PairOutput>) {
+        let n = kin.len();
         let (mobile, inv) = (vec![false; n], vec![0.0; n]);
         let pos_at_build: Vec<Vec3> = kin.iter().map(|k| k.pos).collect();
         let motion = Motion {
@@ -1299,32 +1341,41 @@ mod tests {
             inv_mass: &inv,
             inv_inertia: &inv,
             pos_at_build: &pos_at_build,
-            dt: 1e-6,
+            dt: law.dt,
             fuse_next: false,
             walls: None,
         };
-        let run = |d: usize| {
-            let mut layout = Layout::default();
-            layout.build(&pairs, n, d);
-            let (mut kin, mut ft) = (kin.clone(), vec![[0.0; 6]; n]);
-            let mut xi: Vec<Vec3> = (0..pairs.len())
-                .map(|k| [1e-7 * k as f64, -2e-7, 3e-7])
-                .collect();
-            let mut out = vec![PairOutput::default(); pairs.len()];
-            for _ in 0..2 {
-                let state = PassState {
-                    pairs: &pairs,
-                    kin: &mut kin,
-                    ft: &mut ft,
-                    xi: &mut xi,
-                    out: &mut out,
-                };
-                force_pass(&mut layout, &Pool::new(1), law, state, &motion);
-            }
-            (layout, ft, xi, out)
-        };
-        let (_, ft1, xi1, out1) = run(1);
-        let (l3, ft3, xi3, out3) = run(3);
+        let mut layout = Layout::default();
+        layout.build(pairs, n, d);
+        let (mut kin, mut ft) = (kin.clone(), vec![[0.0; 6]; n]);
+        let mut xi: Vec<Vec3> = (0..pairs.len())
+            .map(|k| [1e-7 * k as f64, -2e-7, 3e-7])
+            .collect();
+        let mut out = vec![PairOutput::default(); pairs.len()];
+        for _ in 0..passes {
+            let state = PassState {
+                pairs,
+                kin: &mut kin,
+                ft: &mut ft,
+                xi: &mut xi,
+                out: &mut out,
+            };
+            force_pass(&mut layout, pool, law, state, &motion);
+        }
+        (layout, ft, xi, out)
+    }
+
+    /// With three domains the last domain's spheres have cross pairs from both earlier ones:
+    /// their sums start from the first domain's pre-sums and go on with the second domain's
+    /// pairs one by one. The forces, springs and outputs are the one-domain pass's, bit for
+    /// bit.
+    #[test]
+    fn pre_sums_and_later_cross_pairs_give_the_one_domain_bits() {
+        let c = cluster(12);
+        let law = cluster_law(1e-6);
+        let pool = Pool::new(1);
+        let (_, ft1, xi1, out1) = cluster_passes(&c, 1, 2, law, &pool);
+        let (l3, ft3, xi3, out3) = cluster_passes(&c, 3, 2, law, &pool);
         // The case this test is for: a sphere of the last domain with cross pairs from both.
         assert_eq!(l3.domains(), 3);
         assert!(!l3.cross_in[l3.cross_in_bounds[2]..].is_empty());
@@ -1335,5 +1386,32 @@ mod tests {
         let xb = |v: &[Vec3]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(xb(&xi1), xb(&xi3));
         assert_eq!(out1, out3);
+    }
+
+    /// A domain whose job panics before it publishes must not leave the later domain
+    /// spinning: the pass unwinds on both threads, and the pool re-raises the panic.
+    #[test]
+    fn a_panic_before_publishing_unwinds_the_pass_instead_of_hanging() {
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let c = cluster(12);
+            let pool = Pool::new(2);
+            let result = std::thread::scope(|s| {
+                s.spawn(|| pool.worker(1));
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    cluster_passes(&c, 2, 1, cluster_law(PANIC_IN_FIRST_DOMAIN_DT), &pool);
+                }));
+                pool.shutdown();
+                r
+            });
+            let message = result
+                .err()
+                .and_then(|e| e.downcast_ref::<&str>().map(|m| m.to_string()));
+            done_tx.send(message).unwrap();
+        });
+        let message = done_rx
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .expect("the pass hung after a domain panicked");
+        assert_eq!(message.as_deref(), Some("a parallel chunk panicked"));
     }
 }
