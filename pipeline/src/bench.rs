@@ -371,6 +371,46 @@ pub fn peak_rss_kib() -> u64 {
         .unwrap_or(0)
 }
 
+/// One cache line of its own, so that [`core_link_round_trip_ns`] times one line's transfers.
+#[repr(align(128))]
+struct Line(std::sync::atomic::AtomicU64);
+
+/// The round trip in ns of one cache line passed `trips` times between two spinning threads
+/// (the median of 5 runs): what every line written on one core and read on the other costs the
+/// engine's two threads. On the build VM it is ~75 ns or ~500 ns depending on where the
+/// hypervisor has put the two virtual CPUs, and the two-thread speed-up follows it
+/// (docs/measurements.md §27).
+pub fn core_link_round_trip_ns(trips: u64) -> f64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let trips = trips.max(1);
+    let mut runs: Vec<f64> = (0..5)
+        .map(|_| {
+            let line = Line(AtomicU64::new(0));
+            let line = &line;
+            std::thread::scope(|s| {
+                s.spawn(move || {
+                    for k in 0..trips {
+                        while line.0.load(Ordering::Acquire) != 2 * k + 1 {
+                            std::hint::spin_loop();
+                        }
+                        line.0.store(2 * k + 2, Ordering::Release);
+                    }
+                });
+                let t0 = Instant::now();
+                for k in 0..trips {
+                    line.0.store(2 * k + 1, Ordering::Release);
+                    while line.0.load(Ordering::Acquire) != 2 * k + 2 {
+                        std::hint::spin_loop();
+                    }
+                }
+                t0.elapsed().as_secs_f64() * 1e9 / trips as f64
+            })
+        })
+        .collect();
+    runs.sort_by(f64::total_cmp);
+    runs[2]
+}
+
 /// Particle-steps per second of `steps` steps of the reference shear (μ_p = 0.4) on `cell` at
 /// `threads` engine threads: the probes' one timed run (`examples/`), without the report.
 pub fn reference_rate(cell: &Packing, threads: usize, steps: u64) -> Result<f64, String> {

@@ -6,7 +6,9 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-use granrheo_pipeline::bench::{engine_bench, reference_cell, reference_shear_spec};
+use granrheo_pipeline::bench::{
+    core_link_round_trip_ns, engine_bench, reference_cell, reference_shear_spec,
+};
 use granrheo_pipeline::error::{Error, Result};
 use granrheo_pipeline::lammps::{data_file, deck, deck_parameters_for};
 
@@ -83,6 +85,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+/// Trips of the cache-line round trip timed before and after each round (≈ 0.1 s in all).
+const LINK_TRIPS: u64 = 50_000;
+
 /// Alternates granrheo (1 and 2 threads) and LAMMPS (1 and 2 MPI ranks) for `rounds` rounds of
 /// `steps` steps on the bench reference cell, then prints medians and the ratios.
 pub fn bench_lammps(rounds: usize, steps: u64) -> Result<()> {
@@ -104,6 +109,7 @@ pub fn bench_lammps(rounds: usize, steps: u64) -> Result<()> {
     let (mut ours1, mut ours2, mut lmp1, mut lmp2) = (vec![], vec![], vec![], vec![]);
     let started = Instant::now();
     for round in 1..=rounds {
+        let link_before = core_link_round_trip_ns(LINK_TRIPS);
         let a = engine_bench(1, steps)
             .map_err(bench_error)?
             .particle_steps_per_s;
@@ -112,8 +118,11 @@ pub fn bench_lammps(rounds: usize, steps: u64) -> Result<()> {
             .map_err(bench_error)?
             .particle_steps_per_s;
         let d = run_lammps(&dir, 2, steps)?;
+        let link_after = core_link_round_trip_ns(LINK_TRIPS);
         out(format!(
-            "round {round}: granrheo 1 thread {a:.3e}, 2 threads {c:.3e}; LAMMPS 1 rank {b:.3e}, 2 ranks {d:.3e} particle-steps/s"
+            "round {round}: granrheo 1 thread {a:.3e}, 2 threads {c:.3e}; LAMMPS 1 rank {b:.3e}, 2 ranks {d:.3e} particle-steps/s; speed-up {:.2}× / {:.2}×; link round trip {link_before:.0} / {link_after:.0} ns",
+            c / a,
+            d / b
         ));
         ours1.push(a);
         lmp1.push(b);
