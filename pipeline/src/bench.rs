@@ -375,35 +375,68 @@ pub fn peak_rss_kib() -> u64 {
 #[repr(align(128))]
 struct Line(std::sync::atomic::AtomicU64);
 
-/// The round trip in ns of one cache line passed `trips` times between two spinning threads
-/// (the median of 5 runs): what every line written on one core and read on the other costs the
-/// engine's two threads. On the build VM it is ~75 ns or ~500 ns depending on where the
-/// hypervisor has put the two virtual CPUs, and the two-thread speed-up follows it
-/// (docs/measurements.md §27).
+/// The round trip in ns of one cache line passed between two spinning threads, up to `trips`
+/// times or for 20 ms, whichever ends first (the median of 5 such runs): what every line
+/// written on one core and read on the other costs the engine's two threads. On the build VM
+/// it is ~75 ns or ~500 ns depending on where the hypervisor has put the two virtual CPUs, and
+/// the two-thread speed-up follows it (docs/measurements.md §27). The threads are not pinned
+/// and yield after a while: on a machine whose other work shares their cores the figure is
+/// mostly scheduling, and the time limits keep the call short (≤ 0.15 s) even then.
 pub fn core_link_round_trip_ns(trips: u64) -> f64 {
     use std::sync::atomic::{AtomicU64, Ordering};
+    const STOP: u64 = u64::MAX;
+    const LIMIT: std::time::Duration = std::time::Duration::from_millis(20);
+    const WARM_UP: std::time::Duration = std::time::Duration::from_millis(10);
+    // Spins before a waiting thread yields its core (a partner descheduled on the same CPU).
+    const SPINS: u32 = 2_000;
+    let wait_for = |line: &AtomicU64, want: u64| {
+        let mut spins = 0u32;
+        loop {
+            let v = line.load(Ordering::Acquire);
+            if v == want || v == STOP {
+                return v;
+            }
+            spins += 1;
+            if spins < SPINS {
+                std::hint::spin_loop();
+            } else {
+                spins = 0;
+                std::thread::yield_now();
+            }
+        }
+    };
     let trips = trips.max(1);
     let mut runs: Vec<f64> = (0..5)
         .map(|_| {
             let line = Line(AtomicU64::new(0));
-            let line = &line;
+            let line = &line.0;
             std::thread::scope(|s| {
                 s.spawn(move || {
-                    for k in 0..trips {
-                        while line.0.load(Ordering::Acquire) != 2 * k + 1 {
-                            std::hint::spin_loop();
-                        }
-                        line.0.store(2 * k + 2, Ordering::Release);
+                    let mut k = 0u64;
+                    while wait_for(line, 2 * k + 1) != STOP {
+                        line.store(2 * k + 2, Ordering::Release);
+                        k += 1;
                     }
                 });
-                let t0 = Instant::now();
-                for k in 0..trips {
-                    line.0.store(2 * k + 1, Ordering::Release);
-                    while line.0.load(Ordering::Acquire) != 2 * k + 2 {
-                        std::hint::spin_loop();
-                    }
+                // Unpinned, the new thread may start on this thread's CPU: a warm-up gives the
+                // scheduler time to move it before the timing starts.
+                let mut k = 0u64;
+                let trip = |k: &mut u64| {
+                    line.store(2 * *k + 1, Ordering::Release);
+                    wait_for(line, 2 * *k + 2);
+                    *k += 1;
+                };
+                let warm = Instant::now();
+                while k % 64 != 0 || warm.elapsed() < WARM_UP {
+                    trip(&mut k);
                 }
-                t0.elapsed().as_secs_f64() * 1e9 / trips as f64
+                let (t0, k0) = (Instant::now(), k);
+                while k - k0 < trips && ((k - k0) % 64 != 0 || t0.elapsed() < LIMIT) {
+                    trip(&mut k);
+                }
+                let ns = t0.elapsed().as_secs_f64() * 1e9 / (k - k0).max(1) as f64;
+                line.store(STOP, Ordering::Release);
+                ns
             })
         })
         .collect();

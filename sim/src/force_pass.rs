@@ -117,7 +117,9 @@ const SPINS_BEFORE_YIELD: u32 = 20_000;
 /// `granrheo bench engine`).
 const SPHERE_COST: f64 = 0.4;
 
-/// Estimated cost of adding the j side of a cross pair, whose output another core wrote.
+/// Estimated cost of adding the j side of a cross pair into its pre-sum, made by the domain
+/// of its i (the adaptive shares correct what the model misses, e.g. the copy of the pre-sum
+/// that the domain of j reads from the other core).
 const ADD_COST: f64 = 0.1;
 
 /// One flag per cache line: a domain spinning on another's flag does not bounce the line that
@@ -347,14 +349,14 @@ impl Layout {
     }
 
     /// Splits into `d` runs with the estimated costs in the ratios of `share`: [`SPHERE_COST`]
-    /// per sphere, 1 per pair to its i, and for a pair flagged in `cross` [`ADD_COST`] to its
-    /// j.
+    /// per sphere, 1 per pair to its i, and for a pair flagged in `cross` [`ADD_COST`] more to
+    /// its i.
     fn split(&mut self, pairs: &[Pair], n: usize, d: usize, cross: Option<&[bool]>) {
         let mut cost = vec![SPHERE_COST; n];
         for (k, p) in pairs.iter().enumerate() {
             cost[p.i as usize] += 1.0;
             if cross.is_some_and(|f| f[k]) {
-                cost[p.j as usize] += ADD_COST;
+                cost[p.i as usize] += ADD_COST;
             }
         }
         let mut cost_before = Vec::with_capacity(n + 1);
@@ -982,8 +984,8 @@ impl Drop for AbandonOnUnwind<'_> {
 
 // SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element
 // written by one domain's job only; a sphere read by an earlier domain only before its own
-// domain has seen that domain's `evaluated`; a cross pair's output read by the domain of its j
-// only after that); the rest is shared read-only or atomic.
+// domain has seen that domain's `evaluated`; a pre-sum, and a cross pair's output, read by the
+// domain of its sphere j only after that); the rest is shared read-only or atomic.
 unsafe impl Sync for Shared<'_> {}
 
 impl Shared<'_> {
@@ -1172,7 +1174,7 @@ impl Shared<'_> {
             let mut spins = 0u32;
             while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
                 if self.abandoned.load(Ordering::Acquire) {
-                    panic!("domain {earlier} of the force pass unwound before it published");
+                    panic!("an earlier domain of the force pass unwound before it published");
                 }
                 self.try_run(earlier);
                 spins = spins.saturating_add(1);
