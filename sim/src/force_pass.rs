@@ -117,9 +117,10 @@ const SPINS_BEFORE_YIELD: u32 = 20_000;
 /// `granrheo bench engine`).
 const SPHERE_COST: f64 = 0.4;
 
-/// Estimated cost of adding the j side of a cross pair into its pre-sum, made by the domain
-/// of its i (the adaptive shares correct what the model misses, e.g. the copy of the pre-sum
-/// that the domain of j reads from the other core).
+/// Estimated cost to the domain of j of a cross pair ending in it: its share of the pre-sum
+/// that domain copies from the other core's cache. (Charging it to the domain of i instead,
+/// which adds it into the pre-sum, measured no better: docs/measurements.md §27. The adaptive
+/// shares correct what the model misses.)
 const ADD_COST: f64 = 0.1;
 
 /// One flag per cache line: a domain spinning on another's flag does not bounce the line that
@@ -349,14 +350,14 @@ impl Layout {
     }
 
     /// Splits into `d` runs with the estimated costs in the ratios of `share`: [`SPHERE_COST`]
-    /// per sphere, 1 per pair to its i, and for a pair flagged in `cross` [`ADD_COST`] more to
-    /// its i.
+    /// per sphere, 1 per pair to its i, and for a pair flagged in `cross` [`ADD_COST`] to its
+    /// j.
     fn split(&mut self, pairs: &[Pair], n: usize, d: usize, cross: Option<&[bool]>) {
         let mut cost = vec![SPHERE_COST; n];
         for (k, p) in pairs.iter().enumerate() {
             cost[p.i as usize] += 1.0;
             if cross.is_some_and(|f| f[k]) {
-                cost[p.i as usize] += ADD_COST;
+                cost[p.j as usize] += ADD_COST;
             }
         }
         let mut cost_before = Vec::with_capacity(n + 1);
