@@ -129,49 +129,108 @@ const ADD_COST: f64 = 0.1;
 #[repr(align(128))]
 struct Flag(AtomicU64);
 
-/// The domains of the current Verlet list and their cross pairs (module docs).
+/// Per-domain runs of one list: domain m's run is `items[bounds[m]..bounds[m + 1]]`.
+#[derive(Debug)]
+struct Runs<T> {
+    items: Vec<T>,
+    bounds: Vec<usize>,
+}
+
+impl<T> Default for Runs<T> {
+    fn default() -> Self {
+        Runs {
+            items: Vec::new(),
+            bounds: vec![0],
+        }
+    }
+}
+
+impl<T> Runs<T> {
+    /// Domain m's run.
+    fn of(&self, m: usize) -> &[T] {
+        &self.items[self.bounds[m]..self.bounds[m + 1]]
+    }
+
+    /// Where domain m's run lies in `items` (indices into lists kept beside it).
+    fn span(&self, m: usize) -> (usize, usize) {
+        (self.bounds[m], self.bounds[m + 1])
+    }
+
+    /// Appends the next domain's run.
+    fn push_run(&mut self, run: impl IntoIterator<Item = T>) {
+        self.items.extend(run);
+        self.bounds.push(self.items.len());
+    }
+
+    /// The runs of `lists`, one per domain, in order.
+    fn from_lists(lists: Vec<Vec<T>>) -> Self {
+        let mut runs = Runs::default();
+        for list in lists {
+            runs.push_run(list);
+        }
+        runs
+    }
+
+    fn heap_bytes(&self) -> usize {
+        crate::capacity_bytes(&self.items) + crate::capacity_bytes(&self.bounds)
+    }
+}
+
+/// The domains of the current Verlet list and their cross pairs (module docs), with the
+/// pass's scratch: the scratch is written by the domain jobs while the domains are shared
+/// read-only among them.
 #[derive(Debug, Default)]
 pub(crate) struct Layout {
+    domains: Domains,
+    scratch: Scratch,
+    /// Number of the current multi-domain pass (never 0).
+    epoch: u64,
+}
+
+/// What the domain jobs of a pass write besides the system's own arrays, one range per domain.
+#[derive(Debug, Default)]
+struct Scratch {
+    /// Per ghost (`Domains::ghosts`), the copy of its sphere the domain's tail reads, made
+    /// at the start of its job: one short run of its own memory instead of lines scattered
+    /// through the other core's.
+    ghost_kin: Vec<Kin>,
+    /// Per ghost, its sum of the j sides of the domain's touching cross pairs ending in it,
+    /// in pair order from zero, when that domain is the first whose pairs end in it
+    /// (`Domains::presum`): the start of the sphere's sum, which the sphere's own domain
+    /// copies instead of reading every cross pair's output from the other core's cache.
+    ghost_ft: Vec<[f64; 6]>,
+    /// Each domain's touching pairs, listed from its first pair's index on.
+    touching: Vec<u32>,
+}
+
+/// The split of the spheres into domains, and what each domain's job reads of it.
+#[derive(Debug, Default)]
+struct Domains {
     /// Domain m: spheres `sphere_bounds[m]..[m + 1]`, pairs `pair_bounds[m]..[m + 1]`.
-    pub sphere_bounds: Vec<usize>,
-    pub pair_bounds: Vec<usize>,
+    sphere_bounds: Vec<usize>,
+    pair_bounds: Vec<usize>,
     /// Per domain, the first pair of its tail (its first cross pair; the end of its pairs
     /// when it has none).
     tail_start: Vec<usize>,
-    /// Per domain, the other domains' spheres its tail reads (increasing): domain m's are
-    /// `ghost_spheres[ghost_bounds[m]..[m + 1]]`, copied into the same range of `ghost_kin` at
-    /// the start of its job, so that its tail reads them as one short run of its own memory
-    /// instead of lines scattered through the other core's.
-    ghost_spheres: Vec<u32>,
-    ghost_bounds: Vec<usize>,
-    ghost_kin: Vec<Kin>,
+    /// Per domain, the other domains' spheres its tail reads (increasing): its *ghosts*.
+    /// A ghost's index into `ghosts.items` also indexes `presum` and the scratch's
+    /// `ghost_kin` and `ghost_ft`.
+    ghosts: Runs<u32>,
     /// Per domain, its tail's pairs with each other domain's sphere j renumbered
-    /// s1 + (its position among the domain's ghosts), from `tail_pair_bounds[m]` on.
-    tail_pairs: Vec<Pair>,
-    tail_pair_bounds: Vec<usize>,
-    /// Per ghost, its sum of the j sides of the domain's touching cross pairs ending in it,
-    /// in pair order from zero, when that domain is the first whose pairs end in it
-    /// (`presum[g]`): the start of the sphere's sum, which the sphere's own domain copies
-    /// instead of reading every cross pair's output from the other core's cache.
-    ghost_ft: Vec<[f64; 6]>,
+    /// s1 + (its position among the domain's ghosts).
+    tail_pairs: Runs<Pair>,
+    /// Per ghost, whether its domain is the first whose cross pairs end in the sphere (and so
+    /// makes its pre-sum).
     presum: Vec<bool>,
-    /// Per domain, its spheres whose sums start with a ghost's pre-sum, as (sphere, ghost):
-    /// domain m's are `presum_in[presum_in_bounds[m]..[m + 1]]`.
-    presum_in: Vec<(u32, u32)>,
-    presum_in_bounds: Vec<usize>,
+    /// Per domain, its spheres whose sums start with a ghost's pre-sum, as (sphere, ghost).
+    presum_in: Runs<(u32, u32)>,
     /// Per domain, the cross pairs ending in it that no pre-sum holds (their i lies in a
     /// later domain than the sphere's first; only with three or more domains), pair indices,
-    /// increasing: domain m's are `cross_in[cross_in_bounds[m]..[m + 1]]`.
-    cross_in: Vec<u32>,
-    cross_in_bounds: Vec<usize>,
-    /// Scratch of the pass: each domain's touching pairs, listed from its first pair's index
-    /// on.
-    touching: Vec<u32>,
+    /// increasing.
+    cross_in: Runs<u32>,
     /// Per domain, the pass that last claimed it and the pass in which it last finished step 1.
     claim: Vec<Flag>,
     evaluated: Vec<Flag>,
-    /// Number of the current multi-domain pass (never 0).
-    epoch: u64,
     /// Per domain, its share of the estimated cost (summing to 1). Each build adapts the
     /// shares to the busy times measured since the previous one, so that every domain's work
     /// takes as long whatever the cost model misses (a wall, a core that reads more of the
@@ -185,9 +244,49 @@ pub(crate) struct Layout {
 
 impl Layout {
     /// Splits `n` spheres with the sorted pair list `pairs` into `d` domains of equal estimated
+    /// cost (see [`Domains::build`]) and sizes the pass's scratch for them.
+    pub fn build(&mut self, pairs: &[Pair], n: usize, d: usize) {
+        self.domains.build(pairs, n, d);
+        if self.domains.count() > 1 {
+            let ghosts = self.domains.ghosts.items.len();
+            self.scratch = Scratch {
+                ghost_kin: vec![Kin::default(); ghosts],
+                ghost_ft: vec![[0.0; 6]; ghosts],
+                touching: vec![0; pairs.len()],
+            };
+        }
+    }
+
+    /// Number of domains.
+    pub fn domains(&self) -> usize {
+        self.domains.count()
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        use crate::capacity_bytes as cap;
+        let (d, s) = (&self.domains, &self.scratch);
+        cap(&d.sphere_bounds)
+            + cap(&d.pair_bounds)
+            + cap(&d.tail_start)
+            + d.ghosts.heap_bytes()
+            + d.tail_pairs.heap_bytes()
+            + cap(&d.presum)
+            + d.presum_in.heap_bytes()
+            + d.cross_in.heap_bytes()
+            + cap(&d.claim)
+            + cap(&d.evaluated)
+            + cap(&s.ghost_kin)
+            + cap(&s.ghost_ft)
+            + cap(&s.touching)
+    }
+}
+
+impl Domains {
+    /// Splits `n` spheres with the sorted pair list `pairs` into `d` domains of equal estimated
     /// cost. Which pairs are cross depends on the split, so it is made twice, the second time
     /// costing the cross pairs of the first.
-    pub fn build(&mut self, pairs: &[Pair], n: usize, d: usize) {
+    fn build(&mut self, pairs: &[Pair], n: usize, d: usize) {
         let d = d.clamp(1, n.max(1));
         if d == 1 {
             // One domain: no cross pairs, nothing to allocate.
@@ -202,11 +301,6 @@ impl Layout {
         let cross = self.cross_flags(pairs);
         self.split(pairs, n, d, Some(&cross));
         let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
-        let mut incoming: Vec<Vec<u32>> = vec![Vec::new(); d];
-        let mut presum_in: Vec<Vec<(u32, u32)>> = vec![Vec::new(); d];
-        // The domain of each sphere's first cross pair ending in it (pairs come in domain
-        // order), whose pre-sum starts the sphere's sum.
-        let mut first_source = vec![u32::MAX; n];
         self.tail_start = (0..d)
             .map(|m| {
                 let run = &pairs[pb[m]..pb[m + 1]];
@@ -217,27 +311,27 @@ impl Layout {
                         .unwrap_or(run.len())
             })
             .collect();
+        let mut cross_in: Vec<Vec<u32>> = vec![Vec::new(); d];
+        let mut presum_in: Vec<Vec<(u32, u32)>> = vec![Vec::new(); d];
+        // The domain of each sphere's first cross pair ending in it, whose pre-sum starts the
+        // sphere's sum; the domains come in order, so the first to claim a sphere is it.
+        let mut first_source = vec![u32::MAX; n];
+        self.ghosts = Runs::default();
+        self.tail_pairs = Runs::default();
+        self.presum.clear();
         for m in 0..d {
-            for (k, p) in pairs.iter().enumerate().take(pb[m + 1]).skip(pb[m]) {
+            let (s1, t0, p1) = (sb[m + 1], self.tail_start[m], pb[m + 1]);
+            // Every cross pair lies in the tail.
+            for (k, p) in pairs.iter().enumerate().take(p1).skip(t0) {
                 let j = p.j as usize;
-                if j >= sb[m + 1] {
+                if j >= s1 {
                     if first_source[j] == u32::MAX {
                         first_source[j] = m as u32;
                     } else if first_source[j] != m as u32 {
-                        incoming[domain_of(sb, j)].push(k as u32);
+                        cross_in[domain_of(sb, j)].push(k as u32);
                     }
                 }
             }
-        }
-        self.ghost_spheres.clear();
-        self.presum.clear();
-        self.ghost_bounds.clear();
-        self.ghost_bounds.push(0);
-        self.tail_pairs.clear();
-        self.tail_pair_bounds.clear();
-        for m in 0..d {
-            let (s1, t0, p1) = (sb[m + 1], self.tail_start[m], pb[m + 1]);
-            let g0 = self.ghost_spheres.len();
             let mut ghosts: Vec<u32> = pairs[t0..p1]
                 .iter()
                 .filter(|p| p.j as usize >= s1)
@@ -245,6 +339,7 @@ impl Layout {
                 .collect();
             ghosts.sort_unstable();
             ghosts.dedup();
+            let g0 = self.ghosts.items.len();
             for (slot, &x) in ghosts.iter().enumerate() {
                 let here = first_source[x as usize] == m as u32;
                 if here {
@@ -252,54 +347,25 @@ impl Layout {
                 }
                 self.presum.push(here);
             }
-            self.ghost_spheres.extend(&ghosts);
-            self.ghost_bounds.push(self.ghost_spheres.len());
-            self.tail_pair_bounds.push(self.tail_pairs.len());
-            self.tail_pairs.extend(pairs[t0..p1].iter().map(|p| {
+            self.tail_pairs.push_run(pairs[t0..p1].iter().map(|p| {
                 let mut q = *p;
                 if q.j as usize >= s1 {
-                    let slot = self.ghost_spheres[g0..]
-                        .binary_search(&q.j)
-                        .expect("listed");
+                    let slot = ghosts.binary_search(&q.j).expect("listed");
                     q.j = (s1 + slot) as u32;
                 }
                 q
             }));
+            self.ghosts.push_run(ghosts);
         }
-        self.ghost_kin = vec![Kin::default(); self.ghost_spheres.len()];
-        self.ghost_ft = vec![[0.0; 6]; self.ghost_spheres.len()];
-        concatenate(presum_in, &mut self.presum_in, &mut self.presum_in_bounds);
-        concatenate(incoming, &mut self.cross_in, &mut self.cross_in_bounds);
-        self.touching = vec![0; pairs.len()];
+        self.presum_in = Runs::from_lists(presum_in);
+        self.cross_in = Runs::from_lists(cross_in);
         self.claim = (0..d).map(|_| Flag::default()).collect();
         self.evaluated = (0..d).map(|_| Flag::default()).collect();
     }
 
     /// Number of domains.
-    pub fn domains(&self) -> usize {
+    fn count(&self) -> usize {
         self.sphere_bounds.len().saturating_sub(1)
-    }
-
-    /// Heap bytes held.
-    pub fn heap_bytes(&self) -> usize {
-        use crate::capacity_bytes as cap;
-        cap(&self.sphere_bounds)
-            + cap(&self.pair_bounds)
-            + cap(&self.tail_start)
-            + cap(&self.ghost_spheres)
-            + cap(&self.ghost_bounds)
-            + cap(&self.ghost_kin)
-            + cap(&self.tail_pairs)
-            + cap(&self.tail_pair_bounds)
-            + cap(&self.ghost_ft)
-            + cap(&self.presum)
-            + cap(&self.presum_in)
-            + cap(&self.presum_in_bounds)
-            + cap(&self.cross_in)
-            + cap(&self.cross_in_bounds)
-            + cap(&self.touching)
-            + cap(&self.claim)
-            + cap(&self.evaluated)
     }
 
     /// New shares from the busy times since the last build: each domain's speed (estimated
@@ -386,17 +452,6 @@ impl Layout {
             .windows(2)
             .map(|w| cost_before[w[1]] - cost_before[w[0]])
             .collect();
-    }
-}
-
-/// Per-domain lists as one vector and its bounds (list m is `all[bounds[m]..bounds[m + 1]]`).
-fn concatenate<T>(lists: Vec<Vec<T>>, all: &mut Vec<T>, bounds: &mut Vec<usize>) {
-    all.clear();
-    bounds.clear();
-    bounds.push(0);
-    for list in lists {
-        all.extend(list);
-        bounds.push(all.len());
     }
 }
 
@@ -515,7 +570,12 @@ pub(crate) fn force_pass(
         }];
     }
     layout.epoch += 1;
-    let sb = &layout.sphere_bounds;
+    let Layout {
+        domains: plan,
+        scratch,
+        epoch,
+    } = layout;
+    let sb = &plan.sphere_bounds;
     let walls = motion.walls.filter(|(w, _)| {
         w.spheres
             .bottom
@@ -529,30 +589,16 @@ pub(crate) fn force_pass(
     let mut reports = vec![DomainReport::default(); domains];
     let shared = Shared {
         law,
-        epoch: layout.epoch,
+        epoch: *epoch,
         pairs: state.pairs,
-        sphere_bounds: &layout.sphere_bounds,
-        pair_bounds: &layout.pair_bounds,
-        tail_start: &layout.tail_start,
-        ghost_spheres: &layout.ghost_spheres,
-        ghost_bounds: &layout.ghost_bounds,
-        ghost_kin: Disjoint::new(&mut layout.ghost_kin),
-        ghost_ft: Disjoint::new(&mut layout.ghost_ft),
-        presum: &layout.presum,
-        presum_in: &layout.presum_in,
-        presum_in_bounds: &layout.presum_in_bounds,
-        tail_pairs: &layout.tail_pairs,
-        tail_pair_bounds: &layout.tail_pair_bounds,
-        cross_in: &layout.cross_in,
-        cross_in_bounds: &layout.cross_in_bounds,
-        claim: &layout.claim,
-        evaluated: &layout.evaluated,
-        busy_ns: &layout.busy_ns,
+        plan,
+        ghost_kin: Disjoint::new(&mut scratch.ghost_kin),
+        ghost_ft: Disjoint::new(&mut scratch.ghost_ft),
         kin: Disjoint::new(state.kin),
         ft: Disjoint::new(state.ft),
         xi: Disjoint::new(&mut *state.xi),
         out: Disjoint::new(&mut *state.out),
-        touching: Disjoint::new(&mut layout.touching),
+        touching: Disjoint::new(&mut scratch.touching),
         reports: Disjoint::new(&mut reports),
         motion,
         walls,
@@ -940,23 +986,10 @@ struct Shared<'a> {
     law: PassLaw,
     epoch: u64,
     pairs: &'a [Pair],
-    sphere_bounds: &'a [usize],
-    pair_bounds: &'a [usize],
-    tail_start: &'a [usize],
-    ghost_spheres: &'a [u32],
-    ghost_bounds: &'a [usize],
+    /// The domains, read-only during the pass (their flags are atomic).
+    plan: &'a Domains,
     ghost_kin: Disjoint<'a, Kin>,
     ghost_ft: Disjoint<'a, [f64; 6]>,
-    presum: &'a [bool],
-    presum_in: &'a [(u32, u32)],
-    presum_in_bounds: &'a [usize],
-    tail_pairs: &'a [Pair],
-    tail_pair_bounds: &'a [usize],
-    cross_in: &'a [u32],
-    cross_in_bounds: &'a [usize],
-    claim: &'a [Flag],
-    evaluated: &'a [Flag],
-    busy_ns: &'a [Flag],
     kin: Disjoint<'a, Kin>,
     ft: Disjoint<'a, [f64; 6]>,
     xi: Disjoint<'a, Vec3>,
@@ -994,7 +1027,7 @@ impl Shared<'_> {
     fn try_run(&self, m: usize) {
         // The plain load first: a domain waiting in step 2 calls this in its spin loop, and
         // must not keep writing the claim word.
-        let claim = &self.claim[m].0;
+        let claim = &self.plan.claim[m].0;
         if claim.load(Ordering::Relaxed) != self.epoch
             && claim.swap(self.epoch, Ordering::AcqRel) != self.epoch
         {
@@ -1011,9 +1044,9 @@ impl Shared<'_> {
         let started = Instant::now();
         let mut waited = Duration::ZERO;
         let law = self.law;
-        let (s0, s1) = (self.sphere_bounds[m], self.sphere_bounds[m + 1]);
-        let (p0, p1) = (self.pair_bounds[m], self.pair_bounds[m + 1]);
-        let t0 = self.tail_start[m];
+        let (s0, s1) = (self.plan.sphere_bounds[m], self.plan.sphere_bounds[m + 1]);
+        let (p0, p1) = (self.plan.pair_bounds[m], self.plan.pair_bounds[m + 1]);
+        let t0 = self.plan.tail_start[m];
         // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries (the
         // head's and the tail's, as two disjoint ranges); the tail's borrow ends with step 1,
         // after which the domains of its cross pairs' j read their outputs.
@@ -1034,12 +1067,12 @@ impl Shared<'_> {
             unsafe { (self.touching.range(p0, t0), self.touching.range(t0, p1)) };
         let mut worst: Option<(f64, usize)> = None;
         // 1. The tail, from copies of the other domains' spheres it reads.
-        let tail_pairs = &self.tail_pairs[self.tail_pair_bounds[m]..][..p1 - t0];
+        let tail_pairs = self.plan.tail_pairs.of(m);
         let tail_count = {
-            let (g0, g1) = (self.ghost_bounds[m], self.ghost_bounds[m + 1]);
+            let (g0, g1) = self.plan.ghosts.span(m);
             // SAFETY: each domain's ghosts are its own range of the copies.
             let ghost = unsafe { self.ghost_kin.range(g0, g1) };
-            for (g, &x) in ghost.iter_mut().zip(&self.ghost_spheres[g0..g1]) {
+            for (g, &x) in ghost.iter_mut().zip(self.plan.ghosts.of(m)) {
                 // SAFETY: a later domain's sphere, written only after it has seen
                 // `evaluated[m]`.
                 *g = unsafe { *self.kin.get_ref(x as usize) };
@@ -1059,7 +1092,7 @@ impl Shared<'_> {
             // domains only after they have seen `evaluated[m]`.
             let sums = unsafe { self.ghost_ft.range(g0, g1) };
             sums.fill([0.0; 6]);
-            let presum = &self.presum[g0..g1];
+            let presum = &self.plan.presum[g0..g1];
             // Block by block, so that the pre-sums read outputs still in the L1 cache.
             let mut count = 0usize;
             for lo in (t0..p1).step_by(BLOCK) {
@@ -1078,7 +1111,9 @@ impl Shared<'_> {
             }
             count
         };
-        self.evaluated[m].0.store(self.epoch, Ordering::Release);
+        self.plan.evaluated[m]
+            .0
+            .store(self.epoch, Ordering::Release);
         // SAFETY: this domain's forces are touched by this job only.
         let ft = unsafe { self.ft.range(s0, s1) };
         for f in ft.iter_mut() {
@@ -1145,7 +1180,7 @@ impl Shared<'_> {
             if m == 0 && fuse {
                 max_disp2 = max_disp2.max(w.start_bottom(kin, s0));
             }
-            if m + 1 == self.sphere_bounds.len() - 1 {
+            if m + 1 == self.plan.sphere_bounds.len() - 1 {
                 let mut st = state;
                 walls = Some(w.finish_top(&mut st, kin, ft, s0).map(|()| {
                     if fuse {
@@ -1156,7 +1191,7 @@ impl Shared<'_> {
             }
         }
         let busy = started.elapsed().saturating_sub(waited);
-        self.busy_ns[m]
+        self.plan.busy_ns[m]
             .0
             .fetch_add(busy.as_nanos() as u64, Ordering::Relaxed);
         // SAFETY: domain m's report is written by this job only.
@@ -1173,7 +1208,7 @@ impl Shared<'_> {
     fn wait_for_earlier(&self, m: usize) {
         for earlier in 0..m {
             let mut spins = 0u32;
-            while self.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
+            while self.plan.evaluated[earlier].0.load(Ordering::Acquire) != self.epoch {
                 if self.abandoned.load(Ordering::Acquire) {
                     panic!("an earlier domain of the force pass unwound before it published");
                 }
@@ -1191,7 +1226,7 @@ impl Shared<'_> {
 
     /// Whether every domain before m has published its step 1 in this pass.
     fn earlier_published(&self, m: usize) -> bool {
-        self.evaluated[..m]
+        self.plan.evaluated[..m]
             .iter()
             .all(|e| e.0.load(Ordering::Acquire) == self.epoch)
     }
@@ -1201,14 +1236,12 @@ impl Shared<'_> {
     /// its pre-sum (the same operations from the same zero, made by the first domain whose
     /// pairs end in it); the cross pairs of later domains follow one by one.
     fn add_cross_in(&self, m: usize, ft: &mut [[f64; 6]], s0: usize) {
-        let (q0, q1) = (self.presum_in_bounds[m], self.presum_in_bounds[m + 1]);
-        for &(x, g) in &self.presum_in[q0..q1] {
+        for &(x, g) in self.plan.presum_in.of(m) {
             // SAFETY: written in step 1 of an earlier domain, whose `evaluated` this job has
             // seen; only read from then on.
             ft[x as usize - s0] = *unsafe { self.ghost_ft.get_ref(g as usize) };
         }
-        let (c0, c1) = (self.cross_in_bounds[m], self.cross_in_bounds[m + 1]);
-        for &k in &self.cross_in[c0..c1] {
+        for &k in self.plan.cross_in.of(m) {
             let k = k as usize;
             // SAFETY: written in step 1 of the domain of its i, whose `evaluated` this job has
             // seen; only read from then on.
@@ -1227,12 +1260,12 @@ mod tests {
     /// A pass with this dt panics in its first domain's job (`Shared::run`).
     pub(super) const PANIC_IN_FIRST_DOMAIN_DT: f64 = 1.2345e-9;
 
-    fn layout_with(share: Vec<f64>, split_cost: Vec<f64>, busy_ns: &[u64]) -> Layout {
-        Layout {
+    fn domains_with(share: Vec<f64>, split_cost: Vec<f64>, busy_ns: &[u64]) -> Domains {
+        Domains {
             share,
             split_cost,
             busy_ns: busy_ns.iter().map(|&b| Flag(AtomicU64::new(b))).collect(),
-            ..Layout::default()
+            ..Domains::default()
         }
     }
 
@@ -1240,14 +1273,14 @@ mod tests {
     fn shares_move_halfway_towards_equal_busy_times() {
         // Equal shares and costs, but domain 1 took three times as long: its speed is a third,
         // so the equal-time shares are 0.75 / 0.25, and halfway there is 0.625 / 0.375.
-        let mut l = layout_with(vec![0.5, 0.5], vec![100.0, 100.0], &[1_000, 3_000]);
+        let mut l = domains_with(vec![0.5, 0.5], vec![100.0, 100.0], &[1_000, 3_000]);
         l.adapt_shares(2);
         assert!((l.share[0] - 0.625).abs() < 1e-12, "{:?}", l.share);
         assert!((l.share[1] - 0.375).abs() < 1e-12, "{:?}", l.share);
         // The busy times are consumed.
         assert!(l.busy_ns.iter().all(|b| b.0.load(Ordering::Relaxed) == 0));
         // Balanced domains keep their shares.
-        let mut l = layout_with(vec![0.3, 0.7], vec![30.0, 70.0], &[500, 500]);
+        let mut l = domains_with(vec![0.3, 0.7], vec![30.0, 70.0], &[500, 500]);
         l.adapt_shares(2);
         assert!((l.share[0] - 0.3).abs() < 1e-12 && (l.share[1] - 0.7).abs() < 1e-12);
     }
@@ -1255,14 +1288,14 @@ mod tests {
     #[test]
     fn shares_stay_put_without_measurements_and_start_equal() {
         // No busy time (no pass since the last build) or an empty domain: unchanged.
-        let mut l = layout_with(vec![0.4, 0.6], vec![40.0, 60.0], &[0, 700]);
+        let mut l = domains_with(vec![0.4, 0.6], vec![40.0, 60.0], &[0, 700]);
         l.adapt_shares(2);
         assert_eq!(l.share, vec![0.4, 0.6]);
-        let mut l = layout_with(vec![0.4, 0.6], vec![0.0, 60.0], &[300, 700]);
+        let mut l = domains_with(vec![0.4, 0.6], vec![0.0, 60.0], &[300, 700]);
         l.adapt_shares(2);
         assert_eq!(l.share, vec![0.4, 0.6]);
         // A first build (or another domain count): equal shares.
-        let mut l = Layout::default();
+        let mut l = Domains::default();
         l.adapt_shares(3);
         assert_eq!(l.share, vec![1.0 / 3.0; 3]);
         assert_eq!(l.busy_ns.len(), 3);
@@ -1270,7 +1303,7 @@ mod tests {
 
     #[test]
     fn a_far_slower_domain_keeps_a_floor_and_the_shares_sum_to_one() {
-        let mut l = layout_with(vec![0.5, 0.5], vec![100.0, 100.0], &[1, 1_000_000_000]);
+        let mut l = domains_with(vec![0.5, 0.5], vec![100.0, 100.0], &[1, 1_000_000_000]);
         for _ in 0..20 {
             l.busy_ns[0].0.store(1, Ordering::Relaxed);
             l.busy_ns[1].0.store(1_000_000_000, Ordering::Relaxed);
@@ -1381,8 +1414,8 @@ mod tests {
         let (l3, ft3, xi3, out3) = cluster_passes(&c, 3, 2, law, &pool);
         // The case this test is for: a sphere of the last domain with cross pairs from both.
         assert_eq!(l3.domains(), 3);
-        assert!(!l3.cross_in[l3.cross_in_bounds[2]..].is_empty());
-        assert!(l3.presum_in_bounds[3] > l3.presum_in_bounds[2]);
+        assert!(!l3.domains.cross_in.of(2).is_empty());
+        assert!(!l3.domains.presum_in.of(2).is_empty());
         let bits = |v: &[[f64; 6]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&ft1), bits(&ft3));
         assert!(ft1.iter().flatten().all(|&f| f != 0.0));
