@@ -12,25 +12,31 @@
 //! cost; domain m holds the pairs whose i lies in it. A pair whose j lies in a later domain is a
 //! *cross* pair. For a sphere x of domain m, the cross pairs ending in x ((k, x) with k in an
 //! earlier domain) come first of all its pairs, and its own cross pairs ((x, j) with j in a
-//! later domain) come last. The *tail* of a domain is its pairs from its first cross pair on
-//! (with the spheres in spatial order, the pairs of the spheres next to the cut). Domain m's
-//! job, one region per step:
-//! 1. evaluate its tail (the only pairs that read spheres of later domains), listing the
-//!    touching ones, and sum the j sides of its touching cross pairs per later sphere, in pair
-//!    order from zero (the *pre-sum*, one 48-byte record per sphere); publish that it is done
+//! later domain) come last. Domain m's job, one region per step:
+//! 1. evaluate its cross pairs (the only pairs that read spheres of later domains, listed at
+//!    each build), and sum the j sides of the touching ones per later sphere, in pair order
+//!    from zero (the *pre-sum*, one 48-byte record per sphere); publish that it is done
 //!    (`evaluated[m]`);
-//! 2. evaluate the rest of its pairs block by block. A sphere's sum must start with the cross
-//!    pairs ending in it, which earlier domains evaluate in their step 1: once every earlier
-//!    domain has published, start each such sphere's sum as a copy of its pre-sum (exactly the
-//!    additions the one-thread pass makes first; with three or more domains, the cross pairs
-//!    of a domain after the sphere's first one are then added one by one), then add each
-//!    block's touching pairs right after the block is evaluated (while its outputs are in the
-//!    L1 cache); blocks evaluated before that wait in the touching list;
+//! 2. sweep all its pairs in pair order, block by block: evaluate every pair but the cross
+//!    pairs, and list the touching ones, cross pairs included. A sphere's sum must start with
+//!    the cross pairs ending in it, which earlier domains evaluate in their step 1: once every
+//!    earlier domain has published, start each such sphere's sum as a copy of its pre-sum
+//!    (exactly the additions the one-thread pass makes first; with three or more domains, the
+//!    cross pairs of a domain after the sphere's first one are then added one by one, from
+//!    copies of their outputs), then add each block's listed pairs right after the block is
+//!    evaluated (while its outputs are in the L1 cache), a cross pair on its i side only;
+//!    blocks evaluated before that wait in the list;
 //! 3. wait until every earlier domain has published (running any that no thread has claimed
 //!    yet, so one thread alone, or a thread whose partner is late, never deadlocks), and add
-//!    whatever is left: the cross pairs ending here, waiting blocks, then the tail, without
-//!    the j side of its own cross pairs. For each sphere this is the one-thread pass's order;
+//!    whatever is left: the cross pairs ending here, then the waiting blocks. For each sphere
+//!    this is the one-thread pass's order;
 //! 4. integrate its spheres.
+//!
+//! Step 1 is only the cross pairs (≈ 950 of the first domain's ≈ 4 100 in the reference cell),
+//! so a later domain can start its sums early and add its blocks while they are in L1; an
+//! earlier layout evaluated a domain's whole *tail* (its pairs from its first cross pair on,
+//! ≈ 3 200 of them, the order of the tags being mixed by packing and shear) first and added
+//! it last (docs/measurements.md §28).
 //!
 //! A job that unwinds (a bug: the pool catches the panic and re-raises it on the caller once
 //! every job is done) marks the pass abandoned, and a domain waiting for its `evaluated`
@@ -38,9 +44,9 @@
 //!
 //! Only an earlier domain reads a domain's spheres (a pair's i is never in a later domain than
 //! its j), and only in its step 1, which step 3 waits for; the first domain waits for nobody.
-//! Each pair is evaluated once, and its spring and output are written only by the domain of
-//! its i, so checkpoints hold the one-thread bytes. What crosses between the cores each step is
-//! then the later domains' spheres that a tail reads and the pre-sums: with two domains of the
+//! Each pair is evaluated once, and its spring and output are written and read only by the
+//! domain of its i, so checkpoints hold the one-thread bytes. What crosses between the cores
+//! each step is then the later domains' spheres that the cross pairs read and the pre-sums: with two domains of the
 //! reference cell, ≈ 565 + 296 cache lines, where reading each cross pair's output had cost
 //! 1 100 lines instead of the 296 (docs/measurements.md §27: when the two cores share no cache,
 //! each such line costs a transfer of ≈ 250 ns, and the pre-sum gave 1.28× at two threads). (docs/measurements.md §26: this replaced a
@@ -190,7 +196,7 @@ pub(crate) struct Layout {
 /// What the domain jobs of a pass write besides the system's own arrays, one range per domain.
 #[derive(Debug, Default)]
 struct Scratch {
-    /// Per ghost (`Domains::ghosts`), the copy of its sphere the domain's tail reads, made
+    /// Per ghost (`Domains::ghosts`), the copy of its sphere the domain's cross pairs read, made
     /// at the start of its job: one short run of its own memory instead of lines scattered
     /// through the other core's.
     ghost_kin: Vec<Kin>,
@@ -201,6 +207,10 @@ struct Scratch {
     ghost_ft: Vec<[f64; 6]>,
     /// Each domain's touching pairs, listed from its first pair's index on.
     touching: Vec<u32>,
+    /// Copies of the outputs of the cross pairs that the domain of their j adds one by one
+    /// (`Domains::cross_in`; only with three or more domains), written by the domain of their
+    /// i in its step 1: no job reads another's pair outputs.
+    cross_copy: Vec<PairOutput>,
 }
 
 /// The split of the spheres into domains, and what each domain's job reads of it.
@@ -209,25 +219,28 @@ struct Domains {
     /// Domain m: spheres `sphere_bounds[m]..[m + 1]`, pairs `pair_bounds[m]..[m + 1]`.
     sphere_bounds: Vec<usize>,
     pair_bounds: Vec<usize>,
-    /// Per domain, the first pair of its tail (its first cross pair; the end of its pairs
-    /// when it has none).
-    tail_start: Vec<usize>,
-    /// Per domain, the other domains' spheres its tail reads (increasing): its *ghosts*.
-    /// A ghost's index into `ghosts.items` also indexes `presum` and the scratch's
+    /// Per domain, the other domains' spheres its cross pairs read (increasing): its
+    /// *ghosts*. A ghost's index into `ghosts.items` also indexes `presum` and the scratch's
     /// `ghost_kin` and `ghost_ft`.
     ghosts: Runs<u32>,
-    /// Per domain, its tail's pairs with each other domain's sphere j renumbered
-    /// s1 + (its position among the domain's ghosts).
-    tail_pairs: Runs<Pair>,
+    /// Per domain, its cross pairs in pair order, with sphere j renumbered
+    /// s1 + (its position among the domain's ghosts), and their pair indices.
+    cross_pairs: Runs<Pair>,
+    cross_index: Runs<u32>,
+    /// Per cross pair, its slot in the scratch's `cross_copy` when the domain of its j adds
+    /// it one by one, else `u32::MAX`.
+    cross_copy: Runs<u32>,
+    /// Number of those slots.
+    copies: usize,
     /// Per ghost, whether its domain is the first whose cross pairs end in the sphere (and so
     /// makes its pre-sum).
     presum: Vec<bool>,
     /// Per domain, its spheres whose sums start with a ghost's pre-sum, as (sphere, ghost).
     presum_in: Runs<(u32, u32)>,
     /// Per domain, the cross pairs ending in it that no pre-sum holds (their i lies in a
-    /// later domain than the sphere's first; only with three or more domains), pair indices,
-    /// increasing.
-    cross_in: Runs<u32>,
+    /// later domain than the sphere's first; only with three or more domains), in pair
+    /// order, as (sphere j, slot in the scratch's `cross_copy`).
+    cross_in: Runs<(u32, u32)>,
     /// Per domain, the pass that last claimed it and the pass in which it last finished step 1.
     claim: Vec<Flag>,
     evaluated: Vec<Flag>,
@@ -253,6 +266,7 @@ impl Layout {
                 ghost_kin: vec![Kin::default(); ghosts],
                 ghost_ft: vec![[0.0; 6]; ghosts],
                 touching: vec![0; pairs.len()],
+                cross_copy: vec![PairOutput::default(); self.domains.copies],
             };
         }
     }
@@ -268,9 +282,10 @@ impl Layout {
         let (d, s) = (&self.domains, &self.scratch);
         cap(&d.sphere_bounds)
             + cap(&d.pair_bounds)
-            + cap(&d.tail_start)
             + d.ghosts.heap_bytes()
-            + d.tail_pairs.heap_bytes()
+            + d.cross_pairs.heap_bytes()
+            + d.cross_index.heap_bytes()
+            + d.cross_copy.heap_bytes()
             + cap(&d.presum)
             + d.presum_in.heap_bytes()
             + d.cross_in.heap_bytes()
@@ -279,6 +294,7 @@ impl Layout {
             + cap(&s.ghost_kin)
             + cap(&s.ghost_ft)
             + cap(&s.touching)
+            + cap(&s.cross_copy)
     }
 }
 
@@ -301,42 +317,40 @@ impl Domains {
         let cross = self.cross_flags(pairs);
         self.split(pairs, n, d, Some(&cross));
         let (sb, pb) = (&self.sphere_bounds, &self.pair_bounds);
-        self.tail_start = (0..d)
-            .map(|m| {
-                let run = &pairs[pb[m]..pb[m + 1]];
-                pb[m]
-                    + run
-                        .iter()
-                        .position(|p| p.j as usize >= sb[m + 1])
-                        .unwrap_or(run.len())
-            })
-            .collect();
-        let mut cross_in: Vec<Vec<u32>> = vec![Vec::new(); d];
+        let mut cross_in: Vec<Vec<(u32, u32)>> = vec![Vec::new(); d];
         let mut presum_in: Vec<Vec<(u32, u32)>> = vec![Vec::new(); d];
         // The domain of each sphere's first cross pair ending in it, whose pre-sum starts the
         // sphere's sum; the domains come in order, so the first to claim a sphere is it.
         let mut first_source = vec![u32::MAX; n];
         self.ghosts = Runs::default();
-        self.tail_pairs = Runs::default();
+        self.cross_pairs = Runs::default();
+        self.cross_index = Runs::default();
+        self.cross_copy = Runs::default();
+        self.copies = 0;
         self.presum.clear();
         for m in 0..d {
-            let (s1, t0, p1) = (sb[m + 1], self.tail_start[m], pb[m + 1]);
-            // Every cross pair lies in the tail.
-            for (k, p) in pairs.iter().enumerate().take(p1).skip(t0) {
-                let j = p.j as usize;
-                if j >= s1 {
-                    if first_source[j] == u32::MAX {
-                        first_source[j] = m as u32;
-                    } else if first_source[j] != m as u32 {
-                        cross_in[domain_of(sb, j)].push(k as u32);
-                    }
-                }
-            }
-            let mut ghosts: Vec<u32> = pairs[t0..p1]
-                .iter()
-                .filter(|p| p.j as usize >= s1)
-                .map(|p| p.j)
+            let s1 = sb[m + 1];
+            let index: Vec<u32> = (pb[m]..pb[m + 1])
+                .filter(|&k| pairs[k].j as usize >= s1)
+                .map(|k| k as u32)
                 .collect();
+            let copy: Vec<u32> = index
+                .iter()
+                .map(|&k| {
+                    let j = pairs[k as usize].j;
+                    let source = &mut first_source[j as usize];
+                    if *source == u32::MAX {
+                        *source = m as u32;
+                    }
+                    if *source == m as u32 {
+                        return u32::MAX;
+                    }
+                    cross_in[domain_of(sb, j as usize)].push((j, self.copies as u32));
+                    self.copies += 1;
+                    self.copies as u32 - 1
+                })
+                .collect();
+            let mut ghosts: Vec<u32> = index.iter().map(|&k| pairs[k as usize].j).collect();
             ghosts.sort_unstable();
             ghosts.dedup();
             let g0 = self.ghosts.items.len();
@@ -347,14 +361,14 @@ impl Domains {
                 }
                 self.presum.push(here);
             }
-            self.tail_pairs.push_run(pairs[t0..p1].iter().map(|p| {
-                let mut q = *p;
-                if q.j as usize >= s1 {
-                    let slot = ghosts.binary_search(&q.j).expect("listed");
-                    q.j = (s1 + slot) as u32;
-                }
+            self.cross_pairs.push_run(index.iter().map(|&k| {
+                let mut q = pairs[k as usize];
+                let slot = ghosts.binary_search(&q.j).expect("listed");
+                q.j = (s1 + slot) as u32;
                 q
             }));
+            self.cross_index.push_run(index);
+            self.cross_copy.push_run(copy);
             self.ghosts.push_run(ghosts);
         }
         self.presum_in = Runs::from_lists(presum_in);
@@ -556,7 +570,6 @@ pub(crate) fn force_pass(
             pairs: state.pairs,
             kin: state.kin,
             base: 0,
-            pair_base: 0,
             ghost: &[],
         };
         let mut worst = None;
@@ -599,6 +612,7 @@ pub(crate) fn force_pass(
         xi: Disjoint::new(&mut *state.xi),
         out: Disjoint::new(&mut *state.out),
         touching: Disjoint::new(&mut scratch.touching),
+        cross_copy: Disjoint::new(&mut scratch.cross_copy),
         reports: Disjoint::new(&mut reports),
         motion,
         walls,
@@ -651,26 +665,39 @@ impl PairSlots for OwnSlices<'_> {
     }
 }
 
+/// A domain's cross pairs, numbered by their position c in its cross list: pair c's spring
+/// and output are those of pair `index[c]` among the domain's own.
+struct CrossSlots<'a> {
+    own: OwnSlices<'a>,
+    index: &'a [u32],
+}
+
+impl PairSlots for CrossSlots<'_> {
+    #[inline(always)]
+    fn spring(&mut self, c: usize) -> &mut Vec3 {
+        self.own.spring(self.index[c] as usize)
+    }
+    #[inline(always)]
+    fn output(&mut self, c: usize) -> &mut PairOutput {
+        self.own.output(self.index[c] as usize)
+    }
+}
+
 /// A run of pairs and the kinematics of the spheres they touch (`kin[s - base]` for sphere s).
-/// With `G` (a domain's tail), pair k is `pairs[k - pair_base]`, and a sphere past the end of
-/// `kin` is a ghost: `ghost[s - base - kin.len()]`, a copy of another domain's sphere.
+/// With `G` (a domain's cross pairs), a sphere past the end of `kin` is a ghost:
+/// `ghost[s - base - kin.len()]`, a copy of another domain's sphere.
 struct Batch<'a, const G: bool> {
     law: &'a PassLaw,
     pairs: &'a [Pair],
     kin: &'a [Kin],
     base: usize,
-    pair_base: usize,
     ghost: &'a [Kin],
 }
 
 impl<const G: bool> Batch<'_, G> {
     #[inline(always)]
     fn pair(&self, k: usize) -> &Pair {
-        if G {
-            &self.pairs[k - self.pair_base]
-        } else {
-            &self.pairs[k]
-        }
+        &self.pairs[k]
     }
 
     #[inline(always)]
@@ -700,7 +727,7 @@ impl<const G: bool> Batch<'_, G> {
         for lo in range.clone().step_by(BLOCK) {
             let block = lo..(lo + BLOCK).min(range.end);
             let count = self.evaluate_run(block, &mut touching, slots, worst);
-            add_touching::<BOTH_SIDES>((self.pairs, 0), &touching[..count], (slots.out, 0), ft, 0);
+            add_touching::<BOTH_SIDES>(self.pairs, &touching[..count], (slots.out, 0), ft, 0);
         }
     }
 
@@ -729,6 +756,53 @@ impl<const G: bool> Batch<'_, G> {
         count
     }
 
+    /// As [`Self::evaluate_run`] for one block of a domain's pairs whose cross pairs (sphere j
+    /// from `s1` on) were evaluated already: those are only listed, when touching, in
+    /// `touching`, the pairs to add; the others are tested and evaluated.
+    #[inline(always)]
+    fn evaluate_own(
+        &self,
+        block: std::ops::Range<usize>,
+        s1: usize,
+        touching: &mut [u32],
+        slots: &mut impl PairSlots,
+        worst: &mut Option<(f64, usize)>,
+    ) -> usize {
+        let mut fresh = [0u32; BLOCK];
+        let (mut n, mut count) = (0usize, 0usize);
+        for k in block {
+            let p = self.pair(k);
+            if p.j as usize >= s1 {
+                if slots.output(k).is_touching() {
+                    touching[count] = k as u32;
+                    count += 1;
+                }
+            } else if self.sift_one(k, p, slots) {
+                fresh[n] = k as u32;
+                touching[count] = k as u32;
+                n += 1;
+                count += 1;
+            }
+        }
+        evaluate(self, &fresh[..n], slots, worst);
+        count
+    }
+
+    /// The distance test of pair k: whether it touches; if not, its spring is reset and its
+    /// output marked not touching.
+    #[inline(always)]
+    fn sift_one(&self, k: usize, p: &Pair, slots: &mut impl PairSlots) -> bool {
+        let (a, b) = (self.sphere(p.i), self.sphere(p.j));
+        if touches(p, a, b) {
+            return true;
+        }
+        if self.law.frictional {
+            *slots.spring(k) = [0.0; 3];
+        }
+        slots.output(k).touching = 0.0;
+        false
+    }
+
     /// The distance test: writes the touching pairs of `ks` into `touching` (at least as
     /// long as `ks`); resets the others' springs and marks them not touching. Returns the
     /// number of touching pairs.
@@ -741,16 +815,9 @@ impl<const G: bool> Batch<'_, G> {
     ) -> usize {
         let mut count = 0usize;
         for k in ks {
-            let p = self.pair(k);
-            let (a, b) = (self.sphere(p.i), self.sphere(p.j));
-            if touches(p, a, b) {
+            if self.sift_one(k, self.pair(k), slots) {
                 touching[count] = k as u32;
                 count += 1;
-            } else {
-                if self.law.frictional {
-                    *slots.spring(k) = [0.0; 3];
-                }
-                slots.output(k).touching = 0.0;
             }
         }
         count
@@ -845,12 +912,13 @@ impl<const G: bool> Batch<'_, G> {
 }
 
 /// Adds the evaluated pairs `touching` (indices into `pairs`; pair k's output is
-/// `out[k - out_base]`) onto their spheres (`ft[s - ft_base]`), in the order given: both sides, or with [`OWN_SIDES`] the j side only
-/// when j is among the spheres of `ft` (else it belongs to a later domain). Pair order gives
+/// `out[k - out_base]`) onto their spheres (`ft[s - ft_base]`), in the order given: both
+/// sides, or with [`OWN_SIDES`] the j side only when j is among the spheres of `ft` (else it
+/// belongs to a later domain). Pair order gives
 /// each sphere's sum the order one sweep in pair order would.
 #[inline(always)]
 fn add_touching<const SIDES: u8>(
-    (pairs, pair_base): (&[Pair], usize),
+    pairs: &[Pair],
     touching: &[u32],
     (out, out_base): (&[PairOutput], usize),
     ft: &mut [[f64; 6]],
@@ -858,7 +926,7 @@ fn add_touching<const SIDES: u8>(
 ) {
     for &k in touching {
         let k = k as usize;
-        let p = &pairs[k - pair_base];
+        let p = &pairs[k];
         let o = &out[k - out_base];
         let (i, j) = (p.i as usize - ft_base, p.j as usize - ft_base);
         add_i_side(&mut ft[i], o);
@@ -995,6 +1063,7 @@ struct Shared<'a> {
     xi: Disjoint<'a, Vec3>,
     out: Disjoint<'a, PairOutput>,
     touching: Disjoint<'a, u32>,
+    cross_copy: Disjoint<'a, PairOutput>,
     reports: Disjoint<'a, DomainReport>,
     motion: &'a Motion<'a>,
     /// The walls when the jobs step them (see [`Motion::walls`]).
@@ -1046,29 +1115,25 @@ impl Shared<'_> {
         let law = self.law;
         let (s0, s1) = (self.plan.sphere_bounds[m], self.plan.sphere_bounds[m + 1]);
         let (p0, p1) = (self.plan.pair_bounds[m], self.plan.pair_bounds[m + 1]);
-        let t0 = self.plan.tail_start[m];
-        // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries (the
-        // head's and the tail's, as two disjoint ranges); the tail's borrow ends with step 1,
-        // after which the domains of its cross pairs' j read their outputs.
-        let own_slots = |lo: usize, hi: usize| unsafe {
+        // SAFETY: pairs p0..p1 are this domain's, and only this job writes their entries (no
+        // job reads another's pair outputs: those a later domain adds one by one it reads from
+        // copies); each borrow ends before the next is made.
+        let own_slots = || unsafe {
             OwnSlices {
                 xi: if law.frictional {
-                    self.xi.range(lo, hi)
+                    self.xi.range(p0, p1)
                 } else {
                     self.xi.range(0, 0)
                 },
-                out: self.out.range(lo, hi),
-                base: lo,
+                out: self.out.range(p0, p1),
+                base: p0,
             }
         };
-        // SAFETY: each domain's touching list is its own range of the scratch: the head's
-        // touching pairs from p0 on, the tail's from t0 on.
-        let (head_list, tail_list) =
-            unsafe { (self.touching.range(p0, t0), self.touching.range(t0, p1)) };
         let mut worst: Option<(f64, usize)> = None;
-        // 1. The tail, from copies of the other domains' spheres it reads.
-        let tail_pairs = self.plan.tail_pairs.of(m);
-        let tail_count = {
+        // 1. The cross pairs, from copies of the other domains' spheres they read.
+        let cross = self.plan.cross_pairs.of(m);
+        let cross_index = self.plan.cross_index.of(m);
+        if !cross.is_empty() {
             let (g0, g1) = self.plan.ghosts.span(m);
             // SAFETY: each domain's ghosts are its own range of the copies.
             let ghost = unsafe { self.ghost_kin.range(g0, g1) };
@@ -1077,40 +1142,47 @@ impl Shared<'_> {
                 // `evaluated[m]`.
                 *g = unsafe { *self.kin.get_ref(x as usize) };
             }
-            let tail = Batch::<true> {
+            let batch = Batch::<true> {
                 law: &law,
-                pairs: tail_pairs,
+                pairs: cross,
                 // SAFETY: this domain's spheres are written only in its step 4, after this
                 // borrow's last use.
                 kin: unsafe { self.kin.range_ref(s0, s1) },
                 base: s0,
-                pair_base: t0,
                 ghost,
             };
-            let mut slots = own_slots(t0, p1);
+            let mut slots = CrossSlots {
+                own: own_slots(),
+                index: cross_index,
+            };
             // SAFETY: each domain's ghosts are its own range of the pre-sums, read by later
             // domains only after they have seen `evaluated[m]`.
             let sums = unsafe { self.ghost_ft.range(g0, g1) };
             sums.fill([0.0; 6]);
             let presum = &self.plan.presum[g0..g1];
+            let mut listed = [0u32; BLOCK];
+            let mut cross_worst = None;
             // Block by block, so that the pre-sums read outputs still in the L1 cache.
-            let mut count = 0usize;
-            for lo in (t0..p1).step_by(BLOCK) {
-                let block = lo..(lo + BLOCK).min(p1);
-                let listed = &mut tail_list[count..];
-                let n = tail.evaluate_run(block, listed, &mut slots, &mut worst);
-                for &k in &listed[..n] {
-                    let k = k as usize;
-                    if let Some(slot) = (tail_pairs[k - t0].j as usize).checked_sub(s1) {
-                        if presum[slot] {
-                            add_j_side(&mut sums[slot], &slots.out[k - t0]);
-                        }
+            for lo in (0..cross.len()).step_by(BLOCK) {
+                let block = lo..(lo + BLOCK).min(cross.len());
+                let n = batch.evaluate_run(block, &mut listed, &mut slots, &mut cross_worst);
+                for &c in &listed[..n] {
+                    let c = c as usize;
+                    let slot = cross[c].j as usize - s1;
+                    if presum[slot] {
+                        add_j_side(&mut sums[slot], slots.output(c));
                     }
                 }
-                count += n;
             }
-            count
-        };
+            for (c, &slot) in self.plan.cross_copy.of(m).iter().enumerate() {
+                if slot != u32::MAX {
+                    // SAFETY: each copy is written by the domain of its pair's i only, and
+                    // read by the domain of its j only after it has seen `evaluated[m]`.
+                    *unsafe { self.cross_copy.get(slot as usize) } = *slots.output(c);
+                }
+            }
+            worst = cross_worst.map(|(ratio, c)| (ratio, cross_index[c] as usize));
+        }
         self.plan.evaluated[m]
             .0
             .store(self.epoch, Ordering::Release);
@@ -1119,8 +1191,9 @@ impl Shared<'_> {
         for f in ft.iter_mut() {
             *f = [0.0; 6];
         }
-        // 2. The head, added block by block once the cross pairs ending here are in. Its pairs
-        // read only this domain's spheres.
+        // 2. Every other pair, in pair order, added block by block once the cross pairs ending
+        // here are in; a cross pair, evaluated in step 1, is only added (its i side). These
+        // pairs read only this domain's spheres.
         let batch = Batch::<false> {
             law: &law,
             pairs: self.pairs,
@@ -1128,22 +1201,28 @@ impl Shared<'_> {
             // borrow's last use.
             kin: unsafe { self.kin.range_ref(s0, s1) },
             base: s0,
-            pair_base: 0,
             ghost: &[],
         };
-        let mut slots = own_slots(p0, t0);
+        // SAFETY: each domain's touching list is its own range of the scratch.
+        let list = unsafe { self.touching.range(p0, p1) };
+        let mut slots = own_slots();
         let (mut listed, mut added) = (0usize, 0usize);
         let mut cross_added = false;
-        for lo in (p0..t0).step_by(BLOCK) {
-            let block = lo..(lo + BLOCK).min(t0);
-            listed += batch.evaluate_run(block, &mut head_list[listed..], &mut slots, &mut worst);
+        for lo in (p0..p1).step_by(BLOCK) {
+            let block = lo..(lo + BLOCK).min(p1);
+            let rest = &mut list[listed..];
+            listed += if cross.is_empty() {
+                batch.evaluate_run(block, rest, &mut slots, &mut worst)
+            } else {
+                batch.evaluate_own(block, s1, rest, &mut slots, &mut worst)
+            };
             if !cross_added && self.earlier_published(m) {
                 self.add_cross_in(m, ft, s0);
                 cross_added = true;
             }
             if cross_added {
-                let ready = &head_list[added..listed];
-                add_touching::<OWN_SIDES>((self.pairs, 0), ready, (slots.out, p0), ft, s0);
+                let ready = &list[added..listed];
+                add_touching::<OWN_SIDES>(self.pairs, ready, (slots.out, p0), ft, s0);
                 added = listed;
             }
         }
@@ -1158,19 +1237,7 @@ impl Shared<'_> {
         if !cross_added {
             self.add_cross_in(m, ft, s0);
         }
-        add_touching::<OWN_SIDES>(
-            (self.pairs, 0),
-            &head_list[added..listed],
-            (slots.out, p0),
-            ft,
-            s0,
-        );
-        // SAFETY: written in step 1 of this job; only read from then on.
-        let tail_out = unsafe { self.out.range_ref(t0, p1) };
-        // The tail's renumbered pairs: a ghost j lies past this domain's spheres, so its side
-        // is skipped as the j side of any cross pair is.
-        let tail = &tail_list[..tail_count];
-        add_touching::<OWN_SIDES>((tail_pairs, t0), tail, (tail_out, t0), ft, s0);
+        add_touching::<OWN_SIDES>(self.pairs, &list[added..listed], (slots.out, p0), ft, s0);
         // 4. Integrate. SAFETY: no other domain reads these spheres any more (step 3).
         let kin = unsafe { self.kin.range(s0, s1) };
         let (first_non_finite, mut max_disp2) = self.motion.second_half(s0, ft, kin);
@@ -1241,13 +1308,12 @@ impl Shared<'_> {
             // seen; only read from then on.
             ft[x as usize - s0] = *unsafe { self.ghost_ft.get_ref(g as usize) };
         }
-        for &k in self.plan.cross_in.of(m) {
-            let k = k as usize;
-            // SAFETY: written in step 1 of the domain of its i, whose `evaluated` this job has
-            // seen; only read from then on.
-            let o = unsafe { self.out.get_ref(k) };
+        for &(x, slot) in self.plan.cross_in.of(m) {
+            // SAFETY: written in step 1 of the domain of its pair's i, whose `evaluated` this
+            // job has seen; only read from then on.
+            let o = unsafe { self.cross_copy.get_ref(slot as usize) };
             if o.is_touching() {
-                add_j_side(&mut ft[self.pairs[k].j as usize - s0], o);
+                add_j_side(&mut ft[x as usize - s0], o);
             }
         }
     }
