@@ -46,13 +46,15 @@
 //! its j), and only in its step 1, which step 3 waits for; the first domain waits for nobody.
 //! Each pair is evaluated once, and its spring and output are written and read only by the
 //! domain of its i, so checkpoints hold the one-thread bytes. What crosses between the cores
-//! each step is then the later domains' spheres that the cross pairs read and the pre-sums: with two domains of the
-//! reference cell, ≈ 565 + 296 cache lines, where reading each cross pair's output had cost
-//! 1 100 lines instead of the 296 (docs/measurements.md §27: when the two cores share no cache,
-//! each such line costs a transfer of ≈ 250 ns, and the pre-sum gave 1.28× at two threads). (docs/measurements.md §26: this replaced a
-//! scheme in which the domain of j evaluated a cross pair and the domain of i read its output,
-//! which cost a serial gather and scatter per step and a skip list in the sweep, and one in
-//! which both domains evaluated every cross pair.)
+//! each step is then the later domains' spheres that the cross pairs read, the pre-sums and
+//! (with three or more domains) the copies of the outputs added one by one: with two domains of
+//! the reference cell, ≈ 565 + 296 cache lines, where reading each cross pair's output had cost
+//! 1 100 lines instead of the 296 (docs/measurements.md §27: when the two cores share no
+//! cache, each such line costs a transfer of ≈ 250 ns, and the pre-sum gave 1.28× at two
+//! threads). (docs/measurements.md §26: this replaced a scheme in which the domain of j
+//! evaluated a cross pair and the domain of i read its output, which cost a serial gather and
+//! scatter per step and a skip list in the sweep, and one in which both domains evaluated
+//! every cross pair.)
 //!
 //! Evaluation. A run of pairs is taken [`BLOCK`] pairs at a time in three sweeps: the distance
 //! test (which lists the touching pairs), the contact law for the listed pairs four at a time
@@ -229,7 +231,7 @@ struct Domains {
     cross_index: Runs<u32>,
     /// Per cross pair, its slot in the scratch's `cross_copy` when the domain of its j adds
     /// it one by one, else `u32::MAX`.
-    cross_copy: Runs<u32>,
+    copy_slot: Runs<u32>,
     /// Number of those slots.
     copies: usize,
     /// Per ghost, whether its domain is the first whose cross pairs end in the sphere (and so
@@ -285,7 +287,7 @@ impl Layout {
             + d.ghosts.heap_bytes()
             + d.cross_pairs.heap_bytes()
             + d.cross_index.heap_bytes()
-            + d.cross_copy.heap_bytes()
+            + d.copy_slot.heap_bytes()
             + cap(&d.presum)
             + d.presum_in.heap_bytes()
             + d.cross_in.heap_bytes()
@@ -325,7 +327,7 @@ impl Domains {
         self.ghosts = Runs::default();
         self.cross_pairs = Runs::default();
         self.cross_index = Runs::default();
-        self.cross_copy = Runs::default();
+        self.copy_slot = Runs::default();
         self.copies = 0;
         self.presum.clear();
         for m in 0..d {
@@ -368,7 +370,7 @@ impl Domains {
                 q
             }));
             self.cross_index.push_run(index);
-            self.cross_copy.push_run(copy);
+            self.copy_slot.push_run(copy);
             self.ghosts.push_run(ghosts);
         }
         self.presum_in = Runs::from_lists(presum_in);
@@ -1087,8 +1089,9 @@ impl Drop for AbandonOnUnwind<'_> {
 
 // SAFETY: the `Disjoint` views are only accessed as the module docs lay out (each element
 // written by one domain's job only; a sphere read by an earlier domain only before its own
-// domain has seen that domain's `evaluated`; a pre-sum, and a cross pair's output, read by the
-// domain of its sphere j only after that); the rest is shared read-only or atomic.
+// domain has seen that domain's `evaluated`; a pre-sum, and a cross pair's copy in
+// `cross_copy`, read by the domain of its sphere j only after that); the rest is shared
+// read-only or atomic.
 unsafe impl Sync for Shared<'_> {}
 
 impl Shared<'_> {
@@ -1174,7 +1177,7 @@ impl Shared<'_> {
                     }
                 }
             }
-            for (c, &slot) in self.plan.cross_copy.of(m).iter().enumerate() {
+            for (c, &slot) in self.plan.copy_slot.of(m).iter().enumerate() {
                 if slot != u32::MAX {
                     // SAFETY: each copy is written by the domain of its pair's i only, and
                     // read by the domain of its j only after it has seen `evaluated[m]`.
@@ -1434,7 +1437,7 @@ mod tests {
         passes: usize,
         law: PassLaw,
         pool: &Pool,
-    ) -> (Layout, Vec<[f64; 6]>, Vec<Vec3>, Vec<PairOutput>) {
+    ) -> ClusterRun {
         let n = kin.len();
         let (mobile, inv) = (vec![false; n], vec![0.0; n]);
         let pos_at_build: Vec<Vec3> = kin.iter().map(|k| k.pos).collect();
@@ -1453,7 +1456,16 @@ mod tests {
         let mut xi: Vec<Vec3> = (0..pairs.len())
             .map(|k| [1e-7 * k as f64, -2e-7, 3e-7])
             .collect();
-        let mut out = vec![PairOutput::default(); pairs.len()];
+        // Stale outputs, as an earlier step leaves them: a pair that does not touch keeps its
+        // force, so adding it by mistake would show.
+        let mut out: Vec<PairOutput> = (0..pairs.len())
+            .map(|k| PairOutput {
+                force_on_i_n: [1.0 + k as f64, -2.0, 3.0],
+                torque_per_radius_n: [0.5, 0.25, -1.0],
+                touching: 1.0,
+            })
+            .collect();
+        let mut worst = None;
         for _ in 0..passes {
             let state = PassState {
                 pairs,
@@ -1462,9 +1474,38 @@ mod tests {
                 xi: &mut xi,
                 out: &mut out,
             };
-            force_pass(&mut layout, pool, law, state, &motion);
+            // The last pass's worst overlap, merged over the domains as the caller merges it.
+            worst = None;
+            for r in force_pass(&mut layout, pool, law, state, &motion) {
+                if let Some(w) = r.worst_overlap {
+                    if worst.is_none_or(|b| outranks(w, b)) {
+                        worst = Some(w);
+                    }
+                }
+            }
         }
-        (layout, ft, xi, out)
+        (layout, ft, xi, out, worst)
+    }
+
+    /// What [`cluster_passes`] returns: the layout, forces, springs, outputs and the last
+    /// pass's worst overlap.
+    type ClusterRun = (
+        Layout,
+        Vec<[f64; 6]>,
+        Vec<Vec3>,
+        Vec<PairOutput>,
+        Option<(f64, usize)>,
+    );
+
+    /// Runs `f` with a pool of two threads (a worker started beside the caller).
+    fn with_two_threads<R>(f: impl FnOnce(&Pool) -> R) -> R {
+        let pool = Pool::new(2);
+        std::thread::scope(|s| {
+            s.spawn(|| pool.worker(1));
+            let r = f(&pool);
+            pool.shutdown();
+            r
+        })
     }
 
     /// With three domains the last domain's spheres have cross pairs from both earlier ones:
@@ -1476,8 +1517,8 @@ mod tests {
         let c = cluster(12);
         let law = cluster_law(1e-6);
         let pool = Pool::new(1);
-        let (_, ft1, xi1, out1) = cluster_passes(&c, 1, 2, law, &pool);
-        let (l3, ft3, xi3, out3) = cluster_passes(&c, 3, 2, law, &pool);
+        let (_, ft1, xi1, out1, _) = cluster_passes(&c, 1, 2, law, &pool);
+        let (l3, ft3, xi3, out3, _) = cluster_passes(&c, 3, 2, law, &pool);
         // The case this test is for: a sphere of the last domain with cross pairs from both.
         assert_eq!(l3.domains(), 3);
         assert!(!l3.domains.cross_in.of(2).is_empty());
@@ -1488,6 +1529,52 @@ mod tests {
         let xb = |v: &[Vec3]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(xb(&xi1), xb(&xi3));
         assert_eq!(out1, out3);
+    }
+
+    /// A larger cluster (domains of several blocks), with spheres moved away so that some
+    /// cross pairs do not touch, and one pair, a cross pair, overlapping more than any other:
+    /// in 2 and 3 domains, on one thread and on two, the forces, springs, outputs and the
+    /// reported worst overlap are the one-domain pass's.
+    #[test]
+    fn non_touching_cross_pairs_and_the_worst_overlap_give_the_one_domain_bits() {
+        let (mut kin, pairs) = cluster(48);
+        for (s, axis) in [(4, 1), (11, 0), (29, 2), (45, 1)] {
+            kin[s].pos[axis] += 1e-2;
+        }
+        // δ / min(d) ≈ 2.0 / 1.8 for pair (3, 40); no other pair reaches 1.0.
+        kin[3].radius = 0.9e-3;
+        kin[40].radius = 1.1e-3;
+        kin[40].pos = [kin[3].pos[0] + 1e-7, kin[3].pos[1], kin[3].pos[2]];
+        let worst_pair = pairs.iter().position(|p| (p.i, p.j) == (3, 40));
+        let c = (kin, pairs);
+        let law = PassLaw {
+            limit: 0.5,
+            ..cluster_law(1e-6)
+        };
+        let (_, ft1, xi1, out1, worst1) = cluster_passes(&c, 1, 3, law, &Pool::new(1));
+        assert_eq!(worst1.map(|w| w.1), worst_pair);
+        assert!(c.1.len() > 2 * BLOCK);
+        let bits = |v: &[[f64; 6]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let xb = |v: &[Vec3]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for d in [2, 3] {
+            for run in [
+                cluster_passes(&c, d, 3, law, &Pool::new(1)),
+                with_two_threads(|pool| cluster_passes(&c, d, 3, law, pool)),
+            ] {
+                let (layout, ft, xi, out, worst) = run;
+                assert_eq!(layout.domains(), d);
+                let cross = &layout.domains.cross_index.items;
+                assert!(cross.iter().any(|&k| !out1[k as usize].is_touching()));
+                assert!(cross.iter().any(|&k| Some(k as usize) == worst_pair));
+                assert_eq!(bits(&ft1), bits(&ft), "{d} domains");
+                assert_eq!(xb(&xi1), xb(&xi), "{d} domains");
+                assert_eq!(out1, out, "{d} domains");
+                assert_eq!(
+                    worst1.map(|(r, k)| (r.to_bits(), k)),
+                    worst.map(|(r, k)| (r.to_bits(), k))
+                );
+            }
+        }
     }
 
     /// A domain whose job panics before it publishes must not leave the later domain
