@@ -10,9 +10,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use granrheo_pipeline::manifest::load_campaign;
-use granrheo_pipeline::parquet_io::read_table;
-use granrheo_pipeline::stages::pack::packing_from_table;
+use granrheo_pipeline::bench::sheared_case;
 use granrheo_sim::{shear_system, Packing};
 
 fn rate(packing: &Packing, spec: &granrheo_sim::ShearSpec, steps: u64) -> f64 {
@@ -29,21 +27,19 @@ fn main() {
         eprintln!("usage: reorder_probe MANIFEST CASE_ID PACKING.parquet STRAIN STEPS");
         std::process::exit(2);
     };
-    let campaign = load_campaign(Path::new(manifest)).expect("manifest");
-    let case = campaign.case(case_id).expect("case id");
-    let packing = packing_from_table(&read_table(Path::new(packing_file)).expect("packing"))
-        .expect("packing table");
-    let spec = case.shear_spec(&packing);
     let strain: f64 = strain.parse().expect("strain");
     let steps: u64 = steps.parse().expect("steps");
-    let (mut sys, total) = shear_system(&packing, &spec).expect("shear system");
-    let shear_steps = (total as f64 * strain / spec.strain_total) as u64;
-    let t0 = Instant::now();
-    sys.advance(shear_steps).expect("shear");
+    let (packing, spec, sys, seconds) = sheared_case(
+        Path::new(manifest),
+        case_id,
+        Path::new(packing_file),
+        strain,
+    )
+    .expect("sheared case");
+    let shear_steps = sys.step_index();
     println!(
-        "sheared {strain} strain ({shear_steps} steps) in {:.1} s: {:.3e} particle-steps/s, {} neighbour rebuilds",
-        t0.elapsed().as_secs_f64(),
-        sys.len() as f64 * shear_steps as f64 / t0.elapsed().as_secs_f64(),
+        "sheared {strain} strain ({shear_steps} steps) in {seconds:.1} s: {:.3e} particle-steps/s, {} neighbour rebuilds",
+        sys.len() as f64 * shear_steps as f64 / seconds,
         sys.neighbour_rebuilds()
     );
     println!(

@@ -444,6 +444,29 @@ pub fn core_link_round_trip_ns(trips: u64) -> f64 {
     runs[2]
 }
 
+/// A case of a manifest sheared from a cached packing for `strain` (the probes in `examples/`):
+/// the packing, the case's shear spec, the system after the strain and the wall seconds that
+/// took.
+pub fn sheared_case(
+    manifest: &std::path::Path,
+    case_id: &str,
+    packing_file: &std::path::Path,
+    strain: f64,
+) -> Result<(Packing, ShearSpec, granrheo_sim::System, f64), String> {
+    let campaign = crate::manifest::load_campaign(manifest).map_err(|e| e.to_string())?;
+    let case = campaign
+        .case(case_id)
+        .ok_or_else(|| format!("no case {case_id} in {}", manifest.display()))?;
+    let table = crate::parquet_io::read_table(packing_file).map_err(|e| e.to_string())?;
+    let packing = crate::stages::pack::packing_from_table(&table).map_err(|e| e.to_string())?;
+    let spec = case.shear_spec(&packing);
+    let (mut sys, total) = shear_system(&packing, &spec).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    sys.advance((total as f64 * strain / spec.strain_total) as u64)
+        .map_err(|e| e.to_string())?;
+    Ok((packing, spec, sys, start.elapsed().as_secs_f64()))
+}
+
 /// Particle-steps per second of `steps` steps of the reference shear (μ_p = 0.4) on `cell` at
 /// `threads` engine threads: the probes' one timed run (`examples/`), without the report.
 pub fn reference_rate(cell: &Packing, threads: usize, steps: u64) -> Result<f64, String> {
