@@ -11,21 +11,17 @@
 //! `cargo run --release --example tall_cell_probe -- MANIFEST CASE_ID PACKING.parquet STRAIN STEPS ROUNDS`
 
 use std::path::Path;
-use std::time::Instant;
 
 use granrheo_pipeline::bench::{
-    core_link_round_trip_ns, reference_cell, reference_rate, sheared_case,
+    core_link_round_trip_ns, reference_cell, reference_rate, shear_rate, sheared_case,
 };
-use granrheo_sim::{shear_system, Packing, ShearSpec};
+use granrheo_sim::{Packing, ShearSpec};
 
 /// Particle-steps per second of `steps` steps of `spec` from `cell` at `threads` threads.
 fn rate(cell: &Packing, spec: &ShearSpec, threads: usize, steps: u64) -> f64 {
     let mut spec = *spec;
     spec.numerics.threads = threads;
-    let (mut sys, _) = shear_system(cell, &spec).expect("shear system");
-    let t0 = Instant::now();
-    sys.advance(steps).expect("timed steps");
-    cell.spheres.len() as f64 * steps as f64 / t0.elapsed().as_secs_f64()
+    shear_rate(cell, &spec, steps).expect("timed steps")
 }
 
 fn main() {

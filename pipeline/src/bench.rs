@@ -470,8 +470,12 @@ pub fn sheared_case(
 /// Particle-steps per second of `steps` steps of the reference shear (μ_p = 0.4) on `cell` at
 /// `threads` engine threads: the probes' one timed run (`examples/`), without the report.
 pub fn reference_rate(cell: &Packing, threads: usize, steps: u64) -> Result<f64, String> {
-    let spec = reference_shear_spec(threads, 0.4, 1e3);
-    let (mut sys, _) = shear_system(cell, &spec).map_err(|e| e.to_string())?;
+    shear_rate(cell, &reference_shear_spec(threads, 0.4, 1e3), steps)
+}
+
+/// Particle-steps per second of `steps` steps of `spec` from `cell` (the probes' timed run).
+pub fn shear_rate(cell: &Packing, spec: &ShearSpec, steps: u64) -> Result<f64, String> {
+    let (mut sys, _) = shear_system(cell, spec).map_err(|e| e.to_string())?;
     let start = Instant::now();
     sys.advance(steps).map_err(|e| e.to_string())?;
     Ok(cell.spheres.len() as f64 * steps as f64 / start.elapsed().as_secs_f64())

@@ -108,6 +108,18 @@ pub(crate) fn outranks(w: (f64, usize), b: (f64, usize)) -> bool {
     }
 }
 
+/// The worst overlap over all the domains' reports: what one pass in pair order finds, whatever
+/// the split ([`outranks`]).
+pub(crate) fn worst_overlap(reports: &[DomainReport]) -> Option<(f64, usize)> {
+    reports
+        .iter()
+        .filter_map(|r| r.worst_overlap)
+        .fold(None, |worst, w| match worst {
+            Some(b) if !outranks(w, b) => Some(b),
+            _ => Some(w),
+        })
+}
+
 /// Pairs per block of the force pass ([`Batch::add_pairs`]): its touching list (1 KiB) and
 /// outputs (≤ 14 KiB) stay in the L1 cache between the law and the additions.
 const BLOCK: usize = 256;
@@ -230,10 +242,8 @@ struct Domains {
     cross_pairs: Runs<Pair>,
     cross_index: Runs<u32>,
     /// Per cross pair, its slot in the scratch's `cross_copy` when the domain of its j adds
-    /// it one by one, else `u32::MAX`.
+    /// it one by one (one slot per entry of `cross_in`), else `u32::MAX`.
     copy_slot: Runs<u32>,
-    /// Number of those slots.
-    copies: usize,
     /// Per ghost, whether its domain is the first whose cross pairs end in the sphere (and so
     /// makes its pre-sum).
     presum: Vec<bool>,
@@ -268,7 +278,7 @@ impl Layout {
                 ghost_kin: vec![Kin::default(); ghosts],
                 ghost_ft: vec![[0.0; 6]; ghosts],
                 touching: vec![0; pairs.len()],
-                cross_copy: vec![PairOutput::default(); self.domains.copies],
+                cross_copy: vec![PairOutput::default(); self.domains.cross_in.items.len()],
             };
         }
     }
@@ -328,7 +338,7 @@ impl Domains {
         self.cross_pairs = Runs::default();
         self.cross_index = Runs::default();
         self.copy_slot = Runs::default();
-        self.copies = 0;
+        let mut copies = 0u32;
         self.presum.clear();
         for m in 0..d {
             let s1 = sb[m + 1];
@@ -347,9 +357,9 @@ impl Domains {
                     if *source == m as u32 {
                         return u32::MAX;
                     }
-                    cross_in[domain_of(sb, j as usize)].push((j, self.copies as u32));
-                    self.copies += 1;
-                    self.copies as u32 - 1
+                    cross_in[domain_of(sb, j as usize)].push((j, copies));
+                    copies += 1;
+                    copies - 1
                 })
                 .collect();
             let mut ghosts: Vec<u32> = index.iter().map(|&k| pairs[k as usize].j).collect();
@@ -1325,6 +1335,7 @@ impl Shared<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::parallel::tests::with_pool;
 
     /// A pass with this dt panics in its first domain's job (`Shared::run`).
     pub(super) const PANIC_IN_FIRST_DOMAIN_DT: f64 = 1.2345e-9;
@@ -1475,14 +1486,7 @@ mod tests {
                 out: &mut out,
             };
             // The last pass's worst overlap, merged over the domains as the caller merges it.
-            worst = None;
-            for r in force_pass(&mut layout, pool, law, state, &motion) {
-                if let Some(w) = r.worst_overlap {
-                    if worst.is_none_or(|b| outranks(w, b)) {
-                        worst = Some(w);
-                    }
-                }
-            }
+            worst = worst_overlap(&force_pass(&mut layout, pool, law, state, &motion));
         }
         (layout, ft, xi, out, worst)
     }
@@ -1496,17 +1500,6 @@ mod tests {
         Vec<PairOutput>,
         Option<(f64, usize)>,
     );
-
-    /// Runs `f` with a pool of two threads (a worker started beside the caller).
-    fn with_two_threads<R>(f: impl FnOnce(&Pool) -> R) -> R {
-        let pool = Pool::new(2);
-        std::thread::scope(|s| {
-            s.spawn(|| pool.worker(1));
-            let r = f(&pool);
-            pool.shutdown();
-            r
-        })
-    }
 
     /// With three domains the last domain's spheres have cross pairs from both earlier ones:
     /// their sums start from the first domain's pre-sums and go on with the second domain's
@@ -1559,7 +1552,7 @@ mod tests {
         for d in [2, 3] {
             for run in [
                 cluster_passes(&c, d, 3, law, &Pool::new(1)),
-                with_two_threads(|pool| cluster_passes(&c, d, 3, law, pool)),
+                with_pool(2, |pool| cluster_passes(&c, d, 3, law, pool)),
             ] {
                 let (layout, ft, xi, out, worst) = run;
                 assert_eq!(layout.domains(), d);
@@ -1584,14 +1577,10 @@ mod tests {
         let (done_tx, done_rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let c = cluster(12);
-            let pool = Pool::new(2);
-            let result = std::thread::scope(|s| {
-                s.spawn(|| pool.worker(1));
-                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    cluster_passes(&c, 2, 1, cluster_law(PANIC_IN_FIRST_DOMAIN_DT), &pool);
-                }));
-                pool.shutdown();
-                r
+            let result = with_pool(2, |pool| {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    cluster_passes(&c, 2, 1, cluster_law(PANIC_IN_FIRST_DOMAIN_DT), pool);
+                }))
             });
             let message = result
                 .err()

@@ -408,7 +408,7 @@ impl<T> SyncPtr<T> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     //! Direct tests of the pool (also run under Miri: `cargo +nightly miri test -p
     //! granrheo-sim --lib parallel`, see .ci/run).
 
@@ -426,8 +426,8 @@ mod tests {
     }
 
     /// Runs `body` on a pool of `threads` members (workers spawned in a scope, as the engine
-    /// does).
-    fn with_pool<R>(threads: usize, body: impl FnOnce(&Pool) -> R) -> R {
+    /// does); also the force pass's tests' pool.
+    pub(crate) fn with_pool<R>(threads: usize, body: impl FnOnce(&Pool) -> R) -> R {
         let pool = Pool::new(threads);
         std::thread::scope(|s| {
             for k in 1..threads {

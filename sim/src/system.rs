@@ -19,7 +19,7 @@
 use crate::checkpoint::{PairOutput, PairRecord, SystemCheckpoint};
 use crate::contact::ContactLaw;
 use crate::error::SimError;
-use crate::force_pass::{force_pass, outranks, Kin, Layout, Motion, PassLaw, PassState};
+use crate::force_pass::{force_pass, worst_overlap, Kin, Layout, Motion, PassLaw, PassState};
 use crate::integrator;
 use crate::material::sphere_mass_kg;
 use crate::neighbor::{CellList, Pair, Space};
@@ -568,16 +568,6 @@ impl System {
     fn compute_forces(&mut self, fuse_next: bool, pool: &Pool) -> Result<(), SimError> {
         let dt = self.cfg.dt_s;
         let limit = self.cfg.max_overlap_fraction;
-        // The worst overlap over all pairs: the largest ratio, the lowest pair index among
-        // equals (what one pass in pair order finds), whatever the chunking.
-        let mut worst: Option<(f64, usize)> = None;
-        let mut consider = |w: Option<(f64, usize)>| {
-            if let Some(w) = w {
-                if worst.is_none_or(|b| outranks(w, b)) {
-                    worst = Some(w);
-                }
-            }
-        };
         let (walls, wall_state) = (
             wall_motion(&self.cfg, &self.walls, &self.pos_at_build),
             self.wall_state(),
@@ -608,10 +598,7 @@ impl System {
                 walls: Some((walls, wall_state)),
             },
         );
-        for r in &reports {
-            consider(r.worst_overlap);
-        }
-        if let Some((ratio, k)) = worst {
+        if let Some((ratio, k)) = worst_overlap(&reports) {
             let p = self.pairs[k];
             return Err(SimError::Unstable {
                 step: self.step + 1,
