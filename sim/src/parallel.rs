@@ -32,16 +32,17 @@ const STRAGGLER_MARGIN: Duration = Duration::from_millis(2);
 /// See [`STRAGGLER_MARGIN`].
 const SOLO_REGIONS: u32 = 256;
 
-/// Fewest spheres per engine thread worth a thread. Measured on the 2-core build machine
+/// Fewest spheres per engine thread worth a thread, by default (`granrheo run
+/// --spheres-per-thread` sets another). Measured on the 2-core build machine
 /// (docs/measurements.md §10): quick's packing (≈ 850 spheres) ran 1.12× faster at 2 threads on
 /// an idle machine but 1.75× slower with one core taken by another process; the 2 544-sphere
 /// reference cell ran 1.5–1.85× faster idle and 0.8× as fast with that load.
 pub const MIN_SPHERES_PER_THREAD: usize = 1000;
 
 /// The engine threads a run of `spheres` spheres gets when `requested` are asked for: no more
-/// than one per [`MIN_SPHERES_PER_THREAD`], at least one. Results never depend on it.
-pub fn threads_for(requested: usize, spheres: usize) -> usize {
-    requested.min(spheres / MIN_SPHERES_PER_THREAD).max(1)
+/// than one per `spheres_per_thread` (0 counts as 1), at least one. Results never depend on it.
+pub fn threads_for(requested: usize, spheres: usize, spheres_per_thread: usize) -> usize {
+    requested.min(spheres / spheres_per_thread.max(1)).max(1)
 }
 
 type Job = dyn Fn(usize) + Sync + 'static;
@@ -570,9 +571,12 @@ pub(crate) mod tests {
 
     #[test]
     fn threads_for_gives_one_thread_per_thousand_spheres() {
-        assert_eq!(threads_for(4, 999), 1);
-        assert_eq!(threads_for(4, 2544), 2);
-        assert_eq!(threads_for(2, 12_000), 2);
-        assert_eq!(threads_for(0, 5000), 1);
+        let per = MIN_SPHERES_PER_THREAD;
+        assert_eq!(threads_for(4, 999, per), 1);
+        assert_eq!(threads_for(4, 2544, per), 2);
+        assert_eq!(threads_for(2, 12_000, per), 2);
+        assert_eq!(threads_for(0, 5000, per), 1);
+        assert_eq!(threads_for(2, 278, 100), 2);
+        assert_eq!(threads_for(3, 278, 0), 3);
     }
 }

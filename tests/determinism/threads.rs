@@ -179,12 +179,13 @@ fn fire_packing_is_the_one_thread_bytes() {
 fn small_runs_get_at_most_one_thread_per_thousand_spheres() {
     use granrheo_sim::parallel::{threads_for, MIN_SPHERES_PER_THREAD};
     assert_eq!(MIN_SPHERES_PER_THREAD, 1000);
-    assert_eq!(threads_for(2, 278), 1);
-    assert_eq!(threads_for(2, 850), 1);
-    assert_eq!(threads_for(2, 2544), 2);
-    assert_eq!(threads_for(8, 2544), 2);
-    assert_eq!(threads_for(1, 100_000), 1);
-    assert_eq!(threads_for(4, 0), 1);
+    let per = MIN_SPHERES_PER_THREAD;
+    assert_eq!(threads_for(2, 278, per), 1);
+    assert_eq!(threads_for(2, 850, per), 1);
+    assert_eq!(threads_for(2, 2544, per), 2);
+    assert_eq!(threads_for(8, 2544, per), 2);
+    assert_eq!(threads_for(1, 100_000, per), 1);
+    assert_eq!(threads_for(4, 0, per), 1);
 }
 
 /// A checkpoint taken some steps after a restore holds the bytes of the run that never

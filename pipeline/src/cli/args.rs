@@ -12,9 +12,10 @@ pub const USAGE: &str = "\
 granrheo — cached, verifiable reproduction of friction-dependent granular rheology
 
 Usage:
-  granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force STAGE|CASE]...
-               [--case ID]... | [--shard i/n]
-  granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet]
+  granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--spheres-per-thread N] [--quiet]
+               [--force STAGE|CASE]... [--case ID]... | [--shard i/n]
+  granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--spheres-per-thread N]
+               [--quiet]
   granrheo plan MANIFEST [--results DIR] [-j N] [--force STAGE|CASE]...
   granrheo status [MANIFEST] [--results DIR] [--why]
   granrheo verify [--results DIR]
@@ -38,6 +39,8 @@ Options:
   -j, --jobs N    independent nodes computed in parallel (default: the number of cores);
                   never changes a result
   --threads N     engine threads per shear run (default: the manifest's numerics.threads)
+  --spheres-per-thread N
+                  at most one engine thread per N spheres of a run (default 1000)
   --quiet, -q     no progress bars and no per-node lines
   --force X       recompute every node of stage X (pack, shear, observe, fit, report), or
                   every node of case X (a case id), or everything (all)
@@ -221,6 +224,8 @@ pub struct RunArgs {
     pub jobs: usize,
     /// Engine threads override.
     pub threads: Option<usize>,
+    /// Fewest spheres per engine thread (`--spheres-per-thread`).
+    pub spheres_per_thread: usize,
     /// No bars, no lines.
     pub quiet: bool,
     /// `--force` values.
@@ -255,6 +260,7 @@ struct Options {
     results: Option<PathBuf>,
     jobs: Option<usize>,
     threads: Option<usize>,
+    spheres_per_thread: Option<usize>,
     steps: Option<u64>,
     quiet: bool,
     json: bool,
@@ -364,6 +370,7 @@ fn option_help(option: &str) -> &'static str {
         "--results" => "  --results DIR   results directory (cache in DIR/cache-v1, reports in DIR/<campaign>/);\n                  default ./results",
         "-j" => "  -j, --jobs N    independent nodes computed in parallel, 1 to 256 (default: the number\n                  of cores); never changes a result",
         "--threads" => "  --threads N     engine threads per run, 1 to 256 (default: the manifest's numerics.threads);\n                  never changes a result",
+        "--spheres-per-thread" => "  --spheres-per-thread N  at most one engine thread per N spheres of a run, 1 to 1e9\n                  (default 1000: fewer is slower on small cells); never changes a result",
         "--quiet" => "  --quiet, -q     no progress bars and no per-node lines",
         "--force" => "  --force X       recompute every node of stage X (pack, shear, observe, fit, report), of\n                  case X (a case id), or everything (all); may be repeated",
         "--why" => "  --why           accepted for habit: status always says why a node is missing",
@@ -389,13 +396,13 @@ pub fn command_help(command: &str) -> Option<String> {
     let (what, usage, options): (&str, &str, &[&str]) = match command {
         "run" => (
             "Runs a campaign: every node that is not cached, then exports its report.",
-            "granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--quiet] [--force X]... [--case ID]... | [--shard i/n]",
-            &["--results", "-j", "--threads", "--quiet", "--force", "--case", "--shard"],
+            "granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--spheres-per-thread N] [--quiet] [--force X]... [--case ID]... | [--shard i/n]",
+            &["--results", "-j", "--threads", "--spheres-per-thread", "--quiet", "--force", "--case", "--shard"],
         ),
         "reproduce-paper" => (
             "Runs a campaign (default manifests/quick.toml) and prints the paper-vs-ours table.",
-            "granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--quiet] [--force X]...",
-            &["--results", "-j", "--threads", "--quiet", "--force"],
+            "granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--spheres-per-thread N] [--quiet] [--force X]...",
+            &["--results", "-j", "--threads", "--spheres-per-thread", "--quiet", "--force"],
         ),
         "plan" => (
             "Dry run: every node, why it would run or that it is cached, and its work in particle-steps;\nthe export's state; an estimated wall time (speed from the cached entries, or a short\ncalibration run); last, the node counts and the total work.",
@@ -492,6 +499,17 @@ fn parse_options(command: &str, args: &[String]) -> Result<Options, String> {
                 let v = value("--threads")?;
                 o.threads = Some(number(command, "--threads", &v, 1usize, MAX_THREADS)?);
                 o.seen.push("--threads");
+            }
+            "--spheres-per-thread" => {
+                let v = value("--spheres-per-thread")?;
+                o.spheres_per_thread = Some(number(
+                    command,
+                    "--spheres-per-thread",
+                    &v,
+                    1usize,
+                    1_000_000_000,
+                )?);
+                o.seen.push("--spheres-per-thread");
             }
             "--steps" => {
                 let v = value("--steps")?;
@@ -651,13 +669,21 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                     "--results",
                     "-j",
                     "--threads",
+                    "--spheres-per-thread",
                     "--quiet",
                     "--force",
                     "--case",
                     "--shard",
                 ]
             } else {
-                &["--results", "-j", "--threads", "--quiet", "--force"]
+                &[
+                    "--results",
+                    "-j",
+                    "--threads",
+                    "--spheres-per-thread",
+                    "--quiet",
+                    "--force",
+                ]
             };
             only(command, &o, allowed)?;
             if !o.cases.is_empty() && o.shard.is_some() {
@@ -685,6 +711,9 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 results,
                 jobs: o.jobs.unwrap_or_else(default_jobs),
                 threads: o.threads,
+                spheres_per_thread: o
+                    .spheres_per_thread
+                    .unwrap_or(granrheo_sim::parallel::MIN_SPHERES_PER_THREAD),
                 quiet: o.quiet,
                 force: o.force,
                 select: match (o.shard, o.cases.is_empty()) {
@@ -913,6 +942,7 @@ mod tests {
                 results: "out".into(),
                 jobs: 2,
                 threads: Some(3),
+                spheres_per_thread: granrheo_sim::parallel::MIN_SPHERES_PER_THREAD,
                 quiet: true,
                 force: vec!["shear".into(), "mu0.1_I0.01_r0".into()],
                 select: Selection::All,

@@ -279,6 +279,7 @@ pub fn run(args: &RunArgs) -> Result<Option<RunResult>> {
         campaign: &campaign,
         threads,
         pack_threads,
+        spheres_per_thread: args.spheres_per_thread,
     };
     let report_exec = execute(&dag, &store, &forced, args.jobs, &runner, &progress);
     progress.finish();

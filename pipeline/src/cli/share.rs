@@ -367,11 +367,7 @@ pub fn verify_recompute(manifest: &Path, results: &Path, n: usize, seed: u64) ->
             let to = scratch.entry_dir(node.stage.name(), &node.key);
             copy_dir(&from, &to)?;
         }
-        let runner = CampaignRunner {
-            campaign: &campaign,
-            threads: campaign.threads,
-            pack_threads: campaign.threads,
-        };
+        let runner = CampaignRunner::new(&campaign, campaign.threads);
         let forced = vec![false; sub.nodes.len()];
         let report = execute(&sub, &scratch, &forced, 1, &runner, &Silent);
         report.ok()?;
@@ -536,11 +532,7 @@ fn case_start(
     let mut keep = vec![false; dag.nodes.len()];
     keep[pack_index] = true;
     let sub = dag.subset(&keep);
-    let runner = CampaignRunner {
-        campaign,
-        threads: campaign.threads,
-        pack_threads: campaign.threads,
-    };
+    let runner = CampaignRunner::new(campaign, campaign.threads);
     execute(&sub, store, &[false], 1, &runner, &Silent).ok()?;
     let packing_path = store.entry_dir("pack", &pack.key);
     granrheo_pipeline::cache::store::verify_entry(&packing_path, Some(("pack", &pack.key)))?;

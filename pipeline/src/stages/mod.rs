@@ -207,6 +207,37 @@ pub struct CampaignRunner<'a> {
     /// Engine threads per pack run: a campaign's few packings run while nothing else can (every
     /// shear waits for its packing), so they get the cores the shear runs will share.
     pub pack_threads: usize,
+    /// Fewest spheres per engine thread (`granrheo_sim::parallel::threads_for`).
+    pub spheres_per_thread: usize,
+}
+
+impl<'a> CampaignRunner<'a> {
+    /// `threads` engine threads per pack and shear run, at most one per
+    /// [`granrheo_sim::parallel::MIN_SPHERES_PER_THREAD`] spheres.
+    pub fn new(campaign: &'a Campaign, threads: usize) -> Self {
+        CampaignRunner {
+            campaign,
+            threads,
+            pack_threads: threads,
+            spheres_per_thread: granrheo_sim::parallel::MIN_SPHERES_PER_THREAD,
+        }
+    }
+}
+
+/// The engine threads a pack or shear run asks for, and the fewest spheres worth a thread.
+#[derive(Clone, Copy, Debug)]
+pub struct EngineThreads {
+    /// Threads asked for.
+    pub requested: usize,
+    /// Fewest spheres per thread.
+    pub spheres_per_thread: usize,
+}
+
+impl EngineThreads {
+    /// The threads a run of `spheres` spheres gets.
+    pub fn for_spheres(self, spheres: usize) -> usize {
+        granrheo_sim::parallel::threads_for(self.requested, spheres, self.spheres_per_thread)
+    }
 }
 
 impl NodeRunner<Job> for CampaignRunner<'_> {
@@ -216,9 +247,13 @@ impl NodeRunner<Job> for CampaignRunner<'_> {
         ctx: &RunContext<'_>,
     ) -> Result<BTreeMap<String, String>, BoxedSource> {
         let c = self.campaign;
+        let threads = |requested| EngineThreads {
+            requested,
+            spheres_per_thread: self.spheres_per_thread,
+        };
         match node.job {
-            Job::Pack { case } => pack::run(&c.cases[case], self.pack_threads, ctx),
-            Job::Shear { case } => shear::run(&c.cases[case], self.threads, ctx),
+            Job::Pack { case } => pack::run(&c.cases[case], threads(self.pack_threads), ctx),
+            Job::Shear { case } => shear::run(&c.cases[case], threads(self.threads), ctx),
             Job::Observe { case } => observe::run(c, &c.cases[case], ctx),
             Job::Fit => fit::run(c, ctx),
             Job::Report => report::run(c, ctx),

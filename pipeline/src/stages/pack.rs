@@ -159,11 +159,11 @@ pub fn pack_fraction(p: granrheo_sim::PackProgress, first_ke: &mut Option<f64>) 
 /// Computes a pack node.
 pub fn run(
     case: &crate::manifest::Case,
-    threads: usize,
+    threads: super::EngineThreads,
     ctx: &crate::dag::RunContext<'_>,
 ) -> std::result::Result<BTreeMap<String, String>, crate::error::BoxedSource> {
     let mut spec = case.pack;
-    spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, spec.cell.n_mobile);
+    spec.numerics.threads = threads.for_spheres(spec.cell.n_mobile);
     (ctx.progress)(0.0);
     let mut first_ke: Option<f64> = None;
     let packing = granrheo_sim::pack_observed(&spec, &mut |p| {
@@ -172,7 +172,10 @@ pub fn run(
     (ctx.progress)(1.0);
     ctx.out
         .write_table(PACKING_FILE, &packing_table(&packing))?;
-    Ok(packing_summary(&packing))
+    let mut summary = packing_summary(&packing);
+    // Beside the entry's wall time, which depends on it (no artifact does).
+    summary.insert("engine_threads".into(), spec.numerics.threads.to_string());
+    Ok(summary)
 }
 
 #[cfg(test)]

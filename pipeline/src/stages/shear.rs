@@ -741,7 +741,7 @@ fn resume_point(ctx: &crate::dag::RunContext<'_>) -> Option<LoadedShear> {
 /// A node killed while running resumes from its last checkpoint, to the same bytes.
 pub fn run(
     case: &crate::manifest::Case,
-    threads: usize,
+    threads: super::EngineThreads,
     ctx: &crate::dag::RunContext<'_>,
 ) -> std::result::Result<BTreeMap<String, String>, crate::error::BoxedSource> {
     let start = match case.start {
@@ -753,7 +753,7 @@ pub fn run(
     };
     let packing = &start.packing;
     let mut spec = case.shear_spec(packing);
-    spec.numerics.threads = granrheo_sim::parallel::threads_for(threads, packing.spheres.len());
+    spec.numerics.threads = threads.for_spheres(packing.spheres.len());
     let new_recorder = || {
         let mut r = ColumnRecorder::new(spec.strain_total, ctx.progress)
             .with_checkpoints(ctx.checkpoints.clone(), case.protocol.checkpoint);
@@ -818,6 +818,8 @@ pub fn run(
         ctx.out.write_table(FINAL_SPRINGS_FILE, &springs)?;
     }
     let mut out = shear_summary(&recorder.samples, &recorder.snapshots, &summary);
+    // Beside the entry's wall time, which depends on it (no artifact does).
+    out.insert("engine_threads".into(), spec.numerics.threads.to_string());
     if stop_reason != StopReason::FixedStrain {
         out.insert("stop_reason".into(), stop_reason.name().into());
     }

@@ -77,21 +77,22 @@ fn rerun_recomputes_nothing_and_an_altered_file_is_named_then_recomputed() {
 /// same bytes as an uninterrupted run.
 #[test]
 fn sigkill_at_any_moment_leaves_a_valid_cache_and_rerun_completes_only_the_missing_work() {
-    for delay_ms in [150u64, 700, 1500] {
-        let dir = temp_dir(&format!("kill{delay_ms}"));
-        kill_run_after(&tiny(), &dir, delay_ms);
-        let present = entry_count(&dir);
+    // During the pack, during the shears, during the observes.
+    for (entries, delay_ms) in [(0usize, 40u64), (1, 10), (5, 0)] {
+        let dir = temp_dir(&format!("kill{entries}"));
+        let present = kill_run_after(&tiny(), &dir, entries, delay_ms);
+        assert!(present < TINY_NODES, "the kill left a complete cache");
         let rerun = run_tiny(&dir, &[]);
         assert_eq!(
             computed_nodes(&rerun).len(),
             TINY_NODES - present,
-            "kill at {delay_ms} ms left {present} entries: {}",
+            "kill at {entries} entries + {delay_ms} ms left {present} entries: {}",
             text(&rerun)
         );
         assert_eq!(
             &artifact_digests(&dir),
             reference_digests(),
-            "kill at {delay_ms} ms"
+            "kill at {entries} entries + {delay_ms} ms"
         );
         // The dead run's temporary directories and locks are garbage now.
         let gc = run(&["gc", "--results", dir.to_str().unwrap()]);

@@ -45,13 +45,21 @@ fn a_chained_campaign_is_the_same_bytes_at_any_job_and_thread_count_and_survives
         .count();
     assert_eq!(finals, 2, "{reference:?}");
     let two = temp_dir("chain-j2");
-    run_chain(&manifest, &two, &["-j", "2", "--threads", "2"]);
-    assert_eq!(artifact_digests(&two), reference, "-j 2 --threads 2");
+    let mut args = vec!["-j", "2"];
+    args.extend(TWO_ENGINE_THREADS);
+    run_chain(&manifest, &two, &args);
+    assert_two_engine_threads(&two);
+    assert_eq!(
+        artifact_digests(&two),
+        reference,
+        "-j 2, two engine threads"
+    );
 
-    for delay_ms in [300u64, 1200] {
-        let dir = temp_dir(&format!("chain-kill{delay_ms}"));
-        kill_run_after(&manifest, &dir, delay_ms);
-        let present = entry_count(&dir);
+    // During the pack, and in the middle of the chains.
+    for (entries, delay_ms) in [(0usize, 60u64), (3, 0)] {
+        let dir = temp_dir(&format!("chain-kill{entries}"));
+        let present = kill_run_after(&manifest, &dir, entries, delay_ms);
+        assert!(present < TINY_NODES, "the kill left a complete cache");
         let rerun = run(&[
             "run",
             manifest.to_str().unwrap(),
@@ -62,11 +70,15 @@ fn a_chained_campaign_is_the_same_bytes_at_any_job_and_thread_count_and_survives
         assert_eq!(
             computed_nodes(&rerun).len(),
             TINY_NODES - present,
-            "kill at {delay_ms} ms left {present} entries; the rerun computes only the rest: {}",
+            "kill at {entries} entries + {delay_ms} ms left {present} entries; the rerun computes only the rest: {}",
             text(&rerun)
         );
         assert_eq!(entry_count(&dir), TINY_NODES);
-        assert_eq!(artifact_digests(&dir), reference, "kill at {delay_ms} ms");
+        assert_eq!(
+            artifact_digests(&dir),
+            reference,
+            "kill at {entries} entries + {delay_ms} ms"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
     for d in [m, one, two] {

@@ -1,12 +1,15 @@
 //! Byte identity of the artifacts: twice in a row, at -j 1 and -j 2, with 1 and 2 engine
-//! threads.
+//! threads (two really: `TWO_ENGINE_THREADS`, checked in the entries' `meta.toml`).
 
 use super::support::*;
 
 #[test]
 fn same_bytes_at_any_job_and_thread_count() {
     let dir = temp_dir("j2t2");
-    run_tiny(&dir, &["-j", "2", "--threads", "2"]);
+    let mut args = vec!["-j", "2"];
+    args.extend(TWO_ENGINE_THREADS);
+    run_tiny(&dir, &args);
+    assert_two_engine_threads(&dir);
     let digests = artifact_digests(&dir);
     // pack 1, shear 4 × (timeseries, frames, snapshots, contacts), observe 4 × (row,
     // histograms, profile), fit 2, and the report's files.
@@ -49,7 +52,10 @@ fn every_written_file_is_the_same_at_one_and_two_threads() {
     let one = temp_dir("t1");
     let two = temp_dir("t2");
     run_tiny(&one, &["-j", "1", "--threads", "1", "--quiet"]);
-    run_tiny(&two, &["-j", "1", "--threads", "2", "--quiet"]);
+    let mut args = vec!["-j", "1", "--quiet"];
+    args.extend(TWO_ENGINE_THREADS);
+    run_tiny(&two, &args);
+    assert_two_engine_threads(&two);
     let (a, b) = (files(&one), files(&two));
     assert_eq!(
         a.keys().collect::<Vec<_>>(),

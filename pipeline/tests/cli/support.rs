@@ -155,22 +155,66 @@ pub fn plan_lines(manifest: &Path, results: &Path) -> Vec<String> {
         .collect()
 }
 
-/// Starts `granrheo run MANIFEST --results RESULTS --quiet`, SIGKILLs it after `delay_ms`, and
-/// checks that whatever cache it left verifies (no entry half written).
-pub fn kill_run_after(manifest: &Path, results: &Path, delay_ms: u64) {
+/// Starts `granrheo run MANIFEST --results RESULTS --quiet`, SIGKILLs it `delay_ms` after
+/// its cache holds `entries` complete entries, and checks that whatever cache it left verifies
+/// (no entry half written). Returns the complete entries left. Panics if the run ended before
+/// the kill: the caller would then test nothing (the tiny campaign takes well under a second,
+/// so the moment is counted in entries, not in time from the start).
+pub fn kill_run_after(manifest: &Path, results: &Path, entries: usize, delay_ms: u64) -> usize {
     let mut child = spawn_quiet_run(manifest, results);
+    while entry_count(results) < entries {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before {entries} entries were complete"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
     std::thread::sleep(std::time::Duration::from_millis(delay_ms));
-    child.kill().unwrap(); // SIGKILL on Unix
+    let running = child.try_wait().unwrap().is_none();
+    let _ = child.kill(); // SIGKILL on Unix
     child.wait().unwrap();
+    assert!(
+        running,
+        "the run ended before its kill ({entries} entries + {delay_ms} ms)"
+    );
     if results.join("cache-v1").is_dir() {
         let v = run(&["verify", "--results", results.to_str().unwrap()]);
         assert_eq!(
             v.status.code(),
             Some(0),
-            "after kill at {delay_ms} ms: {}",
+            "after kill at {entries} entries + {delay_ms} ms: {}",
             text(&v)
         );
     }
+    entry_count(results)
+}
+
+/// `--threads 2` with one engine thread per 100 spheres, so that the tiny cell (≈ 280 spheres)
+/// really runs two engine threads (at the default of one per 1 000 it would get one).
+pub const TWO_ENGINE_THREADS: [&str; 4] = ["--threads", "2", "--spheres-per-thread", "100"];
+
+/// The engine threads each pack and shear entry of `results` recorded in its `meta.toml`
+/// (`engine_threads` of its summary), as (stage, threads) → entries.
+pub fn engine_threads_used(results: &Path) -> BTreeMap<(String, String), usize> {
+    let mut out = BTreeMap::new();
+    for stage in ["pack", "shear"] {
+        let Ok(dirs) = std::fs::read_dir(results.join("cache-v1").join(stage)) else {
+            continue;
+        };
+        for dir in dirs {
+            let meta = dir.unwrap().path().join("meta.toml");
+            let Ok(text) = std::fs::read_to_string(&meta) else {
+                continue;
+            };
+            let value: toml::Value = toml::from_str(&text).unwrap();
+            let threads = value["summary"]["engine_threads"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{} has no engine_threads", meta.display()))
+                .to_string();
+            *out.entry((stage.to_string(), threads)).or_default() += 1;
+        }
+    }
+    out
 }
 
 /// Starts `granrheo run MANIFEST --results RESULTS --quiet` in the background.
@@ -204,4 +248,12 @@ pub fn run_manifest(manifest: &Path, results: &Path, extra: &[&str]) -> Output {
 /// [`run_manifest`]'s stderr.
 pub fn run_to_end(manifest: &Path, results: &Path, extra: &[&str]) -> String {
     String::from_utf8_lossy(&run_manifest(manifest, results, extra).stderr).into_owned()
+}
+
+/// The tiny campaign's pack and its four shear runs each ran two engine threads.
+pub fn assert_two_engine_threads(results: &Path) {
+    let expected: BTreeMap<(String, String), usize> = [(("pack", "2"), 1), (("shear", "2"), 4)]
+        .map(|((s, t), n)| ((s.to_string(), t.to_string()), n))
+        .into();
+    assert_eq!(engine_threads_used(results), expected);
 }
