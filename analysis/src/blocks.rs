@@ -89,9 +89,15 @@ fn blocked_se(x: &[f64], block_size: usize) -> (f64, usize) {
 
 /// t statistic of the slope of a least-squares line through `y` against its index.
 pub fn drift_t(y: &[f64]) -> f64 {
+    trend(y).1
+}
+
+/// The slope (per index step) of a least-squares line through `y` against its index, and the
+/// slope's t statistic (slope / its standard error; 0 for fewer than three values).
+pub fn trend(y: &[f64]) -> (f64, f64) {
     let n = y.len();
     if n < 3 {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let k_mean = (n - 1) as f64 / 2.0;
     let y_mean = mean(y);
@@ -113,13 +119,14 @@ pub fn drift_t(y: &[f64]) -> f64 {
         })
         .sum();
     let se_slope = (ss_res / (n - 2) as f64 / sxx).sqrt();
-    if se_slope > 0.0 {
+    let t = if se_slope > 0.0 {
         slope / se_slope
     } else if slope == 0.0 {
         0.0
     } else {
         f64::INFINITY.copysign(slope)
-    }
+    };
+    (slope, t)
 }
 
 /// Block-averages `x` (see the module docs). Needs at least `min_blocks` ≥ 2 samples.

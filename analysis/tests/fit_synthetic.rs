@@ -277,6 +277,17 @@ fn noisy_eq1_coverage_of_two_sigma() {
         assert!(fit.converged(), "{:?}", fit.outcome);
         chi2_sum += fit.reduced_chi2;
         let (sa, sc) = (fit.se_absolute(), fit.se_conservative());
+        // The conservative se is the absolute one scaled up by √(χ²/ν) when the scatter
+        // exceeds the stated σ, and never scaled down.
+        let scale = fit.reduced_chi2.sqrt().max(1.0);
+        for k in 0..3 {
+            assert!(
+                (sc[k] / sa[k] - scale).abs() < 1e-12,
+                "{} {}",
+                sc[k] / sa[k],
+                scale
+            );
+        }
         for k in 0..3 {
             let d = (fit.params[k] - truth[k]).abs();
             inside_abs[k] += usize::from(d <= 2.0 * sa[k]);
@@ -293,18 +304,14 @@ fn noisy_eq1_coverage_of_two_sigma() {
         (mean_chi2 - 1.0).abs() < 0.15,
         "mean reduced chi2 {mean_chi2}"
     );
-    for k in 0..3 {
+    // A Gaussian 2σ interval covers 95.4 %: 190.8 ± 3.0 of 200. The bounds are ±2.5 of that
+    // spread (these seeds give 192, 195, 193): an se 1.5× too wide covers 99.7 % and fails
+    // the upper one nine times in ten, one 1.5× too narrow covers 82 % and always fails the
+    // lower one.
+    for (k, inside) in inside_abs.iter().enumerate() {
         assert!(
-            inside_abs[k] >= 180,
-            "param {k}: {} of {trials} inside 2σ",
-            inside_abs[k]
-        );
-        assert!(inside_cons[k] >= inside_abs[k]);
-        // A Gaussian 2σ interval covers 95.4 %; far more means the errors are inflated.
-        assert!(
-            inside_abs[k] <= 199,
-            "param {k}: {} of {trials}: errors too wide",
-            inside_abs[k]
+            (184..=198).contains(inside),
+            "param {k}: {inside} of {trials} inside 2σ"
         );
     }
 }

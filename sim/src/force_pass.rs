@@ -837,8 +837,9 @@ impl<const G: bool> Batch<'_, G> {
 
     /// The law for the touching pairs `touching`, one at a time: writes each one's output
     /// (and spring) and notes its overlap in `worst`, in pair order. What a build without
-    /// AVX runs. Its law is bitwise the four-lane one (`contact::four_lanes`), and smoke gives
-    /// the same bytes with either build (docs/measurements.md §21).
+    /// AVX runs. Its law is bitwise the four-lane one (`contact::four_lanes`;
+    /// `the_one_pair_path_gives_the_four_lane_bits`), and smoke gives the same bytes with
+    /// either build (docs/measurements.md §21).
     #[inline(always)]
     #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx"), allow(dead_code))]
     fn evaluate_one_by_one(
@@ -1567,6 +1568,78 @@ mod tests {
                     worst.map(|(r, k)| (r.to_bits(), k))
                 );
             }
+        }
+    }
+
+    /// The one-pair path (what a build without AVX runs) gives the four-lane path's outputs,
+    /// springs and worst overlap bit for bit, frictional or not, on a touching list whose
+    /// length is not a multiple of four (a short last chunk).
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    #[test]
+    fn the_one_pair_path_gives_the_four_lane_bits() {
+        let (kin, pairs) = cluster(23);
+        for frictional in [true, false] {
+            let law = PassLaw {
+                frictional,
+                limit: 0.0,
+                ..cluster_law(1e-6)
+            };
+            let batch = Batch::<false> {
+                law: &law,
+                pairs: &pairs,
+                kin: &kin,
+                base: 0,
+                ghost: &[],
+            };
+            let fresh = || {
+                let xi: Vec<Vec3> = (0..pairs.len())
+                    .map(|k| [1e-7 * k as f64, -2e-7, 3e-7 * (k % 5) as f64])
+                    .collect();
+                (xi, vec![PairOutput::default(); pairs.len()])
+            };
+            let touching: Vec<u32> = (0..pairs.len() as u32).filter(|k| k % 7 != 3).collect();
+            assert_ne!(touching.len() % 4, 0);
+            let run = |by_four: bool| {
+                let (mut xi, mut out) = fresh();
+                let mut slots = Slices {
+                    xi: &mut xi,
+                    out: &mut out,
+                };
+                let mut worst = None;
+                if by_four {
+                    batch.evaluate_by_four(&touching, &mut slots, &mut worst);
+                } else {
+                    batch.evaluate_one_by_one(&touching, &mut slots, &mut worst);
+                }
+                (xi, out, worst)
+            };
+            let (xi1, out1, worst1) = run(false);
+            let (xi4, out4, worst4) = run(true);
+            let xb = |v: &[Vec3]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(xb(&xi1), xb(&xi4), "frictional {frictional}");
+            let ob = |v: &[PairOutput]| {
+                v.iter()
+                    .flat_map(|o| {
+                        o.force_on_i_n
+                            .iter()
+                            .chain(&o.torque_per_radius_n)
+                            .chain([&o.touching])
+                            .map(|x| x.to_bits())
+                            .collect::<Vec<_>>()
+                    })
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(ob(&out1), ob(&out4), "frictional {frictional}");
+            // Every listed pair was evaluated (the cluster overlaps everywhere) and only those.
+            for (k, o) in out1.iter().enumerate() {
+                assert_eq!(o.is_touching(), k % 7 != 3, "pair {k}");
+                assert_eq!(o.force_on_i_n == [0.0; 3], k % 7 == 3, "pair {k}");
+            }
+            assert!(worst1.is_some());
+            assert_eq!(
+                worst1.map(|(r, k)| (r.to_bits(), k)),
+                worst4.map(|(r, k)| (r.to_bits(), k))
+            );
         }
     }
 

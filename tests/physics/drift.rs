@@ -6,9 +6,16 @@
 //! (their trend t reads −3.2 on 45 blocks), so the test uses 5-strain blocks (t = −1.9 for H:
 //! 9 blocks scatter ±1 % about the mean with no significant trend).
 
-use granrheo_analysis::blocks::drift_t;
+use granrheo_analysis::blocks::trend;
 use granrheo_sim::{shear, RecordRequest};
 use granrheo_tests::{small_packing, small_shear_spec, KeepAll};
+
+/// Largest relative change of the fitted line over the 45 sampled strains, beside the trend
+/// test: a drift of this size would bias any campaign's means. What this small cell can
+/// resolve (the fitted change's standard error, change / t, 22 Dec): ±2.5 % for σ_n, ±0.6 %
+/// for H, ±4.4 % for μ_eff, so the bound is ≥ 2.3 of those for each; the trend test (|t| < 3)
+/// is the sharper check where the noise is small (H).
+const MAX_CHANGE: f64 = 0.10;
 
 #[test]
 fn fifty_strains_of_steady_shear_have_no_secular_drift() {
@@ -46,9 +53,19 @@ fn fifty_strains_of_steady_shear_have_no_secular_drift() {
     assert_eq!(blocks.len(), 9);
     for (k, name) in ["σ_n", "H", "μ_eff"].iter().enumerate() {
         let y: Vec<f64> = blocks.iter().map(|b| b[k]).collect();
-        let t = drift_t(&y);
+        let (slope, t) = trend(&y);
         let mean = y.iter().sum::<f64>() / y.len() as f64;
-        eprintln!("{name}: mean {mean:.5e} over strains 5–50, trend t = {t:+.2} on 9 blocks");
+        // The fitted line's change over the 45 sampled strains (8 block steps), relative.
+        let change = slope * 8.0 / mean;
+        eprintln!(
+            "{name}: mean {mean:.5e} over strains 5–50, trend t = {t:+.2} on 9 blocks, fitted change {:+.2} %",
+            100.0 * change
+        );
         assert!(t.abs() < 3.0, "{name} drifts: t = {t:.2}");
+        assert!(
+            change.abs() < MAX_CHANGE,
+            "{name} changes by {:+.2} %",
+            100.0 * change
+        );
     }
 }

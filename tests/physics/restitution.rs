@@ -76,9 +76,27 @@ fn production_time_step_lowers_restitution_slightly() {
     let prod_cl = measure_restitution(&cl, 2e-3, 0.2);
     eprintln!("e(α=0.9, unclamped): dt = 0.002 t_R → {fine:.4}, dt = 0.2 t_R → {prod:.4}; clamped at 0.2 t_R → {prod_cl:.4}");
     assert!((fine - 0.2513).abs() < 0.002);
-    assert!(prod < fine && prod > 0.2, "production-dt e = {prod}");
+    // The lowering is first order in dt (22 Dec: e = 0.2488, 0.2459, 0.2401 unclamped and
+    // 0.3598, 0.3579, 0.3539 clamped at 0.05, 0.1, 0.2 t_R): each doubling of dt doubles the
+    // drop, so the production value is the first-order extrapolation from the two finer
+    // steps, and the report's measured e (at the production dt) is ≈ 0.012 below the
+    // fine-dt value for α = 0.9.
+    for (law, at_prod) in [(&c, prod), (&cl, prod_cl)] {
+        let e05 = measure_restitution(law, 2e-3, 0.05);
+        let e10 = measure_restitution(law, 2e-3, 0.1);
+        let ratio = (e10 - at_prod) / (e05 - e10);
+        assert!(
+            (1.8..2.3).contains(&ratio),
+            "drop ratio {ratio}: not first order"
+        );
+        let extrapolated = e10 - 2.0 * (e05 - e10);
+        assert!(
+            (at_prod - extrapolated).abs() < 5e-4,
+            "production-dt e = {at_prod}, first-order extrapolation {extrapolated}"
+        );
+    }
     assert!(
-        prod_cl > 0.3 && prod_cl < 0.37,
-        "clamped production-dt e = {prod_cl}"
+        (prod - (fine - 0.012)).abs() < 0.002,
+        "production-dt e = {prod}"
     );
 }

@@ -79,7 +79,8 @@ fn wall_restitution_bottom_wall_is_the_binary_collision_value() {
             "{e:?} at v = {v}"
         );
     }
-    // The glued sphere's own mass under-damps the wall: α√(1/2) ≈ 0.64 → e ≈ 0.39.
+    // The glued sphere's own mass under-damps the wall: the law's m/2 against the true m is
+    // the body-mass law at α' = α √(1/2) ≈ 0.64 (e ≈ 0.39).
     let e = hit(
         &unclamped,
         ImpactPartner::BottomWall,
@@ -87,11 +88,34 @@ fn wall_restitution_bottom_wall_is_the_binary_collision_value() {
         0.1,
         0.0,
     );
+    let same = hit(
+        &contact(
+            1e4,
+            equivalent_alpha(0.9, 0.5, 1.0),
+            NormalFloor::Unclamped,
+            0.0,
+        ),
+        ImpactPartner::BottomWall,
+        WallContactMass::Body,
+        0.1,
+        0.0,
+    );
     eprintln!(
-        "bottom wall, glued-sphere mass: e = {:.5}",
-        e.normal_restitution
+        "bottom wall, glued-sphere mass: e = {:.5}; body mass at α √(1/2): {:.5}",
+        e.normal_restitution, same.normal_restitution
+    );
+    assert!(
+        (e.normal_restitution - same.normal_restitution).abs() < 0.002,
+        "{e:?} {same:?}"
     );
     assert!((e.normal_restitution - 0.39).abs() < 0.01, "{e:?}");
+}
+
+/// The Tsuji damping η_n = α √(m_eff k_n) δ^{1/4} with the law's m_eff, on a pair whose true
+/// reduced mass is m_true, is the same normal impact as the law at α √(m_eff / m_true) with the
+/// true mass: in δ / δ_max and t / t_c only that product appears.
+fn equivalent_alpha(alpha: f64, law_m_eff: f64, true_m_eff: f64) -> f64 {
+    alpha * (law_m_eff / true_m_eff).sqrt()
 }
 
 #[test]
@@ -116,12 +140,26 @@ fn wall_restitution_top_wall_uses_the_wall_body_mass() {
             "{e:?}"
         );
     }
+    // The glued sphere's mass gives the law m/2 where the pair's true reduced mass is 5m/6.
     let e = hit(&c, top, WallContactMass::GluedSphere, 0.1, 0.0);
-    eprintln!(
-        "top wall, glued-sphere mass: e = {:.5}",
-        e.normal_restitution
+    let alpha = equivalent_alpha(0.9, 0.5 * m, m * 5.0 / 6.0);
+    let same = hit(
+        &contact(1e4, alpha, NormalFloor::Unclamped, 0.0),
+        top,
+        WallContactMass::Body,
+        0.1,
+        0.0,
     );
-    assert!(e.normal_restitution > 0.27, "{e:?}");
+    eprintln!(
+        "top wall, glued-sphere mass: e = {:.5}; body mass at α = {alpha:.4}: {:.5}",
+        e.normal_restitution, same.normal_restitution
+    );
+    assert!(
+        (e.normal_restitution - same.normal_restitution).abs() < 0.002,
+        "{e:?} {same:?}"
+    );
+    // And so clearly above the body-mass value 0.2513.
+    assert!(e.normal_restitution > 0.3, "{e:?}");
 }
 
 /// A sphere on a fixed body and two equal free spheres have the same ratio of tangential to

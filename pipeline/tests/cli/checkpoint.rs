@@ -131,6 +131,7 @@ fn a_killed_case_resumes_from_its_checkpoint_to_the_same_bytes() {
             (key, t["compute_s"].as_float().expect("compute_s recorded"))
         })
         .collect();
+    assert!(!left.is_empty(), "the kill left no checkpoint");
     assert!(left.iter().all(|(_, s)| *s > 0.0), "{left:?}");
     let said = run_to_end(&manifest, &third, &[]);
     resumed += said

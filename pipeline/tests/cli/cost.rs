@@ -29,7 +29,22 @@ fn a_dt_sweep_reports_its_run_time_against_error() {
     let csv = std::fs::read_to_string(report.join("cost_vs_error.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
     let svg = std::fs::read_to_string(report.join("cost_vs_error.svg")).unwrap();
-    assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{svg}");
+    // A whole SVG document whose legend names the four observables and the front.
+    assert!(
+        svg.starts_with("<?xml version=\"1.0\"")
+            && svg.contains("\n<svg xmlns=\"http://www.w3.org/2000/svg\"")
+            && svg.trim_end().ends_with("</svg>"),
+        "{svg}"
+    );
+    for label in [
+        "μ_eff",
+        "φ_s",
+        "Z_c",
+        "Θ",
+        "Pareto front (worst observable)",
+    ] {
+        assert!(svg.contains(label), "{label} missing: {svg}");
+    }
     // Measured times stay out of the export's checksum record: verify passes, and the record
     // does not name the files.
     let record = std::fs::read_to_string(results.join("tiny/export.toml")).unwrap();

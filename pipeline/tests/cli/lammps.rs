@@ -132,6 +132,11 @@ fn lammps_export_writes_the_exact_start_and_a_deck_lammps_runs() {
         .current_dir(&out)
         .output();
     match lmp {
+        // .ci/run installs LAMMPS where it can and then sets GRANRHEO_REQUIRE_LMP, so that a
+        // green CI run has run the deck.
+        Err(e) if std::env::var_os("GRANRHEO_REQUIRE_LMP").is_some() => {
+            panic!("GRANRHEO_REQUIRE_LMP is set but `lmp` did not start: {e}")
+        }
         Err(_) => eprintln!(
             "skipped: running the deck (`lmp` is not installed; `apt-get install lammps`)"
         ),

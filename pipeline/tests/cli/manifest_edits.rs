@@ -23,6 +23,9 @@ fn edits_rerun_exactly_the_dependent_stages_and_say_why() {
         t.replace("wall_band_d = 1.0", "wall_band_d = 1.5")
     });
     let lines = plan_lines(&m, &dir);
+    assert_eq!(lines_of(&lines, "pack").len(), 1, "{lines:?}");
+    assert_eq!(lines_of(&lines, "shear").len(), 4, "{lines:?}");
+    assert_eq!(lines_of(&lines, "observe").len(), 4, "{lines:?}");
     for l in lines_of(&lines, "pack")
         .iter()
         .chain(&lines_of(&lines, "shear"))
