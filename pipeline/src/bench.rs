@@ -427,11 +427,11 @@ pub fn core_link_round_trip_ns(trips: u64) -> f64 {
                     *k += 1;
                 };
                 let warm = Instant::now();
-                while k % 64 != 0 || warm.elapsed() < WARM_UP {
+                while !k.is_multiple_of(64) || warm.elapsed() < WARM_UP {
                     trip(&mut k);
                 }
                 let (t0, k0) = (Instant::now(), k);
-                while k - k0 < trips && ((k - k0) % 64 != 0 || t0.elapsed() < LIMIT) {
+                while k - k0 < trips && (!(k - k0).is_multiple_of(64) || t0.elapsed() < LIMIT) {
                     trip(&mut k);
                 }
                 let ns = t0.elapsed().as_secs_f64() * 1e9 / (k - k0).max(1) as f64;

@@ -4,8 +4,8 @@
 //! cent and in units of the combined standard error, against its CPU seconds; which settings
 //! are on the Pareto front; and the cheapest setting within an error budget.
 //!
-//! CPU seconds are the cache's recorded wall times (`meta.toml`: the case's shear run plus its
-//! share of the packing), so this is computed at export time and written beside the report
+//! CPU seconds are the cache's recorded wall times × engine threads (`meta.toml`, `EntryMeta::cpu_s`:
+//! the case's shear run plus its share of the packing), so this is computed at export time and written beside the report
 //! (`report/cost_vs_error.*`), never into a cached artifact. Pure: the caller gathers the
 //! numbers and writes the files.
 
@@ -196,7 +196,7 @@ pub fn markdown(campaign: &str, rows: &[SettingCost]) -> String {
     let _ = writeln!(m, "# Run time against error: {campaign}\n");
     let _ = writeln!(
         m,
-        "Each setting's worst error over the state points, relative to the most expensive setting at the same point (per cent, and in units of the combined standard error), against its mean CPU seconds per case (shear run plus its share of the packing, from the cache's recorded times; they differ between machines and runs). ◆: on the Pareto front.\n"
+        "Each setting's worst error over the state points, relative to the most expensive setting at the same point (per cent, and in units of the combined standard error), against its mean CPU seconds per case (shear run plus its share of the packing, from the cache's recorded wall times × engine threads; they differ between machines and runs). ◆: on the Pareto front.\n"
     );
     let _ = writeln!(
         m,

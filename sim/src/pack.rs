@@ -455,7 +455,7 @@ pub fn pack_observed(
                 out_of_steps = true;
             }
             steps += 1;
-            if steps % SETTLE_CHECK_EVERY == 0 {
+            if steps.is_multiple_of(SETTLE_CHECK_EVERY) {
                 observe(PackProgress::Approach {
                     steps,
                     gap_fraction: (sys.z_top_m() - z_bottom) / (z_top - z_bottom),

@@ -114,8 +114,8 @@ fn wait_until(mut ready: impl FnMut() -> bool) {
     while !ready() {
         spins = spins.wrapping_add(1);
         // The clock is read only every 64 spins (≈ 3 µs), and not at all for short waits.
-        let spinning =
-            spins % 64 != 0 || since.get_or_insert_with(Instant::now).elapsed() < SPIN_BEFORE_PARK;
+        let spinning = !spins.is_multiple_of(64)
+            || since.get_or_insert_with(Instant::now).elapsed() < SPIN_BEFORE_PARK;
         if spinning {
             std::hint::spin_loop();
         } else {

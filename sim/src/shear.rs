@@ -235,12 +235,12 @@ fn run_shear(
         sys.advance(target - s)?;
         let now = sys.step_index();
         let strain = u_w * sys.time_s() / h0;
-        let sampled = rec.sample_every_steps > 0 && now % rec.sample_every_steps == 0;
+        let sampled = rec.sample_every_steps > 0 && now.is_multiple_of(rec.sample_every_steps);
         if sampled {
             recorder.on_sample(&sample(&sys, rec.bulk_stress, u_w, strain));
         }
         if rec.snapshot_every_steps > 0
-            && now % rec.snapshot_every_steps == 0
+            && now.is_multiple_of(rec.snapshot_every_steps)
             && (rec.snapshot_particles || rec.snapshot_contacts)
         {
             recorder.on_snapshot(&Snapshot {
@@ -270,7 +270,7 @@ fn run_shear(
         if sampled && now < total_steps && recorder.checkpoint_due(strain) {
             recorder.on_checkpoint(&sys.checkpoint());
         }
-        if now % progress_every == 0 || now == total_steps {
+        if now.is_multiple_of(progress_every) || now == total_steps {
             recorder.on_progress((strain / spec.strain_total).min(1.0));
         }
     }

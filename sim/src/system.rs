@@ -431,7 +431,7 @@ impl System {
             self.compute_forces(!last, pool)?;
             self.step += 1;
             self.time_s = self.step as f64 * self.cfg.dt_s;
-            if self.step % KE_CHECK_EVERY == 0 {
+            if self.step.is_multiple_of(KE_CHECK_EVERY) {
                 self.check_kinetic_energy()?;
             }
         }

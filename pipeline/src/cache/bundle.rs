@@ -21,7 +21,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::meta::{FileDigest, InputKey, META_FILE};
-use super::store::{verify_entry, CacheStore, CACHE_DIR, TMP_DIR};
+use super::nodes::NodeRecord;
+use super::store::{verify_entry, CacheStore, CACHE_DIR, INPUTS_FILE, TMP_DIR};
 use crate::error::{short_key, Error, Result};
 
 /// First line of every bundle.
@@ -375,6 +376,22 @@ pub fn import_bundle(bundle: &Path, store: &CacheStore) -> Result<ImportSummary>
         let parent = target.parent().expect("entry dirs have a stage parent");
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, "create", e))?;
         std::fs::rename(dir, target).map_err(|e| Error::io(target, "rename into place", e))?;
+    }
+    // Each entry's node, so that `gc` keeps what was imported until a run here supersedes it.
+    for e in &index.entries {
+        let canon = store.entry_dir(&e.stage, &e.key).join(INPUTS_FILE);
+        let inputs = std::fs::read_to_string(&canon)
+            .map(|t| crate::dag::key_inputs(&t))
+            .unwrap_or_default();
+        let node = NodeRecord {
+            stage: e.stage.clone(),
+            label: e.label.clone(),
+            key: e.key.clone(),
+            physics_revision: e.physics_revision,
+            upstream: e.inputs.clone(),
+            inputs,
+        };
+        store.write_import_record(&index.campaign, &node)?;
     }
     Ok(ImportSummary {
         campaign: index.campaign,

@@ -64,6 +64,18 @@ pub struct EntryMeta {
 }
 
 impl EntryMeta {
+    /// CPU seconds the entry took: its wall time × the engine threads it ran (`engine_threads`
+    /// of the summary; 1 where it is not recorded: non-engine stages, and entries written
+    /// before it was). The pool's threads spin while they wait, so this counts them busy.
+    pub fn cpu_s(&self) -> f64 {
+        let threads = self
+            .summary
+            .get("engine_threads")
+            .and_then(|t| t.parse::<u32>().ok())
+            .unwrap_or(1);
+        self.wall_time_s * f64::from(threads.max(1))
+    }
+
     /// Reads and parses a `meta.toml`.
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;

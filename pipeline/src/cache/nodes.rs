@@ -5,6 +5,10 @@
 //! the entries these records point at.
 //!
 //! Path: `<cache>/nodes/<campaign>/<stage>/<label>.toml` (label sanitised for file names).
+//!
+//! `import` writes an [`ImportRecord`] per imported entry instead, under
+//! `<cache>/imports/…` (the same layout), so that `gc` keeps what was imported until a run of
+//! the same node here records its own key; `plan` reads only the run records.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -12,7 +16,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::meta::InputKey;
-use super::store::{sorted_dir_names, write_atomic, CacheStore, NODES_DIR};
+use super::store::{sorted_dir_names, write_atomic, CacheStore, IMPORTS_DIR, NODES_DIR};
 use crate::error::{Error, Result};
 
 /// The last recorded state of one node.
@@ -33,6 +37,17 @@ pub struct NodeRecord {
     pub inputs: BTreeMap<String, String>,
 }
 
+/// The node of an imported entry, as the bundle's index names it (campaign included, since the
+/// directory name is sanitised).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportRecord {
+    /// Campaign the bundle was exported from.
+    pub campaign: String,
+    /// The node, as a run would have recorded it.
+    pub node: NodeRecord,
+}
+
 fn file_label(label: &str) -> String {
     let safe: String = label
         .chars()
@@ -51,11 +66,7 @@ fn file_label(label: &str) -> String {
 
 impl CacheStore {
     fn node_path(&self, campaign: &str, stage: &str, label: &str) -> PathBuf {
-        self.root()
-            .join(NODES_DIR)
-            .join(file_label(campaign))
-            .join(stage)
-            .join(format!("{}.toml", file_label(label)))
+        record_path(&self.root().join(NODES_DIR), campaign, stage, label)
     }
 
     /// The record of a node, if it ever completed (an unreadable record counts as none).
@@ -82,26 +93,59 @@ impl CacheStore {
 
     /// Every node record in the cache (all campaigns), in path order.
     pub fn all_node_records(&self) -> Result<Vec<(PathBuf, NodeRecord)>> {
-        let mut out = Vec::new();
-        let base = self.root().join(NODES_DIR);
-        for campaign in sorted_dir_names(&base)? {
-            for stage in sorted_dir_names(&base.join(&campaign))? {
-                let dir = base.join(&campaign).join(&stage);
-                for name in sorted_dir_names(&dir)? {
-                    let path = dir.join(&name);
-                    if !name.ends_with(".toml") {
-                        continue;
-                    }
-                    if let Some(r) = read_record(&path) {
-                        out.push((path, r));
-                    }
-                }
-            }
-        }
-        Ok(out)
+        records_under(&self.root().join(NODES_DIR))
+    }
+
+    /// Writes (atomically) the record of an entry `import` added or found present.
+    pub fn write_import_record(&self, campaign: &str, node: &NodeRecord) -> Result<()> {
+        let path = record_path(
+            &self.root().join(IMPORTS_DIR),
+            campaign,
+            &node.stage,
+            &node.label,
+        );
+        let parent = path.parent().expect("record path has a parent");
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, "create directory", e))?;
+        let record = ImportRecord {
+            campaign: campaign.to_string(),
+            node: node.clone(),
+        };
+        let text = toml::to_string(&record).expect("ImportRecord serialises");
+        write_atomic(&path, text.as_bytes())
+    }
+
+    /// Every import record in the cache, in path order.
+    pub fn all_import_records(&self) -> Result<Vec<(PathBuf, ImportRecord)>> {
+        records_under(&self.root().join(IMPORTS_DIR))
     }
 }
 
-fn read_record(path: &Path) -> Option<NodeRecord> {
-    toml::from_str(&std::fs::read_to_string(path).ok()?).ok()
+fn record_path(base: &Path, campaign: &str, stage: &str, label: &str) -> PathBuf {
+    base.join(file_label(campaign))
+        .join(stage)
+        .join(format!("{}.toml", file_label(label)))
+}
+
+/// The readable records `<base>/<campaign>/<stage>/<label>.toml`, in path order (an
+/// unreadable one counts as none).
+fn records_under<T: serde::de::DeserializeOwned>(base: &Path) -> Result<Vec<(PathBuf, T)>> {
+    let mut out = Vec::new();
+    for campaign in sorted_dir_names(base)? {
+        for stage in sorted_dir_names(&base.join(&campaign))? {
+            let dir = base.join(&campaign).join(&stage);
+            for name in sorted_dir_names(&dir)? {
+                let path = dir.join(&name);
+                if !name.ends_with(".toml") {
+                    continue;
+                }
+                if let Some(r) = std::fs::read_to_string(&path)
+                    .ok()
+                    .and_then(|t| toml::from_str(&t).ok())
+                {
+                    out.push((path, r));
+                }
+            }
+        }
+    }
+    Ok(out)
 }

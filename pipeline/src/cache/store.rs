@@ -23,6 +23,8 @@ pub const TMP_DIR: &str = "tmp";
 pub const LOCK_DIR: &str = "locks";
 /// Directory of the per-node "why" records.
 pub const NODES_DIR: &str = "nodes";
+/// Subdirectory of the records of imported entries (`nodes` module).
+pub const IMPORTS_DIR: &str = "imports";
 
 const CACHEDIR_TAG: &str = "Signature: 8a477f597d28d172789f06886806bc55\n\
 # This file is a cache directory tag created by granrheo.\n\
@@ -225,6 +227,7 @@ impl CacheStore {
                 TMP_DIR,
                 LOCK_DIR,
                 NODES_DIR,
+                IMPORTS_DIR,
                 super::checkpoint::CHECKPOINT_DIR,
             ]
             .contains(&stage.as_str())

@@ -111,9 +111,9 @@ fn remove(path: &PathBuf, dry_run: bool, report: &mut GcReport) -> Result<()> {
 /// Removes: temporary directories of processes that are gone, stale locks, spent checkpoints
 /// (their entry is committed), cache roots of
 /// unknown layout versions (`cache-v*` other than the current one), report staging folders of
-/// exports whose process is gone (`<campaign>/.report-tmp-<pid>`, `.report-old-<pid>`), and
-/// entries that no node
-/// record refers to, directly or as an upstream input of a referenced entry.
+/// exports whose process is gone (`<campaign>/.report-tmp-<pid>`, `.report-old-<pid>`), import
+/// records superseded by a run of their node here, and entries that no node record (nor live
+/// import record) refers to, directly or as an upstream input of a referenced entry.
 pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
     let mut report = GcReport::default();
     let root = store.root().to_path_buf();
@@ -149,13 +149,22 @@ pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
             }
         }
     }
-    // Referenced set: keys of node records, closed over meta inputs.
+    // Referenced set: keys of node records, and of import records whose node has not run
+    // here since (a run's record supersedes the import's), closed over meta inputs.
     let mut referenced: BTreeSet<(String, String)> = BTreeSet::new();
     let mut stack: Vec<(String, String)> = store
         .all_node_records()?
         .into_iter()
         .map(|(_, r)| (r.stage, r.key))
         .collect();
+    for (path, r) in store.all_import_records()? {
+        let n = r.node;
+        if store.node_record(&r.campaign, &n.stage, &n.label).is_some() {
+            remove(&path, dry_run, &mut report)?;
+        } else {
+            stack.push((n.stage, n.key));
+        }
+    }
     while let Some(item) = stack.pop() {
         if !referenced.insert(item.clone()) {
             continue;

@@ -129,6 +129,14 @@ impl<J> Dag<J> {
     }
 }
 
+/// The canonical inputs of a key as `name → value`, without the header and upstream keys
+/// (those are reported as revision bumps and upstream changes): a node record's `inputs`.
+pub fn key_inputs(canonical: &str) -> BTreeMap<String, String> {
+    let mut m = flatten_canonical(canonical);
+    m.retain(|k, _| k != "stage" && k != "physics_revision" && !k.starts_with("upstream."));
+    m
+}
+
 /// Flattens canonical text (`path=tag:value` lines, see `canon`) into `path → value`, with
 /// floats shown in plain shortest round-trip form (`1.5`, not `1.5e0`) and strings without
 /// their length prefix.

@@ -10,7 +10,7 @@
 use std::collections::BTreeMap;
 
 use crate::cache::Entry;
-use crate::dag::{flatten_canonical, Dag, Node, NodeRunner, RunContext, Stage};
+use crate::dag::{Dag, Node, NodeRunner, RunContext, Stage};
 use crate::error::BoxedSource;
 use crate::key::{self, StageKey};
 use crate::manifest::{Campaign, Case, CaseStart};
@@ -45,14 +45,6 @@ pub enum Job {
     Report,
 }
 
-/// The canonical inputs of a key as `name → value`, without the header and upstream keys
-/// (those are reported as revision bumps and upstream changes).
-fn inputs_of(w: &crate::canon::CanonWriter) -> BTreeMap<String, String> {
-    let mut m = flatten_canonical(w.as_str());
-    m.retain(|k, _| k != "stage" && k != "physics_revision" && !k.starts_with("upstream."));
-    m
-}
-
 fn node(
     stage: Stage,
     label: String,
@@ -66,7 +58,7 @@ fn node(
         label,
         key: k.hex(),
         revision: stage.physics_revision(),
-        inputs: inputs_of(w),
+        inputs: crate::dag::key_inputs(w.as_str()),
         canonical: w.as_str().to_owned(),
         deps,
         job,

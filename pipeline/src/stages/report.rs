@@ -7,8 +7,8 @@
 //! (spheres whose centre lies within d̄ of the cell's mid-plane in y); Fig. 1(b) is τ(t) of
 //! the case whose nominal shear rate is closest (in log) to the paper's 0.56 s⁻¹. Force PDFs
 //! use the logarithmic bins when the observe stage made them, else the linear ones. The
-//! fidelity block's CPU time is the sum of the pack and shear wall times in the entries'
-//! `meta.toml`: the one measured, not reproducible, number, so it goes into this entry's
+//! fidelity block's CPU time is the sum of the pack and shear CPU times in the entries'
+//! `meta.toml` (wall time × engine threads): the one measured, not reproducible, number, so it goes into this entry's
 //! `meta.toml` summary (`total_cpu_s`) and [`export`] writes it to `report/timings.toml`,
 //! which the report names; every other exported file is the same bytes on every run.
 
@@ -317,7 +317,7 @@ pub fn run(
     };
     let summary = write_report(ctx.out.dir(), &inputs)
         .map_err(|e| Error::io(ctx.out.dir(), "write report", e))?;
-    let cpu_s: f64 = packs.iter().chain(&shear).map(|e| e.meta.wall_time_s).sum();
+    let cpu_s: f64 = packs.iter().chain(&shear).map(|e| e.meta.cpu_s()).sum();
     let mut s = BTreeMap::new();
     s.insert("figures".into(), summary.figures.len().to_string());
     s.insert(CPU_SUMMARY_KEY.into(), format!("{cpu_s:.3}"));
@@ -507,7 +507,7 @@ pub fn export_cost_vs_error(
             *pack_users.entry(dag.nodes[s].deps[0]).or_default() += 1;
         }
     }
-    let wall = |i: usize| entries[i].as_ref().map_or(f64::NAN, |e| e.meta.wall_time_s);
+    let cpu = |i: usize| entries[i].as_ref().map_or(f64::NAN, |e| e.meta.cpu_s());
     let mut cases = Vec::new();
     for (c, case) in campaign.cases.iter().enumerate() {
         let (Some(s), Some(row)) = (shear_of(c), row_of.get(case.id.as_str())) else {
@@ -525,7 +525,7 @@ pub fn export_cost_vs_error(
                 case.pack.sigma_n_pa,
                 case.replica
             ),
-            cpu_s: wall(s) + wall(pack) / pack_users[&pack] as f64,
+            cpu_s: cpu(s) + cpu(pack) / pack_users[&pack] as f64,
             values: [e(&row.mu_eff), e(&row.phi_s), e(&row.z_c), e(&row.theta)],
         });
     }

@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use super::support::{
-    artifact_digests, computed_nodes, entry_count, run, run_tiny, temp_dir, text, tiny, TINY_NODES,
+    artifact_digests, computed_nodes, entry_count, run, run_tiny, temp_dir, text, tiny, walk_files,
+    TINY_NODES,
 };
 
 fn export(results: &Path, bundle: &Path, extra: &[&str]) -> std::process::Output {
@@ -45,9 +46,31 @@ fn a_bundle_round_trip_computes_nothing_and_any_changed_byte_is_refused() {
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("{TINY_NODES} entries added")));
     let v = run(&["verify", "--results", c.to_str().unwrap()]);
     assert_eq!(v.status.code(), Some(0), "{}", text(&v));
+    // gc before any run here keeps every imported entry (the import recorded their nodes).
+    let imports = || {
+        walk_files(&c.join("cache-v1/imports"))
+            .iter()
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .count()
+    };
+    assert_eq!(imports(), TINY_NODES);
+    let gc = run(&["gc", "--results", c.to_str().unwrap()]);
+    assert!(gc.status.success(), "{}", text(&gc));
+    assert_eq!(
+        entry_count(&c),
+        TINY_NODES,
+        "gc kept the imported entries: {}",
+        text(&gc)
+    );
     let rerun = run_tiny(&c, &[]);
     assert!(computed_nodes(&rerun).is_empty(), "{}", text(&rerun));
     assert_eq!(artifact_digests(&c), artifact_digests(&a), "the same bytes");
+    // The run recorded its own nodes: the import records are superseded and go at the next
+    // gc, and the entries stay, referenced by the run's records.
+    let gc = run(&["gc", "--results", c.to_str().unwrap()]);
+    assert!(gc.status.success(), "{}", text(&gc));
+    assert_eq!(imports(), 0, "{}", text(&gc));
+    assert_eq!(entry_count(&c), TINY_NODES);
     // A second import finds everything present with the same bytes.
     let o = import(&bundle, &c);
     assert!(o.status.success(), "{}", text(&o));

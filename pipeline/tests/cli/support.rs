@@ -257,3 +257,24 @@ pub fn assert_two_engine_threads(results: &Path) {
         .into();
     assert_eq!(engine_threads_used(results), expected);
 }
+
+/// Every file under `dir` (recursively; none when it does not exist), sorted.
+pub fn walk_files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for entry in entries {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
