@@ -1,5 +1,6 @@
 //! physics integration tests (one binary; modules added per concern).
 
+mod contact_law;
 mod contact_time;
 mod coulomb;
 mod drift;
