@@ -155,6 +155,43 @@ pub fn write_bundle(
     }
 }
 
+/// The index's stages, keys and file names become paths under the cache: each must be a known
+/// stage, 64 lower-case hex digits, and one plain file name, so that no entry can name a path
+/// outside its own directory (the outer blake3 proves the bundle intact, not who made it).
+fn check_names(index: &BundleIndex) -> std::result::Result<(), String> {
+    let plain = |f: &str| {
+        !f.is_empty()
+            && f != "."
+            && f != ".."
+            && f.len() <= 255
+            && f.bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
+    };
+    for e in &index.entries {
+        if !crate::key::Stage::ALL.iter().any(|s| s.name() == e.stage) {
+            return Err(format!("entry {:?}: unknown stage {:?}", e.label, e.stage));
+        }
+        let hex = |k: &str| {
+            k.len() == 64
+                && k.bytes()
+                    .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+        };
+        if !hex(&e.key) || e.inputs.iter().any(|i| !hex(&i.key)) {
+            return Err(format!(
+                "entry {:?}: a key that is not 64 lower-case hex digits",
+                e.label
+            ));
+        }
+        if let Some(f) = e.files.keys().find(|f| !plain(f)) {
+            return Err(format!(
+                "entry {:?}: file name {f:?} is not one plain name ([A-Za-z0-9._-])",
+                e.label
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn member_name(stage: &str, key: &str, file: &str) -> String {
     format!("{CACHE_DIR}/{stage}/{key}/{file}")
 }
@@ -183,7 +220,10 @@ fn read_envelope(bundle: &Path) -> Result<Vec<u8>> {
     let mut reader = BufReader::new(file);
     let mut magic = String::new();
     let mut digest_line = String::new();
-    reader
+    // Each envelope line is short: read at most a little more than it, so that a file with no
+    // newline (a device, a huge binary) is refused instead of read whole.
+    (&mut reader)
+        .take(MAGIC.len() as u64 + 1)
         .read_line(&mut magic)
         .map_err(|e| Error::io(bundle, "read", e))?;
     if magic.trim_end_matches('\n') != MAGIC {
@@ -192,7 +232,8 @@ fn read_envelope(bundle: &Path) -> Result<Vec<u8>> {
             format!("not a granrheo bundle (first line is not `{MAGIC}`)"),
         ));
     }
-    reader
+    (&mut reader)
+        .take(7 + 64 + 1)
         .read_line(&mut digest_line)
         .map_err(|e| Error::io(bundle, "read", e))?;
     let Some(want) = digest_line
@@ -272,6 +313,7 @@ pub fn import_bundle(bundle: &Path, store: &CacheStore) -> Result<ImportSummary>
                     ),
                 ));
             }
+            check_names(&parsed).map_err(|m| refuse(bundle, format!("{INDEX_FILE}: {m}")))?;
             for e in &parsed.entries {
                 for (f, d) in &e.files {
                     expected.insert(
@@ -424,4 +466,59 @@ pub fn read_index(bundle: &Path) -> Result<BundleIndex> {
         .read_to_string(&mut text)
         .map_err(|e| refuse(bundle, format!("{INDEX_FILE}: {e}")))?;
     toml::from_str(&text).map_err(|e| refuse(bundle, format!("{INDEX_FILE}: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn index(stage: &str, key: &str, file: &str) -> BundleIndex {
+        BundleIndex {
+            format: 1,
+            granrheo_version: env!("CARGO_PKG_VERSION").into(),
+            campaign: "c".into(),
+            stages: vec![stage.into()],
+            entries: vec![BundleEntry {
+                stage: stage.into(),
+                key: key.into(),
+                label: "x".into(),
+                physics_revision: 1,
+                inputs: Vec::new(),
+                files: [(
+                    file.to_string(),
+                    FileDigest {
+                        blake3: "0".repeat(64),
+                        bytes: 0,
+                    },
+                )]
+                .into(),
+            }],
+        }
+    }
+
+    /// No stage, key or file name of an index can make a path outside its entry's directory.
+    #[test]
+    fn names_that_would_leave_the_entry_directory_are_refused() {
+        let key = "0123456789abcdef".repeat(4);
+        assert_eq!(
+            check_names(&index("shear", &key, "timeseries.parquet")),
+            Ok(())
+        );
+        for (stage, k, file) in [
+            ("../x", key.as_str(), "a"),
+            ("shear", "../../../tmp/k", "a"),
+            ("shear", &key.to_uppercase(), "a"),
+            ("shear", &key[..63], "a"),
+            ("shear", key.as_str(), "../../../../tmp/pwned"),
+            ("shear", key.as_str(), "/tmp/pwned"),
+            ("shear", key.as_str(), ".."),
+            ("shear", key.as_str(), "a/b"),
+            ("shear", key.as_str(), ""),
+        ] {
+            assert!(
+                check_names(&index(stage, k, file)).is_err(),
+                "{stage:?} {k:?} {file:?}"
+            );
+        }
+    }
 }

@@ -126,8 +126,8 @@ fn record_path(base: &Path, campaign: &str, stage: &str, label: &str) -> PathBuf
         .join(format!("{}.toml", file_label(label)))
 }
 
-/// The readable records `<base>/<campaign>/<stage>/<label>.toml`, in path order (an
-/// unreadable one counts as none).
+/// The records `<base>/<campaign>/<stage>/<label>.toml`, in path order. An unreadable one is
+/// an error naming it: `gc` keeps what records point at, so it must not guess.
 fn records_under<T: serde::de::DeserializeOwned>(base: &Path) -> Result<Vec<(PathBuf, T)>> {
     let mut out = Vec::new();
     for campaign in sorted_dir_names(base)? {
@@ -138,12 +138,15 @@ fn records_under<T: serde::de::DeserializeOwned>(base: &Path) -> Result<Vec<(Pat
                 if !name.ends_with(".toml") {
                     continue;
                 }
-                if let Some(r) = std::fs::read_to_string(&path)
-                    .ok()
-                    .and_then(|t| toml::from_str(&t).ok())
-                {
-                    out.push((path, r));
-                }
+                let text =
+                    std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))?;
+                let record = toml::from_str(&text).map_err(|e| Error::Meta {
+                    path: path.clone(),
+                    message: format!(
+                        "unreadable node record ({e}); fix or delete it (a run rewrites it)"
+                    ),
+                })?;
+                out.push((path, record));
             }
         }
     }

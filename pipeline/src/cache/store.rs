@@ -301,8 +301,21 @@ pub fn verify_entry(dir: &Path, expect: Option<(&str, &str)>) -> Result<EntryMet
             });
         }
     }
+    // Every campaign stage keeps the canonical inputs its key hashes: without them the key
+    // could not be checked, so an entry of one of them that lacks the file is refused.
     if meta.files.contains_key(INPUTS_FILE) {
         check_inputs(dir, &meta)?;
+    } else if crate::key::Stage::ALL
+        .iter()
+        .any(|s| s.name() == meta.stage)
+    {
+        return Err(Error::Meta {
+            path: dir.join(META_FILE),
+            message: format!(
+                "a {} entry without {INPUTS_FILE}: its key cannot be checked against its inputs",
+                meta.stage
+            ),
+        });
     }
     Ok(meta)
 }
@@ -515,13 +528,13 @@ mod tests {
         let results = temp_results("hit");
         let store = CacheStore::open(&results).unwrap();
         assert!(store.root().join("CACHEDIR.TAG").is_file());
-        assert!(matches!(store.lookup("pack", "abc"), Lookup::Missing));
-        let w = store.begin("pack", "abc").unwrap();
+        assert!(matches!(store.lookup("probe", "abc"), Lookup::Missing));
+        let w = store.begin("probe", "abc").unwrap();
         let tmp = w.dir().to_path_buf();
         let table = Table::new().with("radius_m", ColumnValues::F64(vec![1e-3, 1.1e-3]));
         w.write_table("packing.parquet", &table).unwrap();
         // Nothing is visible under the key until commit.
-        assert!(matches!(store.lookup("pack", "abc"), Lookup::Missing));
+        assert!(matches!(store.lookup("probe", "abc"), Lookup::Missing));
         let entry = w
             .commit(EntryInfo {
                 label: "p".into(),
@@ -530,14 +543,14 @@ mod tests {
             .unwrap();
         assert!(!tmp.exists());
         assert_eq!(entry.read_table("packing.parquet").unwrap(), table);
-        assert!(matches!(store.lookup("pack", "abc"), Lookup::Hit(_)));
+        assert!(matches!(store.lookup("probe", "abc"), Lookup::Hit(_)));
         // Flip one byte: lookup names the file.
         let file = entry.file("packing.parquet");
         let mut bytes = std::fs::read(&file).unwrap();
         let mid = bytes.len() / 2;
         bytes[mid] ^= 0xff;
         std::fs::write(&file, &bytes).unwrap();
-        match store.lookup("pack", "abc") {
+        match store.lookup("probe", "abc") {
             Lookup::Invalid(Error::ChecksumMismatch { file: f, .. }) => assert_eq!(f, file),
             other => panic!("expected a checksum mismatch, got {other:?}"),
         }
@@ -545,6 +558,25 @@ mod tests {
             entry.read_table("packing.parquet"),
             Err(Error::ChecksumMismatch { .. })
         ));
+        std::fs::remove_dir_all(&results).unwrap();
+    }
+
+    /// An entry of a campaign stage whose key cannot be checked (no `inputs.canon`) is
+    /// refused, however sound its files are.
+    #[test]
+    fn a_campaign_stage_entry_without_its_canonical_inputs_is_refused() {
+        let results = temp_results("nocanon");
+        let store = CacheStore::open(&results).unwrap();
+        let w = store.begin("shear", "abc").unwrap();
+        let table = Table::new().with("x", ColumnValues::F64(vec![1.0]));
+        w.write_table("timeseries.parquet", &table).unwrap();
+        let entry = w.commit(EntryInfo::default()).unwrap();
+        match verify_entry(&entry.dir, Some(("shear", "abc"))) {
+            Err(Error::Meta { message, .. }) => {
+                assert!(message.contains("without inputs.canon"), "{message}")
+            }
+            other => panic!("expected a refusal, got {other:?}"),
+        }
         std::fs::remove_dir_all(&results).unwrap();
     }
 

@@ -115,6 +115,9 @@ fn remove(path: &PathBuf, dry_run: bool, report: &mut GcReport) -> Result<()> {
 /// records superseded by a run of their node here, and entries that no node record (nor live
 /// import record) refers to, directly or as an upstream input of a referenced entry.
 pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
+    // Every record first: one that cannot be read stops gc before it removes anything.
+    let runs = store.all_node_records()?;
+    let imports = store.all_import_records()?;
     let mut report = GcReport::default();
     let root = store.root().to_path_buf();
     for name in sorted_dir_names(&root.join(TMP_DIR))? {
@@ -152,12 +155,9 @@ pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
     // Referenced set: keys of node records, and of import records whose node has not run
     // here since (a run's record supersedes the import's), closed over meta inputs.
     let mut referenced: BTreeSet<(String, String)> = BTreeSet::new();
-    let mut stack: Vec<(String, String)> = store
-        .all_node_records()?
-        .into_iter()
-        .map(|(_, r)| (r.stage, r.key))
-        .collect();
-    for (path, r) in store.all_import_records()? {
+    let mut stack: Vec<(String, String)> =
+        runs.into_iter().map(|(_, r)| (r.stage, r.key)).collect();
+    for (path, r) in imports {
         let n = r.node;
         if store.node_record(&r.campaign, &n.stage, &n.label).is_some() {
             remove(&path, dry_run, &mut report)?;

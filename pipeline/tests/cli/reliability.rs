@@ -140,6 +140,37 @@ fn reliability_gc_removes_dead_report_staging() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A node record that cannot be read stops gc before it removes anything (gc keeps what the
+/// records point at, so it must not guess), naming the record.
+#[test]
+fn reliability_gc_refuses_an_unreadable_node_record_and_removes_nothing() {
+    let dir = temp_dir("badrecord");
+    run_tiny(&dir, &["--quiet"]);
+    let records = walk_files(&dir.join("cache-v1/nodes"));
+    let victim = records
+        .iter()
+        .find(|p| p.to_string_lossy().contains("/report/"))
+        .expect("the report node's record");
+    std::fs::write(victim, "garbage =").unwrap();
+    let o = run(&["gc", "--results", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&*victim.to_string_lossy()), "{err}");
+    assert!(err.contains("unreadable node record"), "{err}");
+    assert_eq!(
+        entry_count(&dir),
+        TINY_NODES,
+        "nothing removed: {}",
+        text(&o)
+    );
+    // A run rewrites the record, and gc is sound again.
+    run_tiny(&dir, &["--quiet"]);
+    let o = run(&["gc", "--results", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(entry_count(&dir), TINY_NODES);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Items 5, 6, 11: every subcommand has --help; thread counts are checked at the command line;
 /// a results path that is a file is refused by plan and status.
 #[test]
