@@ -438,13 +438,23 @@ impl DumpGeometry {
 pub fn dump_frames(text: &str, g: &DumpGeometry) -> Result<Vec<SnapshotFrame>, String> {
     const COLUMNS: &str = "id type radius x y z vx vy vz omegax omegay omegaz";
     let mut frames = Vec::new();
+    let mut last_step: Option<u64> = None;
     let mut lines = text
         .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty());
     while let Some((n, line)) = lines.next() {
         expect_item(n, line, "ITEM: TIMESTEP")?;
-        let step: u64 = parse_line(next_line(&mut lines, "the timestep")?)?;
+        let (step_n, step_line) = next_line(&mut lines, "the timestep")?;
+        let step: u64 = parse_line((step_n, step_line))?;
+        if last_step.is_some_and(|last| step <= last) {
+            return Err(format!(
+                "line {}: timestep {step} does not increase (the previous frame is at {})",
+                step_n + 1,
+                last_step.unwrap_or_default()
+            ));
+        }
+        last_step = Some(step);
         let (n, line) = next_line(&mut lines, "ITEM: NUMBER OF ATOMS")?;
         expect_item(n, line, "ITEM: NUMBER OF ATOMS")?;
         let count: usize = parse_line(next_line(&mut lines, "the number of atoms")?)?;
@@ -464,9 +474,15 @@ pub fn dump_frames(text: &str, g: &DumpGeometry) -> Result<Vec<SnapshotFrame>, S
                 .map(str::parse)
                 .collect::<Result<_, _>>()
                 .map_err(|e| format!("line {}: {e}: `{line}`", n + 1))?;
-            if v.len() != 12 || v.iter().any(|x| !x.is_finite()) || !(1.0..=3.0).contains(&v[1]) {
+            let whole = |x: f64, lo: f64, hi: f64| x.fract() == 0.0 && (lo..=hi).contains(&x);
+            if v.len() != 12
+                || v.iter().any(|x| !x.is_finite())
+                || !whole(v[0], 1.0, f64::from(u32::MAX))
+                || !whole(v[1], 1.0, 3.0)
+                || v[2] <= 0.0
+            {
                 return Err(format!(
-                    "line {}: expected 12 finite numbers ({COLUMNS}) with type 1–3, found `{line}`",
+                    "line {}: expected 12 finite numbers ({COLUMNS}) with a whole id ≥ 1, type 1, 2 or 3 and a positive radius, found `{line}`",
                     n + 1
                 ));
             }
@@ -556,6 +572,21 @@ pub fn samples_series(text: &str, wall_speed_m_s: f64) -> Result<WallSeries, Str
                 n + 1
             ));
         }
+        if v[1] <= 0.0 {
+            return Err(format!(
+                "line {}: height_m must be positive, found {}",
+                n + 1,
+                v[1]
+            ));
+        }
+        if s.time_s.last().is_some_and(|&t| v[0] <= t) {
+            return Err(format!(
+                "line {}: time_s {} does not increase (the previous sample is at {})",
+                n + 1,
+                v[0],
+                s.time_s.last().unwrap()
+            ));
+        }
         s.time_s.push(v[0]);
         s.height_m.push(v[1]);
         s.top_force_x_n.push(v[2]);
@@ -633,6 +664,36 @@ mod tests {
         let cut = &frame(0, 0.0201)[..60];
         let e = dump_frames(cut, &geometry()).unwrap_err();
         assert!(e.contains("ends where"), "{e}");
+        // An id of 0 (it would wrap), a fractional id, a type 4 and a zero radius are refused
+        // at their line, and so is a timestep that does not increase.
+        for (from, to) in [
+            ("\n1 2 0.001", "\n0 2 0.001"),
+            ("\n1 2 0.001", "\n1.7 2 0.001"),
+            ("\n1 2 0.001", "\n1 4 0.001"),
+            ("\n1 2 0.001", "\n1 2 0 "),
+        ] {
+            let bad = frame(0, 0.0201).replacen(from, to, 1);
+            let e = dump_frames(&bad, &geometry()).unwrap_err();
+            assert!(e.starts_with("line 10:"), "{to}: {e}");
+        }
+        let back = format!("{}{}", frame(4000, 0.0201), frame(4000, 0.0211));
+        let e = dump_frames(&back, &geometry()).unwrap_err();
+        assert!(e.contains("timestep 4000 does not increase"), "{e}");
+    }
+
+    #[test]
+    fn samples_need_a_positive_height_and_increasing_times() {
+        let ok = "# header\n0.0 0.02 0.1 -1 -0.1 1\n0.1 0.0201 0.1 -1 -0.1 1\n";
+        let s = samples_series(ok, 0.5).unwrap();
+        assert_eq!(s.time_s, vec![0.0, 0.1]);
+        assert!((s.strain[1] - 0.5 * 0.1 / 0.02).abs() < 1e-12);
+        let e = samples_series(&ok.replace("0.1 0.0201", "0.1 0"), 0.5).unwrap_err();
+        assert!(e.starts_with("line 3:") && e.contains("height_m"), "{e}");
+        let e = samples_series(&ok.replace("0.1 0.0201", "0.0 0.0201"), 0.5).unwrap_err();
+        assert!(
+            e.starts_with("line 3:") && e.contains("does not increase"),
+            "{e}"
+        );
     }
 
     #[test]

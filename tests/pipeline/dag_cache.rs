@@ -86,23 +86,25 @@ fn toy_node(
 ) -> Node<Toy> {
     let mut inputs = BTreeMap::new();
     inputs.insert("scale".to_string(), format!("{scale}"));
-    let mut h = blake3::Hasher::new();
-    h.update(stage.name().as_bytes());
-    h.update(&revision.to_le_bytes());
-    for (k, v) in &inputs {
-        h.update(k.as_bytes());
-        h.update(v.as_bytes());
+    // Canonical text as the campaign stages write it (header, inputs, upstream keys), so that
+    // the cache can check each entry's key against it.
+    let mut canonical = format!(
+        "stage=s:{}:{}\nphysics_revision=u:{revision}\nscale=f:{scale:?}\n",
+        stage.name().len(),
+        stage.name()
+    );
+    for (k, &d) in deps.iter().enumerate() {
+        canonical.push_str(&format!("upstream.{k}=s:64:{}\n", dag.nodes[d].key));
     }
-    for &d in &deps {
-        h.update(dag.nodes[d].key.as_bytes());
-    }
+    let key = granrheo_pipeline::key::key_of_canonical(stage.name(), &canonical)
+        .expect("a campaign stage");
     Node {
         stage,
         label: label.into(),
-        key: h.finalize().to_hex().to_string(),
+        key,
         revision,
         inputs,
-        canonical: String::new(),
+        canonical,
         deps,
         job: Toy {
             fail: false,
@@ -326,7 +328,8 @@ fn parallel_jobs_give_identical_bytes() {
     run(&make(), &s1, 1);
     run(&make(), &s4, 4);
     let (b1, b4) = (all_artifact_bytes(&s1), all_artifact_bytes(&s4));
-    assert_eq!(b1.len(), 9);
+    // Nine entries, each with its artifact and its inputs.canon.
+    assert_eq!(b1.len(), 18);
     assert_eq!(b1, b4);
     for r in [r1, r4] {
         std::fs::remove_dir_all(r).unwrap();

@@ -637,7 +637,15 @@ pub fn lammps_import(manifest: &Path, case_id: &str, results: &Path, dir: &Path)
             } else {
                 results.to_path_buf()
             },
-            message: format!("{who}'s series of case {case_id}: {e}"),
+            message: if who == "LAMMPS" {
+                format!(
+                    "LAMMPS's run of case {case_id} ({} and {}): {e}",
+                    samples_path.display(),
+                    dump_path.display()
+                )
+            } else {
+                format!("{who}'s series of case {case_id}: {e}")
+            },
         })
     };
     let (l, g) = (

@@ -575,7 +575,7 @@ mod tests {
             + 1;
         assert_eq!(
             err.to_string(),
-            format!("m.toml:{line}:1: key `numerics.dt_fraction`: value 0.9 is out of range; allowed: (0, 0.5]")
+            format!("m.toml:{line}:1: key `numerics.dt_fraction`: value 0.9 is out of range; allowed: [0.001, 0.5]")
         );
     }
 }

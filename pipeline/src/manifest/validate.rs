@@ -21,6 +21,12 @@ use super::{
 };
 use granrheo_sim::spec::WallLayer;
 
+/// Smallest allowed `numerics.dt_fraction`: the convergence report (docs/convergence-report/)
+/// finds 0.05 t_R converged, and below 1e-3 a case only multiplies its steps.
+pub const MIN_DT_FRACTION: f64 = 1e-3;
+/// Most shear steps one case may take (≈ 3 core-years for a 2 000-sphere cell at this
+/// machine's speed): beyond, a target I, U_w, dt or strain is surely a slip.
+pub const MAX_SHEAR_STEPS: f64 = 1e11;
 /// Largest allowed `numerics.dt_fraction` (of the smallest sphere's Rayleigh time): the
 /// engine's measured stability bound with its margin.
 pub const MAX_DT_FRACTION: f64 = granrheo_sim::MAX_DT_FRACTION;
@@ -387,20 +393,28 @@ fn check_adaptive(p: &RawProtocol, strain_sample_min: f64) -> Check<Option<Adapt
 /// `protocol.checkpoint_every_strain` and `checkpoint_every_minutes` (0 minutes: off).
 fn check_checkpointing(p: &RawProtocol) -> Check<Checkpointing> {
     if let Some(every) = p.checkpoint_every_strain {
+        // A checkpoint writes the whole state: more often than every 1e-3 strain (or 6 s) it
+        // would cost more than the run.
         check_range(
             "protocol.checkpoint_every_strain",
             every,
-            Interval::open_closed(0.0, 1e4),
+            Interval::closed(1e-3, 1e4),
         )?;
     }
     let minutes = p
         .checkpoint_every_minutes
         .unwrap_or(DEFAULT_CHECKPOINT_EVERY_MINUTES);
-    check_range(
-        "protocol.checkpoint_every_minutes",
-        minutes,
-        Interval::closed(0.0, 1e6),
-    )?;
+    if minutes != 0.0 {
+        check_range(
+            "protocol.checkpoint_every_minutes",
+            minutes,
+            Interval::closed(0.1, 1e6),
+        )
+        .map_err(|e| ValidationError {
+            allowed: Some("0 (off) or [0.1, 1e6]".to_owned()),
+            ..e
+        })?;
+    }
     Ok(Checkpointing {
         every_strain: p.checkpoint_every_strain,
         every_minutes: (minutes > 0.0).then_some(minutes),
@@ -544,6 +558,24 @@ pub fn engine_backstop(
         let from_inertial = matches!(case.target, ShearTarget::InertialNumber(_));
         granrheo_sim::validate_shear(&spec)
             .map_err(|e| from_engine(e, true, from_inertial, origins))?;
+        let steps = case.estimated_shear_steps();
+        if steps.is_nan() || steps > MAX_SHEAR_STEPS {
+            return fail(
+                if from_inertial {
+                    "sweep.inertial_number"
+                } else {
+                    "sweep.pairs"
+                },
+                format!(
+                    "case {} would take ≈ {} shear steps (strain {} at γ̇ dt = {}): raise its I or U_w or numerics.dt_fraction, or lower protocol.strain_sample",
+                    case.id,
+                    fmt_approx(steps),
+                    fmt_num(case.strain_total()),
+                    fmt_approx(1.0 / (steps / case.strain_total()))
+                ),
+                Some(format!("at most {} steps per case", fmt_approx(MAX_SHEAR_STEPS))),
+            );
+        }
     }
     Ok(())
 }
@@ -949,10 +981,11 @@ fn check_material(
     granrheo_sim::spec::Dissipation,
     f64,
 )> {
+    // Every solid from aerogel to osmium, with room on both sides.
     check_range(
         "material.density_kg_m3",
         m.density_kg_m3,
-        Interval::positive(),
+        Interval::closed(1.0, 1e5),
     )?;
     check_range("material.poisson", m.poisson, Interval::open(-1.0, 0.5))?;
     if let Some(e) = m.youngs_modulus_pa {
@@ -1055,7 +1088,24 @@ fn check_geometry(
     d_mean: f64,
 ) -> Check<f64> {
     let min_length = 2.0 * (s.d_max_m + skin_m);
+    // 10⁴ of the largest spheres across: 10⁸ spheres a layer, far past any n_mobile allowed.
+    let max_length = 1e4 * s.d_max_m;
     for (key, value) in [("geometry.lx_m", g.lx_m), ("geometry.ly_m", g.ly_m)] {
+        if value.is_finite() && value > max_length {
+            return fail(
+                key,
+                format!(
+                    "value {} is more than 10⁴ d_max = {} across",
+                    fmt_num(value),
+                    fmt_num(max_length)
+                ),
+                Some(format!(
+                    "({}, {}]",
+                    fmt_num(min_length),
+                    fmt_num(max_length)
+                )),
+            );
+        }
         if !(value.is_finite() && value > min_length) {
             return fail(
                 key,
@@ -1092,7 +1142,7 @@ fn check_geometry(
                 layer_d,
                 fmt_num(MIN_LAYER_D)
             ),
-            Some(format!("[{needed}, 10000000] for this box")),
+            Some(format!("[{}, 10000000] for this box", fmt_num(needed))),
         );
     }
     Ok(layer_d)
@@ -1314,14 +1364,14 @@ fn check_dt_fractions(n: &super::raw::RawNumerics, w: &super::raw::RawSweep) -> 
             return fail(
                 "numerics.dt_fraction",
                 "required key is missing",
-                Some(Interval::open_closed(0.0, MAX_DT_FRACTION).to_string()),
+                Some(Interval::closed(MIN_DT_FRACTION, MAX_DT_FRACTION).to_string()),
             )
         }
         (Some(dt), None) => {
             check_range(
                 "numerics.dt_fraction",
                 dt,
-                Interval::open_closed(0.0, MAX_DT_FRACTION),
+                Interval::closed(MIN_DT_FRACTION, MAX_DT_FRACTION),
             )?;
             vec![dt]
         }
@@ -1329,7 +1379,7 @@ fn check_dt_fractions(n: &super::raw::RawNumerics, w: &super::raw::RawSweep) -> 
             check_list(
                 "sweep.dt_fraction",
                 list,
-                Interval::open_closed(0.0, MAX_DT_FRACTION),
+                Interval::closed(MIN_DT_FRACTION, MAX_DT_FRACTION),
             )?;
             list.clone()
         }
