@@ -108,7 +108,9 @@ pub fn read_record(campaign_dir: &Path) -> Result<Option<ExportRecord>> {
     };
     toml::from_str(&text).map(Some).map_err(|e| Error::Meta {
         path,
-        message: e.to_string(),
+        message: format!(
+            "{e}\nthe export record is damaged; delete it and `granrheo run` the campaign again to re-export it from the cache (nothing is recomputed)"
+        ),
     })
 }
 

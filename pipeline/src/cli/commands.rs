@@ -628,6 +628,19 @@ pub fn bench_skips(
     use granrheo_pipeline::bench::skip_bench;
     let threads = threads.unwrap_or(1);
     let steps = steps.unwrap_or(4000);
+    // An unknown variant is a usage error (exit 2), found before the cell is prepared.
+    if let Some(name) = variant {
+        let known: Vec<&str> = granrheo_pipeline::bench::skip_variants(steps, 1.0)
+            .iter()
+            .map(|v| v.name)
+            .collect();
+        if !known.contains(&name) {
+            return Err(Error::Usage(format!(
+                "granrheo bench skips: unknown --variant `{name}` (known: {})",
+                known.join(", ")
+            )));
+        }
+    }
     let rows = skip_bench(threads, steps, rounds, variant).map_err(|message| Error::Stage {
         stage: "bench".into(),
         label: format!("skips, {threads} thread(s), {steps} steps"),
