@@ -214,12 +214,12 @@ fn refuse(bundle: &Path, message: impl Into<String>) -> Error {
     }
 }
 
-/// Reads the bundle's envelope and returns its tar bytes once their blake3 matches.
-fn read_envelope(bundle: &Path) -> Result<Vec<u8>> {
+/// Checks that `bundle` opens and starts with the bundle's first line (before anything, such
+/// as a cache directory, is made for it); returns the reader past that line.
+pub fn check_magic(bundle: &Path) -> Result<BufReader<std::fs::File>> {
     let file = std::fs::File::open(bundle).map_err(|e| Error::io(bundle, "open", e))?;
     let mut reader = BufReader::new(file);
     let mut magic = String::new();
-    let mut digest_line = String::new();
     // Each envelope line is short: read at most a little more than it, so that a file with no
     // newline (a device, a huge binary) is refused instead of read whole.
     (&mut reader)
@@ -232,6 +232,13 @@ fn read_envelope(bundle: &Path) -> Result<Vec<u8>> {
             format!("not a granrheo bundle (first line is not `{MAGIC}`)"),
         ));
     }
+    Ok(reader)
+}
+
+/// Reads the bundle's envelope and returns its tar bytes once their blake3 matches.
+fn read_envelope(bundle: &Path) -> Result<Vec<u8>> {
+    let mut reader = check_magic(bundle)?;
+    let mut digest_line = String::new();
     (&mut reader)
         .take(7 + 64 + 1)
         .read_line(&mut digest_line)

@@ -88,6 +88,8 @@ fn state_word(s: &NodeState) -> String {
 
 /// `granrheo import FILE --results DIR`.
 pub fn import_cmd(bundle: &Path, results: &Path) -> Result<()> {
+    // Not a bundle at all: refused before a cache is made for it.
+    granrheo_pipeline::cache::bundle::check_magic(bundle)?;
     let store = CacheStore::open(results)?;
     let summary = import_bundle(bundle, &store)?;
     out(format!(

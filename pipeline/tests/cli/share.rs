@@ -97,6 +97,13 @@ fn a_bundle_round_trip_computes_nothing_and_any_changed_byte_is_refused() {
         assert_eq!(entry_count(&d), 0, "byte {pos}: nothing imported");
         let _ = std::fs::remove_dir_all(&d);
     }
+    // A file that is no bundle at all: refused before any cache is made for it.
+    let d = temp_dir("share-not");
+    let not_bundle = tiny();
+    let o = import(&not_bundle, &d.join("r"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(!d.join("r").exists(), "a cache was made for a non-bundle");
+    let _ = std::fs::remove_dir_all(&d);
     // A truncated bundle too.
     let path = a.join("short.bundle");
     std::fs::write(&path, &good[..n / 2]).unwrap();
