@@ -224,9 +224,14 @@ fn an_unreadable_file_is_a_typed_error() {
 fn every_good_fixture_and_shipped_manifest_loads() {
     let mut files = fixtures("good");
     let shipped = tests_dir().join("../manifests");
-    for name in ["smoke", "quick", "standard", "paper", "convergence"] {
-        files.push(shipped.join(format!("{name}.toml")));
-    }
+    let mut names: Vec<_> = std::fs::read_dir(&shipped)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 20, "{names:?}");
+    files.extend(names);
     for path in &files {
         let campaign = load_campaign(path).unwrap_or_else(|e| panic!("{e}"));
         assert!(!campaign.cases.is_empty(), "{}", path.display());

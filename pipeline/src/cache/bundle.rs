@@ -167,7 +167,16 @@ fn check_names(index: &BundleIndex) -> std::result::Result<(), String> {
             && f.bytes()
                 .all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
     };
+    let mut seen = std::collections::BTreeSet::new();
     for e in &index.entries {
+        if !seen.insert((&e.stage, &e.key)) {
+            return Err(format!(
+                "entry {:?}: {}/{} is listed twice",
+                e.label,
+                e.stage,
+                short_key(&e.key)
+            ));
+        }
         if !crate::key::Stage::ALL.iter().any(|s| s.name() == e.stage) {
             return Err(format!("entry {:?}: unknown stage {:?}", e.label, e.stage));
         }
@@ -219,14 +228,15 @@ fn refuse(bundle: &Path, message: impl Into<String>) -> Error {
 pub fn check_magic(bundle: &Path) -> Result<BufReader<std::fs::File>> {
     let file = std::fs::File::open(bundle).map_err(|e| Error::io(bundle, "open", e))?;
     let mut reader = BufReader::new(file);
-    let mut magic = String::new();
+    let mut magic = Vec::new();
     // Each envelope line is short: read at most a little more than it, so that a file with no
-    // newline (a device, a huge binary) is refused instead of read whole.
+    // newline (a device, a huge binary) is refused instead of read whole; as bytes, so that a
+    // binary file is "not a bundle" rather than "not UTF-8".
     (&mut reader)
         .take(MAGIC.len() as u64 + 1)
-        .read_line(&mut magic)
+        .read_until(b'\n', &mut magic)
         .map_err(|e| Error::io(bundle, "read", e))?;
-    if magic.trim_end_matches('\n') != MAGIC {
+    if magic.strip_suffix(b"\n") != Some(MAGIC.as_bytes()) {
         return Err(refuse(
             bundle,
             format!("not a granrheo bundle (first line is not `{MAGIC}`)"),
@@ -511,6 +521,10 @@ mod tests {
             check_names(&index("shear", &key, "timeseries.parquet")),
             Ok(())
         );
+        // The same entry twice would pass every other check and half-import.
+        let mut twice = index("shear", &key, "timeseries.parquet");
+        twice.entries.push(twice.entries[0].clone());
+        assert!(check_names(&twice).unwrap_err().contains("listed twice"));
         for (stage, k, file) in [
             ("../x", key.as_str(), "a"),
             ("shear", "../../../tmp/k", "a"),

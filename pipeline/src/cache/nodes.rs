@@ -7,8 +7,10 @@
 //! Path: `<cache>/nodes/<campaign>/<stage>/<label>.toml` (label sanitised for file names).
 //!
 //! `import` writes an [`ImportRecord`] per imported entry instead, under
-//! `<cache>/imports/…` (the same layout), so that `gc` keeps what was imported until a run of
-//! the same node here records its own key; `plan` reads only the run records.
+//! `<cache>/imports/<campaign>/<stage>/<label>/<key>.toml` (one per bundle entry, so that two
+//! bundles of a campaign keep each other's entries), so that `gc` keeps what was imported until
+//! a run of the same node here records its own: writing a run record removes that node's
+//! import records. `plan` reads only the run records.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -88,22 +90,44 @@ impl CacheStore {
         let parent = path.parent().expect("node path has a parent");
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, "create directory", e))?;
         let text = toml::to_string(record).expect("NodeRecord serialises");
-        write_atomic(&path, text.as_bytes())
+        write_atomic(&path, text.as_bytes())?;
+        // This node has now run here: its import records (if any) are superseded.
+        let imported = self.import_dir(campaign, &record.stage, &record.label);
+        match std::fs::remove_dir_all(&imported) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(Error::io(&imported, "remove", e)),
+        }
+    }
+
+    /// The directory of a node's import records.
+    fn import_dir(&self, campaign: &str, stage: &str, label: &str) -> PathBuf {
+        self.root()
+            .join(IMPORTS_DIR)
+            .join(file_label(campaign))
+            .join(stage)
+            .join(file_label(label))
     }
 
     /// Every node record in the cache (all campaigns), in path order.
     pub fn all_node_records(&self) -> Result<Vec<(PathBuf, NodeRecord)>> {
-        records_under(&self.root().join(NODES_DIR))
+        let base = self.root().join(NODES_DIR);
+        let mut out = Vec::new();
+        for campaign in sorted_dir_names(&base)? {
+            out.extend(records_under::<NodeRecord>(
+                &base.join(&campaign),
+                "node record",
+                "fix or delete it (a run rewrites it)",
+            )?);
+        }
+        Ok(out)
     }
 
     /// Writes (atomically) the record of an entry `import` added or found present.
     pub fn write_import_record(&self, campaign: &str, node: &NodeRecord) -> Result<()> {
-        let path = record_path(
-            &self.root().join(IMPORTS_DIR),
-            campaign,
-            &node.stage,
-            &node.label,
-        );
+        let path = self
+            .import_dir(campaign, &node.stage, &node.label)
+            .join(format!("{}.toml", node.key));
         let parent = path.parent().expect("record path has a parent");
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, "create directory", e))?;
         let record = ImportRecord {
@@ -116,7 +140,18 @@ impl CacheStore {
 
     /// Every import record in the cache, in path order.
     pub fn all_import_records(&self) -> Result<Vec<(PathBuf, ImportRecord)>> {
-        records_under(&self.root().join(IMPORTS_DIR))
+        let base = self.root().join(IMPORTS_DIR);
+        let mut out = Vec::new();
+        for campaign in sorted_dir_names(&base)? {
+            for stage in sorted_dir_names(&base.join(&campaign))? {
+                out.extend(records_under::<ImportRecord>(
+                    &base.join(&campaign).join(&stage),
+                    "import record",
+                    "delete it, or import its bundle again",
+                )?);
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -126,28 +161,28 @@ fn record_path(base: &Path, campaign: &str, stage: &str, label: &str) -> PathBuf
         .join(format!("{}.toml", file_label(label)))
 }
 
-/// The records `<base>/<campaign>/<stage>/<label>.toml`, in path order. An unreadable one is
-/// an error naming it: `gc` keeps what records point at, so it must not guess.
-fn records_under<T: serde::de::DeserializeOwned>(base: &Path) -> Result<Vec<(PathBuf, T)>> {
+/// The records `<base>/<group>/<name>.toml`, in path order. An unreadable one is an error
+/// naming it (`what` it is and the `remedy`): `gc` keeps what records point at, so it must not
+/// guess.
+fn records_under<T: serde::de::DeserializeOwned>(
+    base: &Path,
+    what: &str,
+    remedy: &str,
+) -> Result<Vec<(PathBuf, T)>> {
     let mut out = Vec::new();
-    for campaign in sorted_dir_names(base)? {
-        for stage in sorted_dir_names(&base.join(&campaign))? {
-            let dir = base.join(&campaign).join(&stage);
-            for name in sorted_dir_names(&dir)? {
-                let path = dir.join(&name);
-                if !name.ends_with(".toml") {
-                    continue;
-                }
-                let text =
-                    std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))?;
-                let record = toml::from_str(&text).map_err(|e| Error::Meta {
-                    path: path.clone(),
-                    message: format!(
-                        "unreadable node record ({e}); fix or delete it (a run rewrites it)"
-                    ),
-                })?;
-                out.push((path, record));
+    for group in sorted_dir_names(base)? {
+        let dir = base.join(&group);
+        for name in sorted_dir_names(&dir)? {
+            let path = dir.join(&name);
+            if !name.ends_with(".toml") {
+                continue;
             }
+            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))?;
+            let record = toml::from_str(&text).map_err(|e| Error::Meta {
+                path: path.clone(),
+                message: format!("unreadable {what} ({e}); {remedy}"),
+            })?;
+            out.push((path, record));
         }
     }
     Ok(out)

@@ -111,9 +111,9 @@ fn remove(path: &PathBuf, dry_run: bool, report: &mut GcReport) -> Result<()> {
 /// Removes: temporary directories of processes that are gone, stale locks, spent checkpoints
 /// (their entry is committed), cache roots of
 /// unknown layout versions (`cache-v*` other than the current one), report staging folders of
-/// exports whose process is gone (`<campaign>/.report-tmp-<pid>`, `.report-old-<pid>`), import
-/// records superseded by a run of their node here, and entries that no node record (nor live
-/// import record) refers to, directly or as an upstream input of a referenced entry.
+/// exports whose process is gone (`<campaign>/.report-tmp-<pid>`, `.report-old-<pid>`), and
+/// entries that no node record nor import record refers to, directly or as an upstream input
+/// of a referenced entry.
 pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
     // Every record first: one that cannot be read stops gc before it removes anything.
     let runs = store.all_node_records()?;
@@ -152,19 +152,12 @@ pub fn gc(store: &CacheStore, dry_run: bool) -> Result<GcReport> {
             }
         }
     }
-    // Referenced set: keys of node records, and of import records whose node has not run
-    // here since (a run's record supersedes the import's), closed over meta inputs.
+    // Referenced set: keys of node records and of import records, closed over meta inputs.
     let mut referenced: BTreeSet<(String, String)> = BTreeSet::new();
     let mut stack: Vec<(String, String)> =
         runs.into_iter().map(|(_, r)| (r.stage, r.key)).collect();
-    for (path, r) in imports {
-        let n = r.node;
-        if store.node_record(&r.campaign, &n.stage, &n.label).is_some() {
-            remove(&path, dry_run, &mut report)?;
-        } else {
-            stack.push((n.stage, n.key));
-        }
-    }
+    // (A run's record removes its node's import records when it is written.)
+    stack.extend(imports.into_iter().map(|(_, r)| (r.node.stage, r.node.key)));
     while let Some(item) = stack.pop() {
         if !referenced.insert(item.clone()) {
             continue;

@@ -327,6 +327,13 @@ fn attempt<J>(
         key: node.key.clone(),
         source,
     };
+    // Every entry keeps the canonical text its key hashes (the cache refuses one without it):
+    // a node without it is a bug of its DAG, failed here rather than recomputed every run.
+    if node.canonical.is_empty() {
+        return Attempt::Failed(stage_error(
+            "the node has no canonical inputs, so its entry could not be verified".into(),
+        ));
+    }
     let summary = match runner.run(node, &ctx) {
         Ok(s) => s,
         Err(source) => return Attempt::Failed(stage_error(source)),
@@ -336,7 +343,7 @@ fn attempt<J>(
         physics_revision: node.revision,
         inputs: node_record(dag, i).upstream,
         summary,
-        canonical: (!node.canonical.is_empty()).then(|| node.canonical.clone()),
+        canonical: Some(node.canonical.clone()),
     };
     match writer.commit(info) {
         Ok(entry) => {

@@ -38,7 +38,7 @@ pub struct Node<J> {
     /// The canonical inputs the key covers, flattened to `name → value` (for "why").
     pub inputs: BTreeMap<String, String>,
     /// The full canonical text the key hashes (header and upstream keys included); kept in the
-    /// entry so that `verify` can recompute the key. Empty for nodes keyed otherwise.
+    /// entry so that `verify` can recompute the key. Required: a node without it fails.
     pub canonical: String,
     /// Indices of upstream nodes (all smaller than this node's index), in reading order.
     pub deps: Vec<usize>,

@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use super::support::{
-    artifact_digests, computed_nodes, entry_count, run, run_tiny, temp_dir, text, tiny, walk_files,
-    TINY_NODES,
+    artifact_digests, computed_nodes, edited_tiny, entry_count, run, run_tiny, temp_dir, text,
+    tiny, walk_files, TINY_NODES,
 };
 
 fn export(results: &Path, bundle: &Path, extra: &[&str]) -> std::process::Output {
@@ -65,12 +65,33 @@ fn a_bundle_round_trip_computes_nothing_and_any_changed_byte_is_refused() {
     let rerun = run_tiny(&c, &[]);
     assert!(computed_nodes(&rerun).is_empty(), "{}", text(&rerun));
     assert_eq!(artifact_digests(&c), artifact_digests(&a), "the same bytes");
-    // The run recorded its own nodes: the import records are superseded and go at the next
-    // gc, and the entries stay, referenced by the run's records.
+    // The run recorded its own nodes, which removed their import records; gc keeps the
+    // entries, referenced by the run's records now.
+    assert_eq!(imports(), 0, "{}", text(&rerun));
     let gc = run(&["gc", "--results", c.to_str().unwrap()]);
     assert!(gc.status.success(), "{}", text(&gc));
-    assert_eq!(imports(), 0, "{}", text(&gc));
     assert_eq!(entry_count(&c), TINY_NODES);
+    // Records of an earlier run here of another version of the campaign (same name, another
+    // analysis setting: other observe, fit and report keys) do not unroot a later import:
+    // gc keeps both versions' entries.
+    let c3 = temp_dir("share-c3");
+    let other = edited_tiny(&c3, |t| t.replace("wall_band_d = 1.0", "wall_band_d = 1.5"));
+    let first = run(&[
+        "run",
+        other.to_str().unwrap(),
+        "--results",
+        c3.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(first.status.success(), "{}", text(&first));
+    assert_eq!(entry_count(&c3), TINY_NODES);
+    assert!(import(&bundle, &c3).status.success());
+    // Pack and shears shared; the imported observes, fit and report added.
+    assert_eq!(entry_count(&c3), TINY_NODES + 6);
+    let gc = run(&["gc", "--results", c3.to_str().unwrap()]);
+    assert!(gc.status.success(), "{}", text(&gc));
+    assert_eq!(entry_count(&c3), TINY_NODES + 6, "{}", text(&gc));
+    let _ = std::fs::remove_dir_all(&c3);
     // A second import finds everything present with the same bytes.
     let o = import(&bundle, &c);
     assert!(o.status.success(), "{}", text(&o));
