@@ -3,7 +3,7 @@
 //! the spring's turn with the contact normal; the torques' sign and the pair's angular
 //! momentum balance.
 
-use granrheo_sim::contact::{pair_force, PairKinematics};
+use granrheo_sim::contact::{pair_force, PairForce, PairKinematics};
 use granrheo_sim::material::sphere_mass_kg;
 use granrheo_sim::{ContactLaw, NormalFloor};
 use granrheo_tests::contact;
@@ -39,6 +39,13 @@ fn kin(n: [f64; 3], delta: f64, v_rel: [f64; 3], omega_i: [f64; 3]) -> PairKinem
     }
 }
 
+/// One frictional step of `law` on the pair (radii R_I, R_J; masses `m`), with the law's own
+/// k_n and η_n for it.
+fn step(law: &ContactLaw, m: (f64, f64), k: &PairKinematics, xi: &mut [f64; 3]) -> PairForce {
+    let (k_n, eta_n) = law.pair_constants(R_I, R_J, m.0, m.1);
+    pair_force(law, k_n, eta_n, k, xi, DT, true)
+}
+
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1e-300)
 }
@@ -70,14 +77,11 @@ fn stiffnesses_damping_and_forces_are_the_papers_table_1_and_eq_1() {
     // Normal: approaching at u (δ̇ = u > 0): F_n = k_n δ^1.5 + η_n δ^0.25 u, repulsive.
     let u = 0.05;
     let mut xi = [0.0; 3];
-    let f = pair_force(
+    let f = step(
         &law,
-        law_k_n,
-        law_eta_n,
+        (m_i, m_j),
         &kin([0.0, 0.0, 1.0], delta, [0.0, 0.0, -u], [0.0; 3]),
         &mut xi,
-        DT,
-        true,
     );
     let f_n = k_n * delta.powf(1.5) + eta_n * delta.powf(0.25) * u;
     assert!(close(f.f_n, f_n, 1e-12), "F_n {} vs {f_n}", f.f_n);
@@ -86,17 +90,13 @@ fn stiffnesses_damping_and_forces_are_the_papers_table_1_and_eq_1() {
     // Tangential, undamped: one step at v_t from a relaxed spring leaves ξ = v_t dt and
     // F_t = −k_t δ^0.5 ξ.
     let undamped = ContactLaw::new(&c, 0.0);
-    let (k0, e0) = undamped.pair_constants(R_I, R_J, m_i, m_j);
     let v_t = 0.02;
     let mut xi = [0.0; 3];
-    let f = pair_force(
+    let f = step(
         &undamped,
-        k0,
-        e0,
+        (m_i, m_j),
         &kin([0.0, 0.0, 1.0], delta, [v_t, 0.0, 0.0], [0.0; 3]),
         &mut xi,
-        DT,
-        true,
     );
     assert!(close(xi[0], v_t * DT, 1e-12), "ξ {xi:?}");
     let f_t = -k_t * delta.sqrt() * v_t * DT;
@@ -104,14 +104,11 @@ fn stiffnesses_damping_and_forces_are_the_papers_table_1_and_eq_1() {
 
     // Tangential, damped: F_t = −k_t δ^0.5 ξ − η_t δ^0.25 v_t (below the Coulomb cap).
     let mut xi = [0.0; 3];
-    let f = pair_force(
+    let f = step(
         &law,
-        law_k_n,
-        law_eta_n,
+        (m_i, m_j),
         &kin([0.0, 0.0, 1.0], delta, [v_t, 0.0, 0.0], [0.0; 3]),
         &mut xi,
-        DT,
-        true,
     );
     let f_t = -k_t * delta.sqrt() * v_t * DT - eta_t * delta.powf(0.25) * v_t;
     assert!(f_t.abs() < 0.4 * f.f_n, "the check must sit below the cap");
@@ -125,21 +122,13 @@ fn the_spring_turns_with_the_contact_normal_at_its_length() {
     let c = contact(1e4, 0.0, NormalFloor::Unclamped, 0.4);
     let law = ContactLaw::new(&c, 0.0);
     let m = sphere_mass_kg(&c.material, R_I);
-    let (k_n, eta_n) = law.pair_constants(R_I, R_J, m, m);
+    let k_n = law.pair_constants(R_I, R_J, m, m).0;
     let delta = 1e-5;
     let s = 2e-8;
     for theta in [1e-3f64, 0.05, 0.3] {
         let mut xi = [s, 0.0, 0.0];
         let n = [theta.sin(), 0.0, theta.cos()];
-        let f = pair_force(
-            &law,
-            k_n,
-            eta_n,
-            &kin(n, delta, [0.0; 3], [0.0; 3]),
-            &mut xi,
-            DT,
-            true,
-        );
+        let f = step(&law, (m, m), &kin(n, delta, [0.0; 3], [0.0; 3]), &mut xi);
         let along_n = xi[0] * n[0] + xi[1] * n[1] + xi[2] * n[2];
         let len = (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]).sqrt();
         assert!(along_n.abs() < 1e-12 * s, "θ = {theta}: ξ·n = {along_n}");
@@ -160,13 +149,12 @@ fn torques_oppose_the_spin_and_balance_the_pairs_angular_momentum() {
     let c = contact(1e4, 0.9, NormalFloor::Unclamped, 0.4);
     let law = ContactLaw::new(&c, 0.9);
     let m = sphere_mass_kg(&c.material, R_I);
-    let (k_n, eta_n) = law.pair_constants(R_I, R_J, m, m);
     let delta = 1e-5;
     let omega = [0.0, 30.0, 0.0];
     let n = [0.0, 0.0, 1.0];
     let mut xi = [0.0; 3];
     let k = kin(n, delta, [0.0; 3], omega);
-    let f = pair_force(&law, k_n, eta_n, &k, &mut xi, DT, true);
+    let f = step(&law, (m, m), &k, &mut xi);
     // Contact point velocity of i relative to j: −R_i ω_i × n, along −x here.
     let v_c = cross(omega, n).map(|x| -R_I * x);
     assert!(v_c[0] < 0.0);

@@ -10,7 +10,8 @@ use granrheo_analysis::blocks::trend;
 use granrheo_sim::{shear, RecordRequest};
 use granrheo_tests::{small_packing, small_shear_spec, KeepAll};
 
-/// Largest relative change of the fitted line over the 45 sampled strains, beside the trend
+/// Largest relative change of the fitted line across the 9 blocks (40 strains between the first
+/// and last block centres), beside the trend
 /// test: a drift of this size would bias any campaign's means. What this small cell can
 /// resolve (the fitted change's standard error, change / t, 22 Dec): ±2.5 % for σ_n, ±0.6 %
 /// for H, ±4.4 % for μ_eff, so the bound is ≥ 2.3 of those for each; the trend test (|t| < 3)
@@ -55,7 +56,8 @@ fn fifty_strains_of_steady_shear_have_no_secular_drift() {
         let y: Vec<f64> = blocks.iter().map(|b| b[k]).collect();
         let (slope, t) = trend(&y);
         let mean = y.iter().sum::<f64>() / y.len() as f64;
-        // The fitted line's change over the 45 sampled strains (8 block steps), relative.
+        // The fitted line's change from the first block's centre to the last's (8 block steps,
+        // 40 strains), relative.
         let change = slope * 8.0 / mean;
         eprintln!(
             "{name}: mean {mean:.5e} over strains 5–50, trend t = {t:+.2} on 9 blocks, fitted change {:+.2} %",

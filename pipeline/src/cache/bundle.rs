@@ -167,6 +167,11 @@ fn check_names(index: &BundleIndex) -> std::result::Result<(), String> {
             && f.bytes()
                 .all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
     };
+    let hex = |k: &str| {
+        k.len() == 64
+            && k.bytes()
+                .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+    };
     let mut seen = std::collections::BTreeSet::new();
     for e in &index.entries {
         if !seen.insert((&e.stage, &e.key)) {
@@ -180,11 +185,6 @@ fn check_names(index: &BundleIndex) -> std::result::Result<(), String> {
         if !crate::key::Stage::ALL.iter().any(|s| s.name() == e.stage) {
             return Err(format!("entry {:?}: unknown stage {:?}", e.label, e.stage));
         }
-        let hex = |k: &str| {
-            k.len() == 64
-                && k.bytes()
-                    .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
-        };
         if !hex(&e.key) || e.inputs.iter().any(|i| !hex(&i.key)) {
             return Err(format!(
                 "entry {:?}: a key that is not 64 lower-case hex digits",

@@ -364,6 +364,21 @@ pub const MAX_THREADS: usize = 256;
 /// Most nodes computed side by side.
 pub const MAX_JOBS: usize = 256;
 
+/// The options of `run`; `reproduce-paper` takes the first [`REPRODUCE_OPTIONS`] of them (the
+/// case selections are `run`'s alone).
+const RUN_OPTIONS: [&str; 8] = [
+    "--results",
+    "-j",
+    "--threads",
+    "--spheres-per-thread",
+    "--quiet",
+    "--force",
+    "--case",
+    "--shard",
+];
+/// See [`RUN_OPTIONS`].
+const REPRODUCE_OPTIONS: usize = 6;
+
 /// One option's line in the per-command help, as in [`USAGE`].
 fn option_help(option: &str) -> &'static str {
     match option {
@@ -397,12 +412,12 @@ pub fn command_help(command: &str) -> Option<String> {
         "run" => (
             "Runs a campaign: every node that is not cached, then exports its report.",
             "granrheo run MANIFEST [--results DIR] [-j N] [--threads N] [--spheres-per-thread N] [--quiet] [--force X]... [--case ID]... | [--shard i/n]",
-            &["--results", "-j", "--threads", "--spheres-per-thread", "--quiet", "--force", "--case", "--shard"],
+            &RUN_OPTIONS,
         ),
         "reproduce-paper" => (
             "Runs a campaign (default manifests/quick.toml) and prints the paper-vs-ours table.",
             "granrheo reproduce-paper [MANIFEST] [--results DIR] [-j N] [--threads N] [--spheres-per-thread N] [--quiet] [--force X]...",
-            &["--results", "-j", "--threads", "--spheres-per-thread", "--quiet", "--force"],
+            &RUN_OPTIONS[..REPRODUCE_OPTIONS],
         ),
         "plan" => (
             "Dry run: every node, why it would run or that it is cached, and its work in particle-steps;\nthe export's state; an estimated wall time (speed from the cached entries, or a short\ncalibration run); last, the node counts and the total work.",
@@ -664,26 +679,10 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
         .unwrap_or_else(|| PathBuf::from(DEFAULT_RESULTS));
     match command {
         "run" | "reproduce-paper" => {
-            let allowed: &[&str] = if command == "run" {
-                &[
-                    "--results",
-                    "-j",
-                    "--threads",
-                    "--spheres-per-thread",
-                    "--quiet",
-                    "--force",
-                    "--case",
-                    "--shard",
-                ]
+            let allowed = if command == "run" {
+                &RUN_OPTIONS[..]
             } else {
-                &[
-                    "--results",
-                    "-j",
-                    "--threads",
-                    "--spheres-per-thread",
-                    "--quiet",
-                    "--force",
-                ]
+                &RUN_OPTIONS[..REPRODUCE_OPTIONS]
             };
             only(command, &o, allowed)?;
             if !o.cases.is_empty() && o.shard.is_some() {

@@ -29,25 +29,17 @@ fn same_bytes_at_any_job_and_thread_count() {
 #[test]
 fn every_written_file_is_the_same_at_one_and_two_threads() {
     let files = |dir: &std::path::Path| {
-        let mut out = std::collections::BTreeMap::new();
-        let mut stack = vec![dir.to_path_buf()];
-        while let Some(d) = stack.pop() {
-            for entry in std::fs::read_dir(&d).unwrap() {
-                let path = entry.unwrap().path();
-                let name = path.file_name().unwrap().to_string_lossy().into_owned();
-                if path.is_dir() {
-                    stack.push(path);
-                } else if name != "meta.toml" && name != "timings.toml" {
-                    let rel = path
-                        .strip_prefix(dir)
-                        .unwrap()
-                        .to_string_lossy()
-                        .into_owned();
-                    out.insert(rel, std::fs::read(&path).unwrap());
-                }
-            }
-        }
-        out
+        walk_files(dir)
+            .into_iter()
+            .filter(|p| {
+                let name = p.file_name().unwrap();
+                name != "meta.toml" && name != "timings.toml"
+            })
+            .map(|p| {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                (rel, std::fs::read(&p).unwrap())
+            })
+            .collect::<std::collections::BTreeMap<_, _>>()
     };
     let one = temp_dir("t1");
     let two = temp_dir("t2");

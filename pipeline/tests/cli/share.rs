@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use super::support::{
-    artifact_digests, computed_nodes, edited_tiny, entry_count, run, run_tiny, temp_dir, text,
-    tiny, walk_files, TINY_NODES,
+    artifact_digests, computed_nodes, edited_tiny, entry_count, run, run_manifest, run_tiny,
+    temp_dir, text, tiny, walk_files, TINY_NODES,
 };
 
 fn export(results: &Path, bundle: &Path, extra: &[&str]) -> std::process::Output {
@@ -76,14 +76,7 @@ fn a_bundle_round_trip_computes_nothing_and_any_changed_byte_is_refused() {
     // gc keeps both versions' entries.
     let c3 = temp_dir("share-c3");
     let other = edited_tiny(&c3, |t| t.replace("wall_band_d = 1.0", "wall_band_d = 1.5"));
-    let first = run(&[
-        "run",
-        other.to_str().unwrap(),
-        "--results",
-        c3.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(first.status.success(), "{}", text(&first));
+    run_manifest(&other, &c3, &["--quiet"]);
     assert_eq!(entry_count(&c3), TINY_NODES);
     assert!(import(&bundle, &c3).status.success());
     // Pack and shears shared; the imported observes, fit and report added.

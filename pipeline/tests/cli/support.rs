@@ -196,23 +196,20 @@ pub const TWO_ENGINE_THREADS: [&str; 4] = ["--threads", "2", "--spheres-per-thre
 /// The engine threads each pack and shear entry of `results` recorded in its `meta.toml`
 /// (`engine_threads` of its summary), as (stage, threads) → entries.
 pub fn engine_threads_used(results: &Path) -> BTreeMap<(String, String), usize> {
+    use granrheo_pipeline::cache::{CacheStore, EntryMeta};
+    let store = CacheStore::open(results).unwrap();
     let mut out = BTreeMap::new();
-    for stage in ["pack", "shear"] {
-        let Ok(dirs) = std::fs::read_dir(results.join("cache-v1").join(stage)) else {
+    for (stage, key) in store.entries().unwrap() {
+        if stage != "pack" && stage != "shear" {
             continue;
-        };
-        for dir in dirs {
-            let meta = dir.unwrap().path().join("meta.toml");
-            let Ok(text) = std::fs::read_to_string(&meta) else {
-                continue;
-            };
-            let value: toml::Value = toml::from_str(&text).unwrap();
-            let threads = value["summary"]["engine_threads"]
-                .as_str()
-                .unwrap_or_else(|| panic!("{} has no engine_threads", meta.display()))
-                .to_string();
-            *out.entry((stage.to_string(), threads)).or_default() += 1;
         }
+        let meta = EntryMeta::read(&store.entry_dir(&stage, &key).join("meta.toml")).unwrap();
+        let threads = meta
+            .summary
+            .get("engine_threads")
+            .unwrap_or_else(|| panic!("{stage}/{key} has no engine_threads"))
+            .clone();
+        *out.entry((stage, threads)).or_default() += 1;
     }
     out
 }
